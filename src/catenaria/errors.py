@@ -1,0 +1,50 @@
+"""Exceptions of catenaria, each mapped to one CLI exit code.
+
+The CLI maps them to exit codes: :class:`CaseError` -> 2 (bad input),
+:class:`NoEquilibrium` and :class:`SolverFailure` / :class:`EventStop` -> 3.
+"""
+
+from __future__ import annotations
+
+
+class CatenariaError(Exception):
+    """Base class of every error catenaria raises on purpose."""
+
+    exit_code = 1
+
+
+class CaseError(CatenariaError, ValueError):
+    """A case file or override is invalid; the message names the field."""
+
+    exit_code = 2
+
+
+class NoEquilibrium(CatenariaError):
+    """No smooth static equilibrium exists (redistribution model below its threshold).
+
+    Parameters
+    ----------
+    message : str
+        Human-readable explanation.
+    threshold : float or None
+        The smallest stiffness ``SE`` for which a smooth equilibrium exists
+        for this geometry, when known.
+    """
+
+    exit_code = 3
+
+    def __init__(self, message: str, threshold: float | None = None) -> None:
+        super().__init__(message)
+        self.threshold = threshold
+
+
+class SolverFailure(CatenariaError):
+    """The time integrator failed (step-size collapse, Newton failure, ...)."""
+
+    exit_code = 3
+
+
+class EventStop(CatenariaError):
+    """A run was stopped by a physical event (stretch -> 0, chord > l, ...)."""
+
+    exit_code = 3
