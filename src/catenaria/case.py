@@ -159,6 +159,13 @@ class DampingSpec(_Section):
     internal: NonNegativeFloat = Field(
         0.2, description="Kelvin-Voigt time constant tau: tension gains SE tau d(stretch)/dt"
     )
+    transverse: NonNegativeFloat = Field(
+        0.05,
+        description=(
+            "time constant tau_t of viscous damping of the transverse part of the relative "
+            "velocity of neighbouring nodes: segment force gains SE tau_t (I - e e^T) dr_s/dt"
+        ),
+    )
 
 
 class PerturbationSpec(_Section):

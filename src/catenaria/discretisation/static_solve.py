@@ -1,0 +1,166 @@
+"""Direct static solve of the discrete chain (Newton), sharing the run's residual.
+
+Unknowns: the positions of the nodes not held by a support and, for the
+redistribution model, the uniform ``Theta``. Equations: zero net force on
+every such node (the velocity rows of :meth:`Chain.residual` at rest) and,
+for the redistribution model, ``sum L_j = l``. The Jacobian is taken from
+:meth:`Chain.jacobian_values` (the same analytic blocks the integrator
+uses), so a settled run and this solve are equilibria of one discrete
+system and agree to solver tolerance.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import scipy.sparse as sp
+from scipy.sparse.linalg import spsolve
+
+from ..case import Case
+from ..errors import CatenariaError, NoEquilibrium
+from ..statics.solution import StaticSolution
+from ..supports import Support
+from .chain import Chain
+
+
+def _initial_guess(case: Case) -> tuple[np.ndarray, float]:
+    """Closed-form solution when there is one, else a pre-tensioned parabola or line.
+
+    A stress-free guess has no transverse stiffness (singular Newton
+    matrix), so the fallback carries the tension of the hanging string:
+    stretched by ``w l / (2 SE)`` (elastic) or with ``Theta = -w l / (2 SE)``
+    (redistribution).
+    """
+    try:
+        from ..statics import solve_static
+
+        sol = solve_static(case)
+        return sol.position.copy(), float(sol.theta)
+    except (ImportError, CatenariaError, NotImplementedError):
+        from ..initial import parabola, straight
+
+        l, N, dim = case.string.length, case.mesh.segments, case.dimension
+        strain = 0.5 * case.weight_per_length * l / case.string.stiffness + 1e-3
+        redis = case.string.model == "redistribution"
+        length = l if redis else l * (1 + strain)
+        a, b = case.ends.a, case.ends.b
+        if a.kind == "fixed" and b.kind == "fixed":
+            pa, pb = np.asarray(a.position, float), np.asarray(b.position, float)
+            r = parabola(pa, pb, length, N + 1) if np.linalg.norm(pb - pa) < length else straight(pa, pb, N + 1)
+        else:
+            down = np.zeros(dim)
+            down[-1] = -length
+            top = np.asarray((a if a.kind == "fixed" else b).position, float)
+            r = straight(top, top + down, N + 1)
+            if a.kind != "fixed":
+                r = r[::-1]
+        return r, (-strain if redis else 0.0)
+
+
+def discrete_static(case: Case, t: float = 0.0, tol: float = 1e-11, max_iter: int = 60) -> StaticSolution:
+    """Equilibrium of the discrete chain of ``case`` (loads and supports at time ``t``).
+
+    Parameters
+    ----------
+    case : Case
+        Any validated case (dynamic keys are ignored).
+    t : float
+        Time at which supports, end forces and gravity are evaluated.
+    tol : float
+        Convergence tolerance on the largest nodal force imbalance per unit
+        weight of a node (and on the length error relative to ``l``).
+
+    Returns
+    -------
+    StaticSolution
+        With ``method = "discrete"``.
+
+    Raises
+    ------
+    NoEquilibrium
+        Newton did not converge (e.g. below the existence threshold).
+    """
+    chain = Chain(case.updated({"damping.internal": 0.0, "damping.drag": 0.0, "damping.transverse": 0.0}),
+                  held=(Support.from_spec(case.ends.a).held(t), Support.from_spec(case.ends.b).held(t)))
+    lay, dim, N = chain.layout, chain.dim, chain.N
+    r, theta = _initial_guess(case)
+    free = [i for i in range(N + 1) if not (i in chain.end_nodes and chain.held[chain.end_nodes.index(i)])]
+    free = np.array(free)
+    p = lay.per_node
+    r_idx = (free[:, None] * p + np.arange(dim)[None, :]).ravel()
+    v_idx = r_idx + dim
+    free_flat = (free[:, None] * dim + np.arange(dim)[None, :]).ravel()  # into r.reshape(-1)
+    theta_cols = np.arange(N + 1) * p + lay.theta if chain.redistribution else None
+    scale = float(np.max(chain.mass)) * (case.gravity.g + chain.stiffness / case.string.length / case.string.density + 1e-300)
+
+    def assemble(r: np.ndarray, theta: float):
+        y, _ = chain.consistent_state(t, r, np.zeros_like(r))
+        if chain.redistribution:
+            lay.blocks(y)[:, lay.theta] = theta
+        res = np.zeros(lay.size)
+        chain.residual(t, y, np.zeros(lay.size), res)
+        J = sp.csr_matrix((chain.jacobian_values(t, y, 0.0), (chain._rows[chain._mask], chain._cols[chain._mask])),
+                          shape=(lay.size, lay.size))
+        F = res[v_idx]
+        A = J[v_idx][:, r_idx]
+        if chain.redistribution:
+            seg = chain.segments(r, np.zeros_like(r), theta)
+            G = chain._constraint_gradient(seg.e)[free].ravel()
+            dtheta = np.asarray(J[v_idx][:, theta_cols].sum(axis=1)).ravel()
+            A = sp.bmat([[A, dtheta[:, None]], [G[None, :], None]], format="csc")
+            F = np.concatenate([F, [np.sum(seg.length) - chain.length]])
+        return F, A.tocsc()
+
+    def measure(F: np.ndarray) -> float:
+        m = np.max(np.abs(F[: v_idx.size])) / scale if v_idx.size else 0.0
+        if chain.redistribution:
+            m = max(m, abs(F[-1]) / chain.length)
+        return m
+
+    F, A = assemble(r, theta)
+    err = measure(F)
+    for _ in range(max_iter):
+        if err < tol:
+            break
+        step = spsolve(A, -F)
+        lam = 1.0
+        while lam > 1e-6:
+            r_try = r.copy()
+            r_try.reshape(-1)[free_flat] += lam * step[: r_idx.size]
+            th_try = theta + lam * step[-1] if chain.redistribution else 0.0
+            F_try, A_try = assemble(r_try, th_try)
+            e_try = measure(F_try)
+            if np.isfinite(e_try) and e_try < err * (1 - 1e-4 * lam) or e_try < tol:
+                r, theta, F, A, err = r_try, th_try, F_try, A_try, e_try
+                break
+            lam *= 0.5
+        else:
+            break
+    if not err < tol:
+        raise NoEquilibrium(
+            f"discrete static solve did not converge (force imbalance {err:.3g} > {tol:.1g}); "
+            "no smooth equilibrium of the discrete chain was found from the closed-form start"
+        )
+    y, _ = chain.consistent_state(t, r, np.zeros_like(r))
+    if chain.redistribution:
+        lay.blocks(y)[:, lay.theta] = theta
+    diag = chain.diagnostics(t, y)
+    seg_stretch = diag["segment_stretch"]
+    if np.any(seg_stretch <= 0):
+        raise NoEquilibrium("discrete static solve: a segment has non-positive stretch")
+    held_conf = "both_fixed" if all(chain.held) else (
+        "end_force" if any(s.kind == "force" for s in chain.supports) else "hanging")
+    return StaticSolution(
+        s=np.linspace(0.0, case.string.length, N + 1),
+        position=r,
+        stretch=diag["stretch"],
+        tension=diag["tension"],
+        segment_stretch=seg_stretch,
+        segment_tension=diag["segment_tension"],
+        theta=float(theta),
+        mu=float("nan"),
+        force_a=np.asarray(diag["force_a"]),
+        force_b=np.asarray(diag["force_b"]),
+        configuration=held_conf,
+        method="discrete",
+    )
+

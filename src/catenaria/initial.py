@@ -1,0 +1,185 @@
+"""Initial shapes of a run: straight, parabola of the right length, static, from a file.
+
+Every shape is built on the run's mesh (``N + 1`` nodes at rest) and, for
+the redistribution model, with a discrete length ``sum L_j`` equal to ``l``
+to round-off: a shape that cannot satisfy it is rejected (straight between
+supports closer than ``l``), one that can is rescaled and the rescaling is
+reported in the run's notes.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from scipy.optimize import brentq
+
+from .case import Case
+from .errors import CaseError
+
+
+def _unit(v: np.ndarray) -> np.ndarray:
+    return v / np.linalg.norm(v)
+
+
+def _down(dim: int) -> np.ndarray:
+    g = np.zeros(dim)
+    g[-1] = -1.0
+    return g
+
+
+def _polyline_length(r: np.ndarray) -> float:
+    return float(np.sum(np.linalg.norm(np.diff(r, axis=0), axis=1)))
+
+
+def _sag_direction(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Unit vector perpendicular to the chord, in the vertical plane, pointing down."""
+    down = _down(a.size)
+    chord = b - a
+    n = np.linalg.norm(chord)
+    if n == 0:
+        return down
+    c = chord / n
+    perp = down - (down @ c) * c
+    if np.linalg.norm(perp) < 1e-12:  # vertical chord: sag sideways along x
+        perp = np.zeros(a.size)
+        perp[0] = 1.0
+    return _unit(perp)
+
+
+def parabola(a: np.ndarray, b: np.ndarray, length: float, nodes: int) -> np.ndarray:
+    """Nodes of a parabola from ``a`` to ``b`` with polygon length ``length``.
+
+    The nodes are equally spaced in arc length along the parabola (every
+    segment has the same length), and the sag is solved so that the
+    polygon, not the smooth curve, has the requested length.
+    """
+    chord = np.linalg.norm(b - a)
+    if chord >= length:
+        raise CaseError(
+            f"initial.shape = 'parabola': the chord {chord:.6g} is not shorter than the string "
+            f"length {length:.6g}; use shape = 'straight'"
+        )
+    n_dense = max(64 * nodes, 4096)
+    xi = np.linspace(0.0, 1.0, n_dense)
+    perp = _sag_direction(a, b)
+
+    def nodes_for(sag: float) -> np.ndarray:
+        curve = a + np.outer(xi, b - a) + np.outer(4 * sag * xi * (1 - xi), perp)
+        arc = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(curve, axis=0), axis=1))])
+        target = np.linspace(0.0, arc[-1], nodes)
+        return np.column_stack([np.interp(target, arc, curve[:, k]) for k in range(a.size)])
+
+    hi = max(length, 1e-3)
+    sag = brentq(lambda q: _polyline_length(nodes_for(q)) - length, 0.0, hi, xtol=1e-15, rtol=1e-15)
+    r = nodes_for(sag)
+    r[0], r[-1] = a, b
+    return r
+
+
+def straight(start: np.ndarray, end: np.ndarray, nodes: int) -> np.ndarray:
+    """Equally spaced nodes on the segment from ``start`` to ``end``."""
+    return start + np.outer(np.linspace(0.0, 1.0, nodes), end - start)
+
+
+def _rescale_free(r: np.ndarray, length: float) -> np.ndarray:
+    """Scale a shape about its first node so that its polygon length is ``length``."""
+    return r[0] + (r - r[0]) * (length / _polyline_length(r))
+
+
+def _rescale_between(r: np.ndarray, length: float) -> np.ndarray:
+    """Scale the deviation from the chord so that the polygon length is ``length``."""
+    chord_pts = straight(r[0], r[-1], r.shape[0])
+    dev = r - chord_pts
+    f = lambda k: _polyline_length(chord_pts + k * dev) - length  # noqa: E731
+    hi = 1.0
+    while f(hi) < 0:
+        hi *= 2.0
+        if hi > 1e6:
+            raise CaseError("initial shape: cannot be rescaled to the wire length string.length")
+    return chord_pts + brentq(f, 0.0, hi, xtol=1e-15, rtol=1e-15) * dev
+
+
+def initial_positions(case: Case, t0: float = 0.0) -> tuple[np.ndarray, np.ndarray, list[str]]:
+    """Initial node positions and velocities for a run, and notes on what was done.
+
+    Returns
+    -------
+    r, v : ndarray, shape (N+1, dim)
+    notes : list of str
+        Human-readable remarks (e.g. a rescaling), stored in the output.
+    """
+    from .supports import Support  # local: supports imports case only
+
+    N, l, dim = case.mesh.segments, case.string.length, case.dimension
+    nodes = N + 1
+    redis = case.string.model == "redistribution"
+    sa, sb = Support.from_spec(case.ends.a), Support.from_spec(case.ends.b)
+    both = sa.kind == "fixed" and sb.kind == "fixed"
+    notes: list[str] = []
+    shape = case.initial.shape
+    v = np.zeros((nodes, dim))
+    if shape == "file":
+        from .output import read_last_state
+
+        state = read_last_state(case.initial.file)
+        r = np.asarray(state["position"], float)
+        if r.shape != (nodes, dim):
+            raise CaseError(
+                f"initial.file = {case.initial.file!r}: its last state has {r.shape[0]} nodes in "
+                f"{r.shape[1]} dimensions, this case needs {nodes} nodes in {dim} (mesh.segments = {N}); rejected"
+            )
+        v = np.asarray(state["velocity"], float)
+        if redis:
+            err = _polyline_length(r) - l
+            if abs(err) > 1e-9 * l:
+                raise CaseError(
+                    f"initial.file = {case.initial.file!r}: its length {_polyline_length(r):.12g} differs from "
+                    f"string.length = {l:.12g} by {err:.3g}; rejected (a restart must keep the wire length)"
+                )
+        return r, v, notes
+    if shape == "static":
+        from .discretisation.static_solve import discrete_static
+
+        sol = discrete_static(case)
+        return sol.position.copy(), v, ["initial shape: discrete static equilibrium"]
+    a = sa.point(t0)[0] if sa.kind == "fixed" else None
+    b = sb.point(t0)[0] if sb.kind == "fixed" else None
+    if shape == "parabola":
+        if not both:
+            raise CaseError(
+                "initial.shape = 'parabola' needs both ends fixed; with a free or forced end use "
+                "shape = 'straight' (with initial.direction) or 'static'"
+            )
+        r = parabola(a, b, l, nodes)
+    else:  # straight
+        if both:
+            chord = float(np.linalg.norm(b - a))
+            if redis and abs(chord - l) > 1e-12 * l:
+                raise CaseError(
+                    f"initial.shape = 'straight': the chord between the supports is {chord:.6g}, but the "
+                    f"redistribution wire has length string.length = {l:.6g}; a straight wire cannot be "
+                    "built (rejected): use shape = 'parabola' or 'static'"
+                )
+            r = straight(a, b, nodes)
+        else:
+            direction = case.initial.direction
+            d = _unit(np.asarray(direction, float)) if direction is not None else np.eye(dim)[0]
+            if a is not None:
+                r = straight(a, a + l * d, nodes)
+            else:
+                r = straight(b - l * d, b, nodes)
+    pert = case.initial.perturbation
+    if pert is not None:
+        s = np.linspace(0.0, 1.0, nodes)
+        r = r + np.outer(np.sin(pert.mode * math.pi * s), np.asarray(pert.amplitude, float))
+        if redis:
+            before = _polyline_length(r)
+            r = _rescale_between(r, l) if both else (
+                _rescale_free(r, l) if sa.kind == "fixed" else _rescale_free(r[::-1], l)[::-1]
+            )
+            notes.append(
+                f"initial shape rescaled: the perturbed shape had length {before:.12g}, "
+                f"rescaled to string.length = {l:.12g}"
+            )
+    return r, v, notes
