@@ -325,38 +325,42 @@ def write_static(
 
 
 # ---------------------------------------------------------------------- runs
-class _DeferSigint:
-    """Hold back Ctrl-C while one output record is written, then deliver it.
+class _DeferSignals:
+    """Hold back Ctrl-C (and a Python-level SIGTERM handler) while one record is written.
 
-    Keeps every record whole: an interrupt never leaves a half-written time.
-    Only effective in the main thread (signals are only delivered there).
+    Keeps every record whole: an interrupt never leaves a half-written
+    output time. A signal that arrives meanwhile is delivered, to the
+    handler that was installed before, as soon as the record is complete.
+    Only signals whose current handler is a Python callable are deferred
+    (the default SIGINT handler raises :class:`KeyboardInterrupt`); only
+    effective in the main thread, where Python delivers signals.
     """
 
-    def __enter__(self) -> "_DeferSigint":
-        self.received: tuple[int, Any] | None = None
-        self.installed = False
-        if threading.current_thread() is threading.main_thread():
-            old = signal.getsignal(signal.SIGINT)
-            if old is not None:
+    SIGNALS = tuple(getattr(signal, name) for name in ("SIGINT", "SIGTERM") if hasattr(signal, name))
+
+    def __enter__(self) -> "_DeferSignals":
+        self.received: list[tuple[int, Any]] = []
+        self.old: dict[int, Any] = {}
+        if threading.current_thread() is not threading.main_thread():
+            return self
+        for signum in self.SIGNALS:
+            old = signal.getsignal(signum)
+            if callable(old):
                 try:
-                    signal.signal(signal.SIGINT, self._handler)
+                    signal.signal(signum, self._handler)
                 except (ValueError, OSError):  # pragma: no cover - exotic embedding
-                    return self
-                self.old = old
-                self.installed = True
+                    continue
+                self.old[signum] = old
         return self
 
     def _handler(self, signum: int, frame: Any) -> None:
-        self.received = (signum, frame)
+        self.received.append((signum, frame))
 
     def __exit__(self, exc_type: Any, exc: Any, tb: Any) -> bool:
-        if self.installed:
-            signal.signal(signal.SIGINT, self.old)
-            if self.received is not None:
-                if callable(self.old):
-                    self.old(*self.received)  # default_int_handler raises KeyboardInterrupt
-                elif self.old == signal.SIG_DFL:
-                    raise KeyboardInterrupt
+        for signum, old in self.old.items():
+            signal.signal(signum, old)
+        for signum, frame in self.received:
+            self.old[signum](signum, frame)  # default_int_handler raises KeyboardInterrupt
         return False
 
 
@@ -539,7 +543,7 @@ class RunWriter:
         rec = self._check_state(t, state)
         i = self._count
         v = self._vars
-        with _DeferSigint():
+        with _DeferSignals():
             for k, c in enumerate(self.components):
                 v[c][i, :] = rec["position"][:, k]
                 v[f"v{c}"][i, :] = rec["velocity"][:, k]

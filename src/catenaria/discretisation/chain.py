@@ -383,8 +383,9 @@ class Chain:
     def consistent_state(self, t: float, r: np.ndarray, v: np.ndarray, D: float = 0.0, W: float = 0.0):
         """Consistent ``(y, y')`` from positions and velocities.
 
-        Held nodes are put on their supports; the multipliers come from the
-        acceleration-level constraint; ``y'`` solves the residual exactly for
+        Held nodes are put on their supports; for the redistribution model
+        the velocities are projected onto the velocity constraint and the
+        multipliers come from the acceleration-level constraint; ``y'`` solves the residual exactly for
         the differential unknowns.
         """
         r = np.array(r, float)
@@ -393,6 +394,8 @@ class Chain:
             if held:
                 p, pv, _ = sup.point(t)
                 r[node], v[node] = p, pv
+        if self.redistribution:
+            v = self._project_velocity(t, r, v)
         theta = self.consistent_theta(t, r, v) if self.redistribution else 0.0
         Dn = np.zeros(self.N + 1)
         Wn = np.zeros(self.N + 1)
@@ -416,6 +419,20 @@ class Chain:
         Bp[:, lay.D] = -R[:, lay.D]
         Bp[:, lay.W] = -R[:, lay.W]
         return y, yp
+
+    def _project_velocity(self, t: float, r: np.ndarray, v: np.ndarray) -> np.ndarray:
+        """Mass-weighted least change of the free nodes' velocities that gives ``d/dt sum L = 0``."""
+        seg = self.segments(r, v)
+        G = self._constraint_gradient(seg.e)
+        free = np.ones(self.N + 1, bool)
+        for node, held in zip(self.end_nodes, self.held):
+            free[node] = not held
+        Gf = G * (free / self.mass)[:, None]
+        denom = float(np.sum(G * Gf))
+        violation = float(np.sum(seg.rate))
+        if denom == 0.0 or violation == 0.0:
+            return v
+        return v - (violation / denom) * Gf
 
     # ----------------------------------------------------------- diagnostics
     def diagnostics(self, t: float, y: np.ndarray) -> dict:

@@ -1,0 +1,143 @@
+"""The discretisation: analytic Jacobian vs finite differences, band structure, consistent starts."""
+
+import numpy as np
+import pytest
+
+from catenaria.case import load_case
+from catenaria.discretisation.chain import Chain, to_nodes
+from catenaria.discretisation.layout import StateLayout
+
+CONFIGS = [
+    ("elastic", "free", 2, "spring"),
+    ("elastic", "force", 3, "spring"),
+    ("elastic", "fixed", 2, "slack"),
+    ("redistribution", "fixed", 2, "spring"),
+    ("redistribution", "force", 3, "spring"),
+    ("redistribution", "free", 2, "spring"),
+]
+
+
+def _case(model, kind_b, dim, compression, N=6):
+    zero = [0.0] * dim
+    end_b = {"kind": kind_b}
+    if kind_b == "fixed":
+        end_b["position"] = [0.5] + [0.0] * (dim - 1)
+    if kind_b == "force":
+        end_b["force"] = {"type": "sine", "amplitude": [0.01] + [0.02] * (dim - 2) + [0.4], "frequency": 0.2}
+    return load_case({
+        "string": {"model": model, "stiffness": 2.0, "compression": compression},
+        "mesh": {"segments": N},
+        "gravity": {"g": 1.0, "ramp_time": 5.0},
+        "damping": {"drag": 0.7, "internal": 0.3, "transverse": 0.1},
+        "ends": {"a": {"kind": "fixed", "position": zero,
+                       "motion": {"type": "sine", "amplitude": [0.1] * dim, "frequency": 0.3}},
+                 "b": end_b},
+    })
+
+
+def _random_state(chain, rng):
+    lay = chain.layout
+    y = rng.normal(size=lay.size)
+    B = lay.blocks(y)
+    s = np.linspace(0.0, 1.0, lay.nodes)
+    B[:, lay.r] = s[:, None] * np.array([1.0] + [0.3] * (chain.dim - 1)) + 0.05 * rng.normal(size=(lay.nodes, chain.dim))
+    # stretches on both sides of 1, so the slack branch is exercised too
+    B[::2, lay.r] *= 0.8
+    return y
+
+
+@pytest.mark.parametrize("model,kind_b,dim,compression", CONFIGS)
+def test_jacobian_matches_finite_differences(model, kind_b, dim, compression):
+    case = _case(model, kind_b, dim, compression)
+    chain = Chain(case, (True, kind_b == "fixed"))
+    rng = np.random.default_rng(1)
+    y = _random_state(chain, rng)
+    yp = rng.normal(size=y.size)
+    t, cj = 1.3, 3.7
+    J = chain.jacobian_dense(t, y, cj)
+
+    def F(yy, yyp):
+        out = np.zeros(y.size)
+        chain.residual(t, yy, yyp, out)
+        return out
+
+    eps = 1e-6
+    Jfd = np.zeros_like(J)
+    for k in range(y.size):
+        dy = np.zeros(y.size)
+        dy[k] = eps
+        Jfd[:, k] = (F(y + dy, yp) - F(y - dy, yp)) / (2 * eps) + cj * (F(y, yp + dy) - F(y, yp - dy)) / (2 * eps)
+    scale = np.maximum(1.0, np.abs(Jfd))
+    assert np.max(np.abs(J - Jfd) / scale) < 1e-6
+
+
+@pytest.mark.parametrize("model,kind_b,dim,compression", CONFIGS[:4])
+def test_residual_is_local_within_the_declared_band(model, kind_b, dim, compression):
+    """Perturbing one unknown changes residual rows only inside the bandwidth."""
+    case = _case(model, kind_b, dim, compression, N=9)
+    chain = Chain(case, (True, kind_b == "fixed"))
+    lower, upper = chain.layout.bandwidth()
+    rng = np.random.default_rng(2)
+    y = _random_state(chain, rng)
+    yp = rng.normal(size=y.size)
+    base = np.zeros(y.size)
+    chain.residual(0.7, y, yp, base)
+    seen_lower = seen_upper = 0
+    for k in range(y.size):
+        for target in (y, yp):
+            pert = target.copy()
+            pert[k] += 1e-3
+            out = np.zeros(y.size)
+            args = (pert, yp) if target is y else (y, pert)
+            chain.residual(0.7, *args, out)
+            rows = np.nonzero(np.abs(out - base) > 1e-14)[0]
+            if rows.size:
+                seen_lower = max(seen_lower, int(np.max(rows - k)))
+                seen_upper = max(seen_upper, int(np.max(k - rows)))
+    assert seen_lower <= lower and seen_upper <= upper
+    # the declared band is not wastefully wide: within one node block of what is used
+    p = chain.layout.per_node
+    assert lower - seen_lower < p and upper - seen_upper < p
+
+
+def test_bandwidth_formula():
+    for dim, redis in [(2, False), (3, False), (2, True), (3, True)]:
+        lay = StateLayout(10, dim, redis)
+        assert lay.bandwidth() == (2 * lay.per_node - 1,) * 2
+
+
+@pytest.mark.parametrize("model,kind_b,dim,compression", CONFIGS)
+def test_consistent_state_solves_the_residual(model, kind_b, dim, compression):
+    case = _case(model, kind_b, dim, compression, N=8)
+    chain = Chain(case, (True, kind_b == "fixed"))
+    rng = np.random.default_rng(3)
+    y0 = _random_state(chain, rng)
+    B = chain.layout.blocks(y0)
+    r, v = B[:, chain.layout.r], 0.1 * rng.normal(size=B[:, chain.layout.v].shape)
+    y, yp = chain.consistent_state(0.4, r, v)
+    if chain.redistribution:  # the constraint holds for the consistent state's own length
+        r = chain.layout.blocks(y)[:, chain.layout.r]
+        chain.length = float(np.sum(np.linalg.norm(np.diff(r, axis=0), axis=1)))
+        y, yp = chain.consistent_state(0.4, r, v)
+    res = np.zeros(y.size)
+    chain.residual(0.4, y, yp, res)
+    assert np.max(np.abs(res)) < 1e-12
+    if chain.redistribution:
+        # the acceleration-level constraint holds: d/dt of sum(L') vanishes along (y, yp)
+        eps = 1e-6
+        lay = chain.layout
+        y1, y2 = y - eps * yp, y + eps * yp
+        seg1 = chain.segments(lay.blocks(y1)[:, lay.r], lay.blocks(y1)[:, lay.v])
+        seg2 = chain.segments(lay.blocks(y2)[:, lay.r], lay.blocks(y2)[:, lay.v])
+        assert abs(np.sum(seg2.rate) - np.sum(seg1.rate)) / (2 * eps) < 1e-6
+
+
+def test_to_nodes_is_second_order():
+    for N in (20, 40):
+        s = np.linspace(0, 1, N + 1)
+        mid = 0.5 * (s[1:] + s[:-1])
+        f = np.cos(3 * s)
+        err = np.max(np.abs(to_nodes(np.cos(3 * mid)) - f))
+        if N == 20:
+            e20 = err
+    assert 3.5 < e20 / err < 4.5
