@@ -160,10 +160,11 @@ class DampingSpec(_Section):
         0.2, description="Kelvin-Voigt time constant tau: tension gains SE tau d(stretch)/dt"
     )
     transverse: NonNegativeFloat = Field(
-        0.05,
+        0.01,
         description=(
-            "time constant tau_t of viscous damping of the transverse part of the relative "
-            "velocity of neighbouring nodes: segment force gains SE tau_t (I - e e^T) dr_s/dt"
+            "viscosity eta of the transverse relative motion of the string: force per length "
+            "eta d/ds[(I - t t^T) dv/ds]; damps short transverse waves at rate eta k^2 / (2 lam), "
+            "leaves the static shapes unchanged"
         ),
     )
 

@@ -141,8 +141,9 @@ def initial_positions(case: Case, t0: float = 0.0) -> tuple[np.ndarray, np.ndarr
     if shape == "static":
         from .discretisation.static_solve import discrete_static
 
-        sol = discrete_static(case)
-        return sol.position.copy(), v, ["initial shape: discrete static equilibrium"]
+        r = discrete_static(case).position.copy()
+        notes.append("initial shape: discrete static equilibrium")
+        return _perturbed(case, r, both, sa.kind == "fixed", notes), v, notes
     a = sa.point(t0)[0] if sa.kind == "fixed" else None
     b = sb.point(t0)[0] if sb.kind == "fixed" else None
     if shape == "parabola":
@@ -169,17 +170,25 @@ def initial_positions(case: Case, t0: float = 0.0) -> tuple[np.ndarray, np.ndarr
                 r = straight(a, a + l * d, nodes)
             else:
                 r = straight(b - l * d, b, nodes)
+    return _perturbed(case, r, both, sa.kind == "fixed", notes), v, notes
+
+
+def _perturbed(case: Case, r: np.ndarray, both: bool, a_fixed: bool, notes: list[str]) -> np.ndarray:
+    """Add the case's perturbation; rescale to the wire length for the redistribution model."""
     pert = case.initial.perturbation
+    l = case.string.length
+    nodes = r.shape[0]
+    redis = case.string.model == "redistribution"
     if pert is not None:
         s = np.linspace(0.0, 1.0, nodes)
         r = r + np.outer(np.sin(pert.mode * math.pi * s), np.asarray(pert.amplitude, float))
         if redis:
             before = _polyline_length(r)
             r = _rescale_between(r, l) if both else (
-                _rescale_free(r, l) if sa.kind == "fixed" else _rescale_free(r[::-1], l)[::-1]
+                _rescale_free(r, l) if a_fixed else _rescale_free(r[::-1], l)[::-1]
             )
             notes.append(
                 f"initial shape rescaled: the perturbed shape had length {before:.12g}, "
                 f"rescaled to string.length = {l:.12g}"
             )
-    return r, v, notes
+    return r

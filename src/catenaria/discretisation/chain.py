@@ -89,7 +89,7 @@ class Chain:
         self.h = s.length / self.N
         self.stiffness = s.stiffness
         self.tau = case.damping.internal
-        self.tau_t = case.damping.transverse
+        self.eta = case.damping.transverse
         self.drag = case.damping.drag
         self.law = StringLaw(s.stiffness, self.tau, s.compression == "slack", self.redistribution)
         m = np.full(self.N + 1, s.density * self.h)
@@ -118,8 +118,8 @@ class Chain:
     def internal_forces(self, seg: SegmentState) -> np.ndarray:
         """Net spring force on every node, ``T_i e_i - T_{i-1} e_{i-1}``."""
         f = seg.tension[:, None] * seg.e
-        if self.tau_t:
-            f = f + (self.stiffness * self.tau_t / self.h) * seg.perp
+        if self.eta:
+            f = f + (self.eta / self.h) * seg.perp
         F = np.zeros((self.N + 1, self.dim))
         F[:-1] += f
         F[1:] -= f
@@ -161,8 +161,8 @@ class Chain:
         R[:, lay.v] = m * Bp[:, lay.v] - F - ext
         # dissipation: drag on every node, Kelvin-Voigt on segment i at node i
         diss = self.drag * self.mass * np.einsum("ij,ij->i", v, v)
-        diss[:-1] += self.stiffness * (
-            self.tau * seg.rate**2 + self.tau_t * np.einsum("ij,ij->i", seg.perp, seg.perp)
+        diss[:-1] += (
+            self.stiffness * self.tau * seg.rate**2 + self.eta * np.einsum("ij,ij->i", seg.perp, seg.perp)
         ) / self.h
         R[:, lay.D] = Bp[:, lay.D] - diss
         power = self.gravity.rate(t) * self.mass * r[:, -1]
@@ -222,8 +222,8 @@ class Chain:
             + (seg.tension / L)[:, None, None] * Pm
         )
         C = (se * tau / h) * ee
-        if self.tau_t:
-            ct = se * self.tau_t / h
+        if self.eta:
+            ct = self.eta / h
             K -= (ct / L)[:, None, None] * (seg.rate[:, None, None] * Pm + e[:, :, None] * Pdu[:, None, :])
             C = C + ct * Pm
         m = self.mass
@@ -249,8 +249,8 @@ class Chain:
         J[:-1, 2, lay.D, vs] -= kv[:, None] * e
         J[:-1, 2, lay.D, rs] -= (kv / L)[:, None] * Pdu
         J[:-1, 1, lay.D, rs] += (kv / L)[:, None] * Pdu
-        if self.tau_t:  # d(SE tau_t |P du|^2 / h): du part 2 ct P du, d part -2 ct rate P du / L
-            kt = 2 * se * self.tau_t / h
+        if self.eta:  # d(eta |P du|^2 / h): du part 2 ct P du, d part -2 ct rate P du / L
+            kt = 2 * self.eta / h
             J[:-1, 2, lay.D, vs] -= kt * Pdu
             J[:-1, 1, lay.D, vs] += kt * Pdu
             J[:-1, 2, lay.D, rs] += (kt * seg.rate / L)[:, None] * Pdu

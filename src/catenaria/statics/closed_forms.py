@@ -96,20 +96,22 @@ class PlanarShape:
 
 
 # ----------------------------------------------------------------- helpers
-def _asinh_diff(b: np.ndarray | float, a: np.ndarray | float) -> np.ndarray:
-    """``asinh(b) - asinh(a)`` without cancellation when ``a`` and ``b`` share a sign.
+def _asinh_diff(b: np.ndarray | float, a: np.ndarray | float, delta: np.ndarray | float) -> np.ndarray:
+    """``asinh(b) - asinh(a)`` without cancellation, given ``delta = b - a`` computed exactly.
 
-    Uses ``asinh b - asinh a = asinh((b - a)(b + a) / (b sqrt(1+a^2) + a sqrt(1+b^2)))``,
+    Uses ``asinh b - asinh a = asinh(delta (b + a) / (b sqrt(1+a^2) + a sqrt(1+b^2)))``,
     whose denominator has no cancellation for ``a b > 0``; for ``a b <= 0``
-    the plain difference adds magnitudes and is already accurate.
+    the plain difference adds magnitudes and is already accurate. Passing
+    ``delta`` (``w s/|Fx|``) instead of forming ``b - a`` keeps the relative
+    accuracy when the weight is small compared with the force.
     """
     a = np.asarray(a, dtype=float)
     b = np.asarray(b, dtype=float)
     same = a * b > 0
     with np.errstate(invalid="ignore", divide="ignore", over="ignore"):
         den = b * np.sqrt(1.0 + a * a) + a * np.sqrt(1.0 + b * b)
-        # (b-a)(b+a)/den overflows for huge arguments; the ratio is formed first
-        near = np.arcsinh((b - a) * ((b + a) / den))
+        # the ratio first: (b + a) * delta alone may overflow for huge arguments
+        near = np.arcsinh(delta * ((b + a) / den))
     return np.where(same, near, np.arcsinh(b) - np.arcsinh(a))
 
 
@@ -154,7 +156,7 @@ def unit_tangent_integral(s: np.ndarray, l: float, w: float, Fx: float, Fz: floa
         X = Fx * s / n0
     else:
         f = abs(Fx)
-        X = (Fx / w) * _asinh_diff(A / f, A0 / f)
+        X = (Fx / w) * _asinh_diff(A / f, A0 / f, w * s / f)
     return X, Z
 
 
@@ -168,11 +170,12 @@ def force_norm_integral(l: float, w: float, Fx: float, Fz: float) -> float:
     if w == 0.0:
         return l * math.hypot(Fx, Fz)
     nl, n0 = math.hypot(Fx, Fz), math.hypot(Fx, A0)
-    val = Fz * nl - A0 * n0
+    # [A |N|] between A0 and Fz, rewritten with Fz - A0 = w l so that the 1/w cancels exactly
+    val = 0.5 * l * (Fz * (Fz + A0) / (nl + n0) + n0)
     if Fx != 0.0:
         f = abs(Fx)
-        val += Fx * Fx * float(_asinh_diff(Fz / f, A0 / f))
-    return val / (2.0 * w)
+        val += Fx * Fx * float(_asinh_diff(Fz / f, A0 / f, w * l / f)) / (2.0 * w)
+    return val
 
 
 def redistribution_theta(l: float, w: float, SE: float, Fx: float, Fz: float) -> float:
@@ -280,7 +283,7 @@ def end_position_and_jacobian(
     r_end = np.array([Fx * l / SE, (A0 * l + 0.5 * w * l * l) / SE]) + c * grad_i
     f = abs(Fx)
     nl, n0 = math.hypot(Fx, Fz), math.hypot(Fx, A0)
-    hxx = (float(_asinh_diff(Fz / f, A0 / f)) - (Fz / nl - A0 / n0)) / w
+    hxx = (float(_asinh_diff(Fz / f, A0 / f, w * l / f)) - (Fz / nl - A0 / n0)) / w
     hxz = -Fx * l * (Fz + A0) / (nl * n0 * (nl + n0))
     hzz = (Fz / nl - A0 / n0) / w
     jac = np.eye(2) * (l / SE) + c * np.array([[hxx, hxz], [hxz, hzz]])
@@ -327,26 +330,35 @@ def _expand_bracket(f, lo: float, hi: float, limit: int = 200) -> float:
     raise RuntimeError("no sign change found while bracketing a root")  # pragma: no cover
 
 
-def _solve_sinhc(rho: float) -> float:
-    """Positive root ``y`` of ``sinh(y)/y = rho`` (``rho > 1``), in a form safe from overflow."""
-    if not rho > 1.0:
-        raise ValueError(f"sinh(y)/y = {rho!r} has no positive root (the string cannot reach)")
-    target = math.log(rho)
+def _log_sinhc(y: float) -> float:
+    """``log(sinh(y)/y)`` for ``y > 0``, accurate also for small ``y`` and safe from overflow."""
+    if y < 0.5:
+        y2 = y * y
+        # sinh(y)/y - 1 by its Taylor series (error < y^12/13! here)
+        m1 = (y2 / 6.0) * (1.0 + (y2 / 20.0) * (1.0 + (y2 / 42.0) * (1.0 + (y2 / 72.0) * (1.0 + y2 / 110.0))))
+        return math.log1p(m1)
+    return y - math.log(2.0 * y) + math.log1p(-math.exp(-2.0 * y))
+
+
+def _solve_sinhc(rho_minus_1: float) -> float:
+    """Positive root ``y`` of ``sinh(y)/y = rho`` given ``rho - 1 > 0`` (exactly, to keep taut strings accurate)."""
+    if not rho_minus_1 > 0.0:
+        raise ValueError("sinh(y)/y = rho needs rho > 1 (the string cannot reach the support)")
+    target = math.log1p(rho_minus_1)
 
     def f(y: float) -> float:
-        # log(sinh y / y) = y - log(2y) + log1p(-exp(-2y))
-        return y - math.log(2.0 * y) + math.log1p(-math.exp(-2.0 * y)) - target
+        return _log_sinhc(y) - target
 
-    lo = min(1e-3, math.sqrt(6.0 * target) / 2.0)  # sinh y/y ~ 1 + y^2/6 for small y
+    lo = min(0.5, math.sqrt(6.0 * target))
     while f(lo) > 0:
         lo /= 2.0
-    hi = _expand_bracket(f, lo, max(1.0, 2.0 * (target + math.log(2.0 * target + 2.0))))
+    hi = _expand_bracket(f, lo, 1.0 + 2.0 * (target + math.log1p(target)))
     return brentq(f, lo, hi, xtol=1e-300, rtol=4 * np.finfo(float).eps)
 
 
 def catenary_mu(l: float, d: float) -> float:
     """Classical catenary parameter: positive root of ``mu l/2 = sinh(mu d/2)`` (eq 43), ``0 < d < l``."""
-    return 2.0 * _solve_sinhc(l / d) / d
+    return 2.0 * _solve_sinhc((l - d) / d) / d
 
 
 def classical_catenary(s: np.ndarray, l: float, w: float, d: float) -> PlanarShape:
@@ -476,7 +488,7 @@ def inextensible_end_force_between(l: float, w: float, D: float, H: float) -> tu
     ``sqrt(l^2 - H^2) = (2/mu) sinh(mu D/2)`` fixes ``mu`` (unique root);
     the tangent angles ``alpha, beta`` at the ends (``sinh alpha = A0/Fx``,
     ``sinh beta = Fz/Fx``) satisfy ``(alpha + beta)/2 = atanh(H/l)`` and
-    ``beta - alpha = mu D``. For ``D = 0`` the string hangs folded:
+    ``beta - alpha = mu D``. For ``D = 0`` (``D <= 1e-14 l``) the string hangs folded:
     ``Fx = 0``, ``Fz = w (l + H)/2``.
 
     Parameters
@@ -494,9 +506,12 @@ def inextensible_end_force_between(l: float, w: float, D: float, H: float) -> tu
         raise ValueError(f"D must be >= 0, got {D!r}")
     if not math.hypot(D, H) < l:
         raise ValueError(f"the chord {math.hypot(D, H)!r} must be shorter than l = {l!r}")
-    if D == 0.0:
+    if D <= 1e-14 * l:  # vertical to rounding: the folded string (Fx -> 0 limit)
         return 0.0, 0.5 * w * (l + H)
-    y = _solve_sinhc(math.sqrt((l - H) * (l + H)) / D)  # y = mu D/2
+    span = math.sqrt((l - H) * (l + H))  # length of the string "unfolded" horizontally
+    chord = math.hypot(D, H)
+    # rho - 1 = (span - D)/D with span - D = (l - chord)(l + chord)/(span + D) free of cancellation
+    y = _solve_sinhc((l - chord) * (l + chord) / ((span + D) * D))  # y = mu D/2
     mu = 2.0 * y / D
     beta = math.atanh(H / l) + y
     Fx = w / mu
