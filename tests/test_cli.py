@@ -41,6 +41,10 @@ kind = "free"
 [mesh]
 segments = 8
 
+[initial]
+shape = "straight"
+direction = [1.0, 0.0]
+
 [run]
 t_end = 2.0
 output_interval = 0.5
@@ -444,3 +448,43 @@ def test_real_run_then_compare_and_info(case_file, tmp_path, capsys):
     assert main(["compare", str(out)]) == 0
     assert main(["info", str(out)]) == 0
     assert main(["run", str(case_file), "-o", str(out), "--quiet"]) == 2  # no silent overwrite
+
+
+@needs_integrate
+@pytest.mark.slow
+@pytest.mark.parametrize("signame", ["SIGINT", "SIGTERM"])
+def test_real_run_interrupted_keeps_the_output(signame, case_file, tmp_path):
+    """Ctrl-C (or SIGTERM) during a run: exit 130, no traceback, a readable file marked interrupted."""
+    import signal
+    import time
+
+    from catenaria.output import partial_path, read_last_state
+
+    out = tmp_path / "long.nc"
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "catenaria.cli", "run", str(case_file), "-o", str(out), "--quiet",
+         "--set", "run.t_end=1e7", "--set", "run.output_interval=0.05", "--set", "mesh.segments=20"],
+        stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+        preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL),  # not ignored, even under nohup/&
+    )
+    try:
+        deadline = time.monotonic() + 60
+        while not partial_path(out).exists() and time.monotonic() < deadline and proc.poll() is None:
+            time.sleep(0.05)
+        time.sleep(1.0)
+        proc.send_signal(getattr(signal, signame))
+        _, err = proc.communicate(timeout=60)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait()
+    assert proc.returncode == 130, err
+    assert "Traceback" not in err
+    assert out.exists() and not partial_path(out).exists()
+    with open_output(out) as ds:
+        assert ds.attrs["status"] == "interrupted"
+        n = ds.sizes["time"]
+        assert n >= 2
+        assert np.all(np.isfinite(ds["x"].values)) and np.all(np.isfinite(ds["kinetic"].values))
+    last = read_last_state(out)
+    assert last["time"] > 0

@@ -165,6 +165,8 @@ def cmd_info(args: argparse.Namespace) -> int:
             for end in ("a", "b"):
                 comps = [c for c in ("x", "y", "z") if f"force_{end}_{c}" in ds]
                 rows.append((f"force at {end}", _vec(float(ds[f"force_{end}_{c}"]) for c in comps)))
+        if a.get("notes"):
+            rows.append(("notes", a["notes"]))
         rows.append(("source", a.get("source", "")))
         rows.append(("history", a.get("history", "")))
     width = max(len(k) for k, _ in rows)

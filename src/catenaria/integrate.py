@@ -37,6 +37,8 @@ from .supports import Support
 
 #: a segment whose stretch falls below this has collapsed (redistribution event)
 STRETCH_FLOOR = 1e-3
+#: output states of the redistribution model are projected back when sum L - l exceeds this (relative)
+LENGTH_TOLERANCE = 1e-11
 #: atol on the multipliers: keeps them out of IDA's error test (no IDASetSuppressAlg in scikit-sundae)
 MULTIPLIER_ATOL = 1e6
 
@@ -297,7 +299,7 @@ def simulate(
     supports = (Support.from_spec(case.ends.a), Support.from_spec(case.ends.b))
 
     stats = dict(solver_steps=0, solver_residual_calls=0, solver_jacobian_calls=0,
-                 solver_phases=0, solver_wall_time=0.0, solver_last_step=0.0)
+                 solver_phases=0, solver_projections=0, solver_wall_time=0.0, solver_last_step=0.0)
     status, message = "complete", ""
     settle_start: float | None = None
     settle_time: float | None = None
@@ -364,6 +366,12 @@ def simulate(
                         emit(chain, t, y)
                         raise EventStop(message)
                     if t >= next_out - 1e-12 * max(1.0, abs(next_out)):
+                        if chain.redistribution and abs(chain.length_defect(y)) > LENGTH_TOLERANCE * chain.length:
+                            # IDA holds sum L = l only to its Newton tolerance (~1e-9 l);
+                            # put the output state back on the constraint and restart there
+                            y, yp = chain.project(t, y)
+                            solver.ida.init_step(t, y, yp)
+                            stats["solver_projections"] += 1
                         emit(chain, t, y)
                         next_out = t0 + (round((t - t0) / run.output_interval) + 1) * run.output_interval
                         bar.set_postfix_str(f"steps={stats['solver_steps']}", refresh=False)

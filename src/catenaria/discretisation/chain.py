@@ -420,6 +420,34 @@ class Chain:
         Bp[:, lay.W] = -R[:, lay.W]
         return y, yp
 
+    def length_defect(self, y: np.ndarray) -> float:
+        """``sum L_j - l`` of a state."""
+        r = self.layout.blocks(y)[:, self.layout.r]
+        return float(np.sum(np.linalg.norm(np.diff(r, axis=0), axis=1))) - self.length
+
+    def project(self, t: float, y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Consistent ``(y, y')`` on the length constraint, closest to ``y`` in the mass metric.
+
+        Newton on ``sum L = l`` along ``M^-1 grad(sum L)`` (quadratic convergence,
+        two or three iterations), then the velocity projection and the
+        multipliers of :meth:`consistent_state`. Accumulated energies are kept.
+        """
+        lay = self.layout
+        B = lay.blocks(y)
+        r, v = B[:, lay.r].copy(), B[:, lay.v].copy()
+        free = np.ones(self.N + 1, bool)
+        for node, held in zip(self.end_nodes, self.held):
+            free[node] = not held
+        for _ in range(8):
+            seg = self.segments(r, v)
+            defect = float(np.sum(seg.length)) - self.length
+            if abs(defect) <= 1e-15 * self.length:
+                break
+            G = self._constraint_gradient(seg.e)
+            Gf = G * (free / self.mass)[:, None]
+            r -= (defect / float(np.sum(G * Gf))) * Gf
+        return self.consistent_state(t, r, v, float(np.sum(B[:, lay.D])), float(np.sum(B[:, lay.W])))
+
     def _project_velocity(self, t: float, r: np.ndarray, v: np.ndarray) -> np.ndarray:
         """Mass-weighted least change of the free nodes' velocities that gives ``d/dt sum L = 0``."""
         seg = self.segments(r, v)
@@ -462,7 +490,7 @@ class Chain:
             "segment_stretch": seg_stretch,
             "segment_tension": seg_tension,
             "theta": th,
-            "length_error": float(np.sum(seg.length) - self.length),
+            "length_error": self.length_defect(y),
             "gravity": g,
             "kinetic": float(0.5 * np.sum(self.mass * np.einsum("ij,ij->i", v, v))),
             "elastic": float(self.h * np.sum(self.law.elastic_energy_density(seg_stretch))),

@@ -274,7 +274,7 @@ def _vertical_force(l: float, w: float, SE: float, model: str, H: float) -> tupl
         if lo == 0.0 or hi == 0.0:  # a taut vertical wire: q = -1 or 1, the hanging string
             q = -qm if lo == 0.0 else qm
         else:
-            q = brentq(z_end, -qm, qm, xtol=1e-300, rtol=4 * np.finfo(float).eps)
+            q = brentq(z_end, -qm, qm, xtol=1e-16, rtol=4 * np.finfo(float).eps)
         return 0.0, half * (1.0 + q)
     slope_fold = l / SE + 2.0 / w
     p = H / slope_fold
