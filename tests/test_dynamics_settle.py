@@ -129,6 +129,9 @@ def test_redistribution_theta_and_length(settled, fig):
         # the wire keeps its length at every output time
         assert float(np.abs(ds.length_error).max()) <= 1e-10 * case.string.length
         theta_err.append(abs(float(ds.theta[-1]) - solve_static(case).theta))
+    if fig in HANGING:  # exact, like the positions
+        assert max(theta_err) < 1e-12
+        return
     orders = np.log2(np.array(theta_err[:-1]) / np.array(theta_err[1:]))
     assert np.all(np.abs(orders - 2.0) <= 0.15), (theta_err, orders)
 
