@@ -5,6 +5,7 @@ from __future__ import annotations
 import math
 import os
 import signal
+import threading
 import tomllib
 import tracemalloc
 
@@ -322,6 +323,8 @@ def test_exception_marks_status(tmp_path, exc, status):
 
 def test_sigint_during_append_keeps_the_record_whole(tmp_path):
     """Ctrl-C arriving mid-record is delivered only once the record is complete."""
+    if threading.current_thread() is not threading.main_thread():
+        pytest.skip("signals are only delivered to the main thread")
     path = tmp_path / "run.nc"
     s = np.linspace(0, 1, N + 1)
     w = RunWriter(path, hanging_case(), s, 2)
