@@ -59,6 +59,14 @@ def _internal_force_fd(shape_fn, s, SE, theta, h):
     return SE * (1.0 - (1.0 + theta) / norm) * rs
 
 
+def _vertex_points(l: float, w: float, Fx: float, Fz: float) -> list[float] | None:
+    """Breakpoints for quad around the vertex ``A = 0``, where ``|N|`` bends on the scale ``|Fx|/w``."""
+    vertex = l - Fz / w
+    pts = [vertex + k * abs(Fx) / w for k in (-100, -10, -1, 0, 1, 10, 100)]
+    pts = [p for p in pts if 0.0 < p < l]
+    return pts or None
+
+
 # ---------------------------------------------------------------- hanging
 @pytest.mark.parametrize("l, w, SE", [(1.0, 1.0, 0.5), (1.0, 1.0, 4.0), (2.5, 0.6, 1.3)])
 def test_hanging_forms_are_the_end_force_family_with_zero_force(l, w, SE):
@@ -146,15 +154,13 @@ def test_redistribution_wire_keeps_its_length(l, w, SE, Fx, Fz):
     def stretch(s: float) -> float:
         return float(cf.redistribution_end_force(np.array([s]), l, w, SE, Fx, Fz).stretch[0])
 
-    vertex = l - Fz / w
-    points = [vertex] if 0.0 < vertex < l else None
-    length, _ = quad(stretch, 0.0, l, points=points, epsabs=1e-13, epsrel=1e-13, limit=200)
+    length, _ = quad(stretch, 0.0, l, points=_vertex_points(l, w, Fx, Fz), epsabs=1e-13, epsrel=1e-13, limit=200)
     assert length == pytest.approx(l, abs=1e-10)
 
 
 @pytest.mark.parametrize("l, w, SE, Fx, Fz", END_FORCES)
-def test_theta_matches_eq_90(l, w, SE, Fx, Fz):
-    """eq 90 written out with logarithms, as in the paper."""
+def test_theta_matches_eq_94(l, w, SE, Fx, Fz):
+    """eq 94 written out with logarithms, as in the paper."""
     A0 = Fz - w * l
     f2 = Fx * Fx
     paper = -(1.0 / (2 * SE * w * l)) * (
@@ -195,7 +201,10 @@ def test_vertical_force_is_the_limit_of_small_horizontal_force():
 def test_negative_horizontal_force_mirrors_the_shape():
     l, w, SE, Fx, Fz = 1.0, 1.0, 1.5, 0.2, 0.3
     s = np.linspace(0.0, l, 33)
-    for fn in (cf.elastic_end_force, cf.redistribution_end_force, lambda *a: cf.inextensible_end_force(*a[:3], *a[4:])):
+    def inextensible(s, l, w, SE, Fx, Fz):
+        return cf.inextensible_end_force(s, l, w, Fx, Fz)
+
+    for fn in (cf.elastic_end_force, cf.redistribution_end_force, inextensible):
         pos, neg = fn(s, l, w, SE, Fx, Fz), fn(s, l, w, SE, -Fx, Fz)
         np.testing.assert_allclose(neg.x, -pos.x, atol=1e-15)
         np.testing.assert_allclose(neg.z, pos.z, atol=1e-15)
@@ -272,14 +281,14 @@ def test_catenary_mu_solves_eq_43():
 
 
 @pytest.mark.parametrize("SE", [0.5, 1.0, 3.0, 10.0])
-def test_elastic_mu_solves_eq_41(SE):
+def test_elastic_mu_solves_eq_39(SE):
     l, w, d = 1.0, 1.0, 0.5
     mu = cf.elastic_mu(l, w, SE, d)
     assert mu * l / 2 == pytest.approx(math.sinh(mu * d / 2 - w * l / (2 * SE)), rel=1e-12)
 
 
 @pytest.mark.parametrize("SE", [0.138, 0.2, 0.25, 0.4, 5.0])
-def test_redistribution_mu_solves_eq_85(SE):
+def test_redistribution_mu_solves_eq_86(SE):
     l, w, d = 1.0, 1.0, 0.5
     mu = cf.redistribution_mu(l, w, SE, d)
     sh = cf.redistribution_both_fixed(np.array([0.5 * l]), l, w, SE, d)
@@ -297,7 +306,7 @@ def test_redistribution_mu_rejects_stiffness_below_threshold():
                                       (cf.elastic_both_fixed, math.inf),
                                       (cf.redistribution_both_fixed, 0.138), (cf.redistribution_both_fixed, 0.4)])
 def test_symmetric_forms_are_the_end_force_family(form, SE):
-    """eq 39-41 / 84-89 equal eq 58-59 / 91-94 at F = (w/mu, w l/2), and reach (d, 0)."""
+    """eq 39-41 / 86-89 equal eq 58-59 / 92-94 at F = (w/mu, w l/2), and reach (d, 0)."""
     l, w, d = 1.0, 1.0, 0.5
     s = np.linspace(0.0, l, 81)
     sym = form(s, l, w, SE, d)
@@ -315,12 +324,12 @@ def test_symmetric_forms_are_the_end_force_family(form, SE):
 
 
 def test_symmetric_redistribution_length_by_quadrature():
-    """eq 89 integrated by quadrature gives l (the Theta of eq 84 is the length constraint)."""
+    """The stretch (eq 81) integrated by quadrature gives l (the Theta of eq 87 is the length constraint)."""
     l, w, SE, d = 1.0, 1.0, 0.138, 0.5
     sym = cf.redistribution_both_fixed(np.array([0.0]), l, w, SE, d)
     mu, theta = sym.mu, sym.theta
 
-    def stretch(s: float) -> float:  # eq 89
+    def stretch(s: float) -> float:  # eq 81 with the constants of eq 86-87
         return (w / (mu * SE)) * math.sqrt(1.0 + (mu * (s - 0.5 * l)) ** 2) + 1.0 + theta
 
     length, _ = quad(stretch, 0.0, l, epsabs=1e-13, epsrel=1e-13, limit=200)
@@ -343,3 +352,14 @@ def test_inextensible_catenary_through_two_points(r, angle, l, w):
     end = cf.inextensible_end_force(np.array([l]), l, w, Fx, Fz)
     assert end.x[0] == pytest.approx(D, abs=1e-11 * l)
     assert end.z[0] == pytest.approx(H, abs=1e-11 * l)
+
+
+@pytest.mark.parametrize("D", [0.0, 1e-16, 1e-9])
+@pytest.mark.parametrize("H", [-0.7, 0.0, 0.4])
+def test_inextensible_catenary_through_vertically_aligned_points(D, H):
+    l, w = 1.0, 2.0
+    Fx, Fz = cf.inextensible_end_force_between(l, w, D, H)
+    end = cf.inextensible_end_force(np.array([l]), l, w, Fx, Fz)
+    assert end.x[0] == pytest.approx(D, abs=1e-14)
+    assert end.z[0] == pytest.approx(H, abs=1e-12)
+    assert Fz == pytest.approx(0.5 * w * (l + H), abs=1e-6)  # the folded string's vertical force

@@ -48,6 +48,14 @@ def assert_balance(sol: StaticSolution, w: float, l: float, tol: float = 1e-12) 
     np.testing.assert_allclose(sol.force_a + sol.force_b, weight, rtol=0, atol=tol * max(1.0, w * l))
 
 
+def _vertex_points(l: float, w: float, Fx: float, Fz: float) -> list[float] | None:
+    """Breakpoints for quad around the vertex ``A = 0``, where ``|N|`` bends on the scale ``|Fx|/w``."""
+    vertex = l - Fz / w
+    pts = [vertex + k * abs(Fx) / w for k in (-100, -10, -1, 0, 1, 10, 100)]
+    pts = [p for p in pts if 0.0 < p < l]
+    return pts or None
+
+
 # ------------------------------------------------------------- basic layout
 def test_solution_layout_and_metadata():
     sol = solve_static(case(b=(0.5, 0.0), N=40))
@@ -275,10 +283,8 @@ def test_redistribution_both_fixed_properties(se_log, r, angle, l):
     def stretch(s: float) -> float:
         return float(cf.redistribution_end_force(np.array([s]), l, 1.0, SE, Fx, Fz).stretch[0])
 
-    vertex = l - Fz
-    points = [vertex] if 0.0 < vertex < l else None
-    assert quad(stretch, 0.0, l, points=points, epsabs=1e-13, epsrel=1e-13, limit=200)[0] == pytest.approx(
-        l, abs=1e-10 * l)
+    length, _ = quad(stretch, 0.0, l, points=_vertex_points(l, 1.0, Fx, Fz), epsabs=1e-13, epsrel=1e-13, limit=200)
+    assert length == pytest.approx(l, abs=1e-10 * l)
 
 
 @settings(max_examples=40, deadline=None)

@@ -42,7 +42,7 @@ import xarray as xr
 from scipy import optimize, signal, stats
 
 from .errors import CaseError
-from .output import VARIABLE_ATTRS, case_of, components, dimension_of, static_dataset
+from .output import case_of, components, dimension_of, static_dataset
 from .statics.solution import StaticSolution
 
 __all__ = [
@@ -239,14 +239,25 @@ def settle_time(series: xr.DataArray, tol: float) -> xr.DataArray:
 
 
 def _refined_peaks(t: np.ndarray, y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Local maxima of a positive series, refined by a parabola in ``log y``.
+    """The envelope of a positive series: its main local maxima, refined by a parabola in ``log y``.
 
-    Sampled maxima miss the true peak by up to ``1 - cos(pi dt / T)``; a
-    parabola through the three samples around each maximum (in log space,
-    where an exponentially modulated peak is nearly parabolic) removes
-    most of that bias, which would otherwise scatter the log-linear fit.
+    Minor maxima (a bump next to a near-zero, a double dip where two modes
+    cross) are not on the envelope: peaks whose prominence in ``log y`` is
+    below a third of the median prominence are left out. Sampled maxima
+    miss the true peak by up to ``1 - cos(pi dt / T)``; a parabola through
+    the three samples around each maximum (in log space, where an
+    exponentially modulated peak is nearly parabolic) removes most of that
+    bias, which would otherwise scatter the log-linear fit.
     """
-    idx, _ = signal.find_peaks(y)
+    with np.errstate(divide="ignore"):
+        ly = np.where(y > 0, np.log(np.where(y > 0, y, 1.0)), -np.inf)
+    finite = np.isfinite(ly)
+    if finite.any():
+        ly = np.where(finite, ly, ly[finite].min() - 50.0)  # zeros: deep minima, not NaN
+    idx, props = signal.find_peaks(ly, prominence=0.0)
+    if idx.size:
+        prom = props["prominences"]
+        idx = idx[prom >= np.median(prom) / 3]
     idx = idx[(idx > 0) & (idx < y.size - 1)]
     tp, yp = t[idx].astype(float), y[idx].astype(float)
     ok = (y[idx - 1] > 0) & (y[idx + 1] > 0)
@@ -301,11 +312,12 @@ def decay_rate(series: xr.DataArray, *, start: float | None = None, end: float |
     y = np.abs(np.asarray(da.values, float))
     tp, yp = _refined_peaks(t, y)
     method = "peaks"
-    if tp.size >= min_peaks:
+    if tp.size >= min_peaks and start is None:
         # the decaying part starts at the largest peak (a run released from
-        # rest first gains kinetic energy)
-        if start is None:
-            k = int(np.argmax(yp))
+        # rest first gains kinetic energy); a signal that does not decay may
+        # peak anywhere, and is then fitted whole
+        k = int(np.argmax(yp))
+        if tp.size - k >= min_peaks:
             tp, yp = tp[k:], yp[k:]
     if tp.size < min_peaks:
         method = "samples"
@@ -448,7 +460,7 @@ def fit_damped_sinusoid(series: xr.DataArray, *, start: float | None = None,
     )
 
 
-def oscillation_frequency(ds: xr.Dataset, variable: str = "z", s: float | Sequence[float] | None = None, *,
+def oscillation_frequency(ds: xr.Dataset, variable: str | None = None, s: float | Sequence[float] | None = None, *,
                           start: float | None = None, end: float | None = None) -> xr.Dataset:
     """Dominant oscillation frequency of chosen nodes of a run.
 
@@ -456,8 +468,10 @@ def oscillation_frequency(ds: xr.Dataset, variable: str = "z", s: float | Sequen
     ----------
     ds : xarray.Dataset
         A run file.
-    variable : str
-        The node variable to analyse (``"x"``, ``"z"``, ``"y"``, ``"vz"``, ...).
+    variable : str, optional
+        The node variable to analyse (``"x"``, ``"z"``, ``"y"``, ``"vz"``, ...);
+        by default the position component that varies most over the window
+        (``y`` for an out-of-plane swing).
     s : float or sequence of float, optional
         Arc length(s) of the nodes (the nearest nodes are taken); by default
         the node whose ``variable`` varies most over the window.
@@ -471,9 +485,12 @@ def oscillation_frequency(ds: xr.Dataset, variable: str = "z", s: float | Sequen
         of the chosen nodes; attribute ``variable``.
     """
     _require_run(ds, "oscillation_frequency")
+    times = _window(ds["time"], start, end)["time"].values
+    if variable is None:
+        spreads = {c: float(ds[c].sel(time=times).std("time").max()) for c in components(dimension_of(ds))}
+        variable = max(spreads, key=spreads.get)
     da = ds[variable]
     if s is None:
-        times = _window(da.isel(s=0, drop=True), start, end)["time"].values
         spread = da.sel(time=times).std("time")
         nodes = [float(ds["s"].values[int(spread.argmax("s"))])]
     else:
@@ -559,7 +576,7 @@ def peak_tension(ds: xr.Dataset) -> xr.DataArray:
 
 
 def relaxation_metrics(ds: xr.Dataset, *, tolerance: float | None = None,
-                       static: str | StaticSolution = "discrete", variable: str = "z",
+                       static: str | StaticSolution = "discrete", variable: str | None = None,
                        s: float | Sequence[float] | None = None) -> xr.Dataset:
     """The scalar relaxation figures of one run, for reports and sweeps.
 
@@ -626,7 +643,7 @@ def relaxation_metrics(ds: xr.Dataset, *, tolerance: float | None = None,
         fr = oscillation_frequency(ds, variable, s).isel(s=0)
         out["frequency"] = fr["frequency"].drop_vars("s")
         out["frequency_uncertainty"] = fr["frequency_uncertainty"].drop_vars("s")
-        out["frequency"].attrs["node_s"] = float(fr["s"])
+        out["frequency"].attrs.update(node_s=float(fr["s"]), variable=str(fr.attrs["variable"]))
     except ValueError as err:
         notes.append(f"frequency: {err}")
         out["frequency"] = _da(nan, units="Hz", long_name="oscillation frequency")

@@ -207,7 +207,14 @@ class RunSpec(_Section):
     atol: Annotated[float, Field(gt=0, le=1.0)] = 1e-9
     max_num_steps: Annotated[int, Field(ge=10)] = 100_000
     max_step: NonNegativeFloat = 0.0
-    linsolver: Literal["band", "sparse"] = "band"
+    linsolver: Literal["auto", "band", "sparse"] = Field(
+        "auto",
+        description=(
+            "IDA linear solver: 'band' (fastest for small systems; scikit-sundae keeps a dense "
+            "NEQ x NEQ template, so memory grows as N^2), 'sparse' (SuperLU_MT, O(N) memory), "
+            "'auto' = band up to 5000 unknowns, sparse above"
+        ),
+    )
     settle_tolerance: Annotated[float, Field(gt=0, le=1e-1)] = Field(
         1e-10, description="settled when max node speed and acceleration are below this (scaled)"
     )

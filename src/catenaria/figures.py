@@ -7,8 +7,8 @@ and on machines without a display) rendered by the Agg canvas, and
 ``SIZES[name]`` inches is exactly ``SIZES[name] * DPI`` pixels (no
 ``bbox_inches="tight"``, which would make the size depend on the labels).
 
-Axis labels carry the ``units`` attribute of the plotted variables. 3-D
-runs are drawn in their ``(x, z)`` projection.
+Axis labels carry the ``units`` attribute of the plotted variables. Shapes
+of 3-D runs are drawn in two views, ``(x, z)`` and ``(y, z)``.
 """
 
 from __future__ import annotations
@@ -74,6 +74,15 @@ def _try_static(ds: xr.Dataset, static: str | StaticSolution | None) -> tuple[St
         return None, str(err)
 
 
+def _views(ds: xr.Dataset) -> list[tuple[str, int]]:
+    """Horizontal axis (name, column of the position) of each shape panel: (x, z), plus (y, z) in 3-D.
+
+    A 3-D run often moves out of its plane (a sideways swing), which the
+    (x, z) view alone would not show.
+    """
+    return [("x", 0), ("y", 1)] if "y" in ds.variables else [("x", 0)]
+
+
 def save(fig: Figure, path: str | Path) -> Path:
     """Write ``fig`` as PNG at :data:`DPI` and return the path."""
     path = Path(path)
@@ -81,23 +90,42 @@ def save(fig: Figure, path: str | Path) -> Path:
     return path
 
 
-def _active_times(ds: xr.Dataset, static: StaticSolution | None, n: int) -> np.ndarray:
-    """Indices of ``n`` snapshot times spread over the visibly moving part of the run.
+def _distance_or_none(ds: xr.Dataset, static: StaticSolution | None) -> np.ndarray | None:
+    if static is None or ds.sizes.get("time", 0) < 2:
+        return None
+    return an.distance_to_static(ds, static)["max_distance"].values
 
-    A relaxation is exponential: evenly spaced times over the whole run would
-    draw most snapshots on top of the static shape. The moving part ends
-    where the distance to static falls below 1 % of its largest value.
+
+def _active_end(ds: xr.Dataset, dist: np.ndarray | None, fraction: float) -> float:
+    """Time after which the distance to static stays below ``fraction`` of its largest value."""
+    t = ds["time"].values
+    if dist is None:
+        return float(t[-1])
+    big = np.nonzero(dist >= fraction * np.nanmax(dist))[0]
+    return float(t[min(big[-1] + 1, t.size - 1)]) if big.size else float(t[-1])
+
+
+def _snapshot_indices(ds: xr.Dataset, dist: np.ndarray | None, n: int) -> np.ndarray:
+    """Indices of about ``n`` snapshot times that look evenly spread.
+
+    A relaxation is exponential: snapshots evenly spaced in time would lie
+    on top of the static shape after the first few. Here the k-th snapshot
+    is the first time the distance to static falls below
+    ``max * 0.01**(k / (n - 1))``: evenly spaced in log distance, down to
+    1 % (where the shapes can no longer be told apart). Without a static
+    reference the times are evenly spaced.
     """
     t = ds["time"].values
-    t_stop = t[-1]
-    if static is not None and t.size > 1:
-        d = an.distance_to_static(ds, static)["max_distance"].values
-        big = np.nonzero(d >= 0.01 * np.nanmax(d))[0]
-        if big.size:
-            t_stop = t[min(big[-1] + 1, t.size - 1)]
-    targets = np.linspace(t[0], t_stop, n)
-    idx = np.unique(np.searchsorted(t, targets).clip(0, t.size - 1))
-    return idx
+    if dist is None or not np.nanmax(dist) > 0:
+        return np.unique(np.linspace(0, t.size - 1, n).round().astype(int))
+    top = np.nanmax(dist)
+    first_big = int(np.nanargmax(dist))
+    idx = [0]
+    for level in top * 0.01 ** (np.arange(1, n) / (n - 1)):
+        below = np.nonzero(dist[first_big:] < level)[0]
+        if below.size:
+            idx.append(first_big + int(below[0]))
+    return np.unique(idx)
 
 
 def shape_snapshots(ds: xr.Dataset, static: str | StaticSolution | None = "discrete", n: int = 9) -> Figure:
@@ -110,47 +138,61 @@ def shape_snapshots(ds: xr.Dataset, static: str | StaticSolution | None = "discr
     static : {"discrete", "closed_form"}, StaticSolution or None
         Reference drawn dashed (see :func:`catenaria.analysis.static_limit`).
     n : int
-        Number of snapshots, spread over the part of the run that visibly moves.
+        Largest number of snapshots, spread over the part of the run that
+        visibly moves (evenly in log distance to static, down to 1 %).
     """
     sol, why = _try_static(ds, static)
     fig = _figure("shapes")
-    ax = fig.add_subplot()
-    idx = _active_times(ds, sol, n)
+    views = _views(ds)
+    axes = fig.subplots(1, len(views), squeeze=False)[0]
+    idx = _snapshot_indices(ds, _distance_or_none(ds, sol), n)
     t = ds["time"].values
     norm = colors.Normalize(float(t[idx[0]]), float(t[idx[-1]]) if idx.size > 1 else float(t[idx[0]]) + 1)
     cmap = cm.viridis
-    for i in idx:
-        ax.plot(ds["x"].values[i], ds["z"].values[i], color=cmap(norm(t[i])), lw=1.4)
+    for ax, (h, k) in zip(axes, views):
+        for i in idx:
+            ax.plot(ds[h].values[i], ds["z"].values[i], color=cmap(norm(t[i])), lw=1.4)
+        if sol is not None:
+            ax.plot(sol.position[:, k], sol.position[:, -1], "k--", lw=1.6, label=f"static limit ({sol.method})")
+        ax.set_aspect("equal", adjustable="datalim")
+        ax.set_xlabel(_label(ds[h], h))
+        ax.set_ylabel(_label(ds["z"], "z"))
+        ax.grid(alpha=0.3)
+        ax.set_title(f"({h}, z) view" if len(views) > 1 else "", fontsize="medium")
     if sol is not None:
-        ax.plot(sol.position[:, 0], sol.position[:, -1], "k--", lw=1.6, label=f"static limit ({sol.method})")
-        ax.legend(loc="best", fontsize="small")
+        axes[0].legend(loc="best", fontsize="small")
     else:
-        ax.text(0.02, 0.02, f"no static limit: {why}"[:90], transform=ax.transAxes, fontsize="small")
+        axes[0].text(0.02, 0.02, f"no static limit: {why}"[:90], transform=axes[0].transAxes, fontsize="small")
     sm = cm.ScalarMappable(norm=norm, cmap=cmap)
-    fig.colorbar(sm, ax=ax, label=_label(ds["time"], "time"))
-    ax.set_aspect("equal", adjustable="datalim")
-    ax.set_xlabel(_label(ds["x"], "x"))
-    ax.set_ylabel(_label(ds["z"], "z"))
-    proj = " (x, z) projection" if "y" in ds.variables else ""
-    ax.set_title(f"{_title(ds)}: shapes{proj}", fontsize="medium")
-    ax.grid(alpha=0.3)
+    fig.colorbar(sm, ax=list(axes), label=_label(ds["time"], "time"))
+    fig.suptitle(f"{_title(ds)}: shapes", fontsize="medium")
     return fig
 
 
-def field_maps(ds: xr.Dataset) -> Figure:
-    """Stretch and tension over ``(s, t)`` as heat maps."""
+def field_maps(ds: xr.Dataset, static: str | StaticSolution | None = "discrete") -> Figure:
+    """Stretch and tension over ``(s, t)`` as heat maps.
+
+    When the run settles early, only its moving part is drawn (until the
+    distance to static stays below 0.1 % of its largest value), so the
+    colours are not spent on a long static tail; the title says so.
+    """
+    sol, _ = _try_static(ds, static)
+    t = ds["time"].values
+    t_stop = _active_end(ds, _distance_or_none(ds, sol), 1e-3)
+    part = ds.sel(time=slice(None, t_stop)) if t_stop < 0.6 * t[-1] else ds
     fig = _figure("fields")
     axes = fig.subplots(1, 2, sharey=True)
     for ax, key, text, cmap in ((axes[0], "stretch", "stretch", "viridis"),
                                 (axes[1], "tension", "tension", "magma")):
-        da = ds[key]
-        mesh = ax.pcolormesh(ds["s"].values, ds["time"].values, da.values, shading="nearest", cmap=cmap,
+        da = part[key]
+        mesh = ax.pcolormesh(part["s"].values, part["time"].values, da.values, shading="nearest", cmap=cmap,
                              rasterized=True)
         fig.colorbar(mesh, ax=ax, label=_label(da, text))
         ax.set_xlabel(_label(ds["s"], "s"))
-        ax.set_title(f"{text} {da.attrs.get('long_name', '')}"[:60], fontsize="medium")
+        ax.set_title(str(da.attrs.get("long_name", text)), fontsize="medium")
     axes[0].set_ylabel(_label(ds["time"], "time"))
-    fig.suptitle(_title(ds), fontsize="medium")
+    note = "" if part is ds else f"; t <= {t_stop:.3g} shown (then within 0.1 % of static until {t[-1]:.3g})"
+    fig.suptitle(_title(ds) + note, fontsize="medium")
     return fig
 
 
@@ -169,7 +211,7 @@ def energy_figure(ds: xr.Dataset) -> Figure:
     ax1.set_xlabel(_label(ds["time"], "time"))
     ax1.set_ylabel(_label(eb["kinetic"], "energy"))
     ax1.set_title("energy budget", fontsize="medium")
-    ax1.legend(fontsize="small")
+    ax1.legend(fontsize="small", loc="center right")
     ax1.grid(alpha=0.3)
 
     def positive(v: np.ndarray) -> np.ndarray:
@@ -264,27 +306,29 @@ def paper_panels(runs: Sequence[xr.Dataset], labels: Sequence[str] | None = None
         label = labels[k] if labels is not None else f"{case.title}, SE = {case.string.stiffness:g}"
         c = colours[k % len(colours)]
         sol, _ = _try_static(ds, "closed_form")
-        kind = "closed form"
+        suffix = ""
         if sol is None:
             sol, _ = _try_static(ds, "discrete")
-            kind = "discrete static"
+            suffix = " (line: discrete static)"
         last = ds.isel(time=-1)
         s = ds["s"].values
         step = max(1, (s.size - 1) // 20)  # about 20 markers: the line under them stays visible
         mk = dict(ls="none", marker="o", ms=4, mfc="none", color=c)
+        t_last = float(last["time"])
         if sol is not None:
-            axes[0].plot(sol.position[:, 0], sol.position[:, -1], "-", color=c, lw=1.2, label=f"{label}: {kind}")
+            axes[0].plot(sol.position[:, 0], sol.position[:, -1], "-", color=c, lw=1.2)
             axes[1].plot(sol.s, sol.tension, "-", color=c, lw=1.2)
             axes[2].plot(sol.s, sol.stretch, "-", color=c, lw=1.2)
-        t_last = float(last["time"])
-        axes[0].plot(last["x"].values[::step], last["z"].values[::step], **mk, label=f"{label}: run, t = {t_last:.3g}")
+        # one legend entry per run: its colour, with a marker and a line
+        axes[0].plot(last["x"].values[::step], last["z"].values[::step], "-", marker="o", ms=4, mfc="none",
+                     color=c, lw=0, label=f"{label}, t = {t_last:.3g}{suffix}")
         axes[1].plot(s[::step], last["tension"].values[::step], **mk)
         axes[2].plot(s[::step], last["stretch"].values[::step], **mk)
     ref = runs[0]
     axes[0].set_aspect("equal", adjustable="datalim")
     axes[0].set_xlabel(_label(ref["x"], "x"))
     axes[0].set_ylabel(_label(ref["z"], "z"))
-    axes[0].set_title("(a) shape", fontsize="medium")
+    axes[0].set_title("(a) shape; lines: closed form, circles: run (last time)", fontsize="medium")
     axes[0].legend(fontsize="x-small")
     axes[1].set_xlabel(_label(ref["s"], "s"))
     axes[1].set_ylabel(_label(ref["tension"], "tension"))
@@ -303,36 +347,75 @@ def animate(ds: xr.Dataset, path: str | Path, static: str | StaticSolution | Non
 
     Frames are spread evenly over the output times (the first and last
     always included) so the file stays small whatever the run length.
+
+    Notes
+    -----
+    :class:`matplotlib.animation.PillowWriter` redraws the whole figure
+    (axes, ticks, layout) for every frame, about 0.3 s a frame here. The
+    frames are instead blitted: the still parts are drawn once, and each
+    frame restores that background and draws only the string and the time
+    label; the frames are then written by Pillow's GIF encoder with the
+    same settings PillowWriter uses (``save_all``, ``duration = 1000 / fps``,
+    ``loop = 0``).
     """
-    from matplotlib.animation import PillowWriter
+    from PIL import Image
 
     path = Path(path)
     sol, _ = _try_static(ds, static)
     t = ds["time"].values
     idx = np.unique(np.linspace(0, t.size - 1, min(max_frames, t.size)).round().astype(int))
-    x, z = ds["x"].values, ds["z"].values
-    fig = _figure("animation")
-    ax = fig.add_subplot()
-    xs = [np.nanmin(x), np.nanmax(x)]
+    z = ds["z"].values
+    views = _views(ds)
+    fig = Figure(figsize=SIZES["animation"], dpi=ANIMATION_DPI, layout="constrained")
+    canvas = FigureCanvasAgg(fig)
+    axes = fig.subplots(1, len(views), squeeze=False)[0]
+    lines = []
     zs = [np.nanmin(z), np.nanmax(z)]
     if sol is not None:
-        ax.plot(sol.position[:, 0], sol.position[:, -1], "k--", lw=1.2, label="static limit")
-        xs += [sol.position[:, 0].min(), sol.position[:, 0].max()]
         zs += [sol.position[:, -1].min(), sol.position[:, -1].max()]
-        ax.legend(loc="upper right", fontsize="small")
-    pad = 0.05 * max(max(xs) - min(xs), max(zs) - min(zs), 1e-12)
-    ax.set_xlim(min(xs) - pad, max(xs) + pad)
-    ax.set_ylim(min(zs) - pad, max(zs) + pad)
-    ax.set_aspect("equal", adjustable="datalim")
-    ax.set_xlabel(_label(ds["x"], "x"))
-    ax.set_ylabel(_label(ds["z"], "z"))
-    ax.grid(alpha=0.3)
-    (line,) = ax.plot([], [], "o-", color="C0", ms=2.5, lw=1.4)
-    label = ax.set_title("", fontsize="medium")
-    writer = PillowWriter(fps=fps)
-    with writer.saving(fig, str(path), dpi=ANIMATION_DPI):
-        for i in idx:
-            line.set_data(x[i], z[i])
-            label.set_text(f"{_title(ds)}   t = {t[i]:.3f}")
-            writer.grab_frame()
+    for ax, (h, k) in zip(axes, views):
+        hv = ds[h].values
+        hs = [np.nanmin(hv), np.nanmax(hv)]
+        if sol is not None:
+            ax.plot(sol.position[:, k], sol.position[:, -1], "k--", lw=1.2,
+                    label=f"static limit ({sol.method})" if k == 0 else None)
+            hs += [sol.position[:, k].min(), sol.position[:, k].max()]
+        (line,) = ax.plot([], [], "o-", color="C0", ms=2.5, lw=1.4, label="run" if k == 0 else None)
+        lines.append((line, hv))
+        span = max(max(hs) - min(hs), max(zs) - min(zs), 1e-12)
+        pad = 0.05 * span
+        mid = 0.5 * (max(hs) + min(hs))
+        # equal scales in every view: the same span on both axes
+        ax.set_xlim(mid - 0.5 * span - pad, mid + 0.5 * span + pad) if len(views) > 1 else \
+            ax.set_xlim(min(hs) - pad, max(hs) + pad)
+        ax.set_ylim(min(zs) - pad, max(zs) + pad)
+        ax.set_aspect("equal", adjustable="box")
+        ax.set_xlabel(_label(ds[h], h))
+        ax.set_ylabel(_label(ds["z"], "z"))
+        ax.grid(alpha=0.3)
+    fig.suptitle(_title(ds), fontsize="medium")
+    # outside the axes: a legend inside would hide part of the moving string
+    fig.legend(loc="outside lower center", ncols=2, fontsize="small")
+    clock = axes[0].text(0.02, 0.04, "", transform=axes[0].transAxes, fontsize="small")
+    canvas.draw()
+    fig.set_layout_engine("none")  # freeze the layout: frames must not move the axes
+    for line, _ in lines:
+        line.set_animated(True)
+    clock.set_animated(True)
+    background = canvas.copy_from_bbox(fig.bbox)
+    frames = []
+    for i in idx:
+        canvas.restore_region(background)
+        for (line, hv), ax in zip(lines, axes):
+            line.set_data(hv[i], z[i])
+            ax.draw_artist(line)
+        clock.set_text(f"t = {t[i]:.3f} {ds['time'].attrs.get('units', '')}")
+        axes[0].draw_artist(clock)
+        frames.append(Image.fromarray(np.asarray(canvas.buffer_rgba())[..., :3].copy()))
+    # one palette for every frame (the picture is a few line colours on white):
+    # per-frame adaptive quantisation would take most of the time
+    palette = frames[-1].quantize(colors=64, method=Image.Quantize.FASTOCTREE)
+    frames = [f.quantize(palette=palette, dither=Image.Dither.NONE) for f in frames]
+    frames[0].save(path, format="GIF", save_all=True, append_images=frames[1:],
+                   duration=int(round(1000 / fps)), loop=0, optimize=False)
     return path

@@ -19,6 +19,7 @@ from __future__ import annotations
 import math
 import signal
 import time as _time
+import warnings
 from contextlib import contextmanager
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -37,6 +38,10 @@ from .supports import Support
 
 #: a segment whose stretch falls below this has collapsed (redistribution event)
 STRETCH_FLOOR = 1e-3
+#: linsolver = "auto" uses the band solver up to this many unknowns (its dense template is NEQ^2 doubles)
+BAND_LIMIT = 5000
+#: the chord event fires this (relative) short of l: a wire pulled straight has unbounded tension
+CHORD_MARGIN = 1e-4
 #: output states of the redistribution model are projected back when sum L - l exceeds this (relative)
 LENGTH_TOLERANCE = 1e-11
 #: atol on the multipliers: keeps them out of IDA's error test (no IDASetSuppressAlg in scikit-sundae)
@@ -158,7 +163,11 @@ class _Solver:
             max_nonlin_iters=8,
             jacfn=self._jacobian,
         )
-        if case.run.linsolver == "band":
+        kind = case.run.linsolver
+        if kind == "auto":
+            kind = "band" if lay.size <= BAND_LIMIT else "sparse"
+        self.linsolver = kind
+        if kind == "band":
             lband, uband = lay.bandwidth()
             options.update(linsolver="band", lband=lband, uband=uband)
             self._scatter = self._scatter_band
@@ -174,7 +183,10 @@ class _Solver:
             self.event_names = events.names
         else:
             self.event_names = []
-        self.ida = IDA(chain.residual, **options)
+        with warnings.catch_warnings():
+            # with 'sparse', scikit-sundae warns that its own sparse FD Jacobian is unused: we give jacfn
+            warnings.filterwarnings("ignore", message="Custom sparse Jacobian approximation")
+            self.ida = IDA(chain.residual, **options)
 
     def _jacobian(self, t, y, yp, res, cj, JJ) -> None:
         self._scatter(self.chain.jacobian_values(t, y, cj), JJ)
@@ -198,7 +210,7 @@ class _Solver:
             L = np.sqrt(np.sum(np.diff(r, axis=0) ** 2, axis=1))
             ev[0] = np.min(L) / chain.h - STRETCH_FLOOR
             if both:
-                ev[1] = chain.length - np.linalg.norm(sb.point(t)[0] - sa.point(t)[0])
+                ev[1] = chain.length * (1 - CHORD_MARGIN) - np.linalg.norm(sb.point(t)[0] - sa.point(t)[0])
 
         eventsfn.names = ["stretch_collapse"] + (["chord_exceeds_length"] if both else [])
         eventsfn.terminal = [True] * len(eventsfn.names)
@@ -224,10 +236,19 @@ def _sigterm_as_interrupt() -> Iterator[None]:
         signal.signal(signal.SIGTERM, previous)
 
 
-def _settle_scales(case: Case) -> tuple[float, float]:
-    """Reference speed and acceleration used by the settling test."""
-    acc = case.gravity.g + case.string.stiffness / (case.string.density * case.string.length)
-    return math.sqrt(acc * case.string.length), acc
+def _settle_scales(case: Case) -> tuple[float, float, float]:
+    """Reference speed and acceleration of the settling test, and the round-off floor of the latter.
+
+    The net nodal force of an exact discrete equilibrium evaluated in floating
+    point is not zero: spring forces ~ SE cancel to ~ SE eps on nodes of mass
+    lam h, i.e. an acceleration ~ SE eps / (lam h^2) (measured: 1.5e-10 at
+    N = 400 for SE = 2). The acceleration test never asks for less than ten times that.
+    """
+    s = case.string
+    acc = case.gravity.g + s.stiffness / (s.density * s.length)
+    h = s.length / case.mesh.segments
+    floor = 10 * np.finfo(float).eps * s.stiffness / (s.density * h * h)
+    return math.sqrt(acc * s.length), acc, floor
 
 
 def simulate(
@@ -294,7 +315,7 @@ def simulate(
     s_nodes = np.linspace(0.0, case.string.length, case.mesh.segments + 1)
     boundaries = _phase_boundaries(case, t0, t_end)
     quiet_after = _forcing_quiet_after(case)
-    v_ref, a_ref = _settle_scales(case)
+    v_ref, a_ref, a_floor = _settle_scales(case)
     tol, dwell = run.settle_tolerance, run.settle_dwell
     supports = (Support.from_spec(case.ends.a), Support.from_spec(case.ends.b))
 
@@ -325,6 +346,7 @@ def simulate(
         bar = tqdm(total=t_end - t0, disable=not progress, delay=1.0, unit="t",
                    bar_format="{l_bar}{bar}| t={n:.3g}/{total:.3g} [{elapsed}<{remaining}{postfix}]")
         t = t0
+        steps_since_output = 0
         next_out = t0
         chain = None
         y = None
@@ -349,6 +371,14 @@ def simulate(
                     target = min(next_out, phase_end)
                     res = solver.ida.step(target, method="onestep", tstop=target)
                     stats["solver_steps"] += 1
+                    steps_since_output += 1
+                    if steps_since_output > run.max_num_steps:
+                        raise SolverFailure(
+                            f"IDA could not reach the next output time {target:.6g} in run.max_num_steps = "
+                            f"{run.max_num_steps} steps (at t = {res.t:.6g}, last step {float(res.t - t):.3g}; "
+                            f"steps {stats['solver_steps']}); the output holds the run up to the last "
+                            "completed output time"
+                        )
                     if not res.success:
                         raise SolverFailure(
                             f"IDA failed at t = {res.t:.6g} (status {res.status}: {res.message}); "
@@ -359,13 +389,16 @@ def simulate(
                     bar.update(float(res.t - t))
                     t, y = float(res.t), res.y
                     if res.status == 2:  # IDA_ROOT_RETURN
-                        hit = [solver.event_names[i] for i in np.atleast_1d(res.i_events).ravel()] if res.i_events is not None else ["event"]
+                        # i_events: one row of IDAGetRootInfo flags per occurrence; the last row is this one
+                        flags = np.atleast_2d(res.i_events)[-1]
+                        hit = [name for name, f in zip(solver.event_names, flags) if f != 0]
                         status = "event"
                         message = _event_message(case, chain, t, y, hit)
                         events.append(message)
                         emit(chain, t, y)
                         raise EventStop(message)
                     if t >= next_out - 1e-12 * max(1.0, abs(next_out)):
+                        steps_since_output = 0
                         if chain.redistribution and abs(chain.length_defect(y)) > LENGTH_TOLERANCE * chain.length:
                             # IDA holds sum L = l only to its Newton tolerance (~1e-9 l);
                             # put the output state back on the constraint and restart there
@@ -378,7 +411,7 @@ def simulate(
                     if run.stop_when_settled and t >= quiet_after:
                         B = chain.layout.blocks(y)
                         vmax = float(np.max(np.abs(B[:, chain.layout.v])))
-                        quiet = vmax <= tol * v_ref and chain.static_residual(t, y) <= tol * a_ref
+                        quiet = vmax <= tol * v_ref and chain.static_residual(t, y) <= max(tol * a_ref, a_floor)
                         if not quiet:
                             settle_start = None
                         elif settle_start is None:
@@ -432,6 +465,6 @@ def _event_message(case: Case, chain: Chain, t: float, y: np.ndarray, names: lis
     sa, sb = chain.supports
     chord = float(np.linalg.norm(sb.point(t)[0] - sa.point(t)[0]))
     return (
-        f"t = {t:.6g}: the supports pull the chord to {chord:.6g} >= string.length = {chain.length:g}; "
-        "the inextensible wire cannot follow (run stopped)"
+        f"t = {t:.6g}: the supports pull the chord to {chord:.6g}, within {CHORD_MARGIN:g} of "
+        f"string.length = {chain.length:g}; the inextensible wire cannot follow (run stopped)"
     )

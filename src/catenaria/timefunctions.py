@@ -104,7 +104,8 @@ class Ramp(_TimeFunctionBase):
         return a + self._fraction(t) * (b - a)
 
     def rate(self, t: float) -> np.ndarray:
-        if self.t0 < t < self.t1:
+        # right-sided at the kinks: a phase that starts at t0 moves on with the ramp's speed
+        if self.t0 <= t < self.t1:
             return (np.asarray(self.end, float) - np.asarray(self.start, float)) / (self.t1 - self.t0)
         return np.zeros(len(self.start))
 

@@ -22,6 +22,10 @@ from ..supports import Support
 from .chain import Chain
 
 
+#: imbalance accepted when Newton stalls at round-off
+ROUNDOFF_LIMIT = 1e-8
+
+
 def _initial_guess(case: Case) -> tuple[np.ndarray, float]:
     """Closed-form solution when there is one, else a pre-tensioned parabola or line.
 
@@ -118,6 +122,7 @@ def discrete_static(case: Case, t: float = 0.0, tol: float = 1e-11, max_iter: in
 
     F, A = assemble(r, theta)
     err = measure(F)
+    stalled = False
     for _ in range(max_iter):
         if err < tol:
             break
@@ -134,8 +139,11 @@ def discrete_static(case: Case, t: float = 0.0, tol: float = 1e-11, max_iter: in
                 break
             lam *= 0.5
         else:
+            stalled = True
             break
-    if not err < tol:
+    # At large N the floating-point imbalance of the exact equilibrium is itself above tol
+    # (~1e-10 at N = 1600): a Newton that can no longer reduce a tiny imbalance has converged.
+    if not (err < tol or (stalled and err < ROUNDOFF_LIMIT)):
         raise NoEquilibrium(
             f"discrete static solve did not converge (force imbalance {err:.3g} > {tol:.1g}); "
             "no smooth equilibrium of the discrete chain was found from the closed-form start"

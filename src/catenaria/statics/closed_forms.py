@@ -25,12 +25,12 @@ The workhorse is :func:`end_force_shape`. Integrating the static equation
 ``A(s) = Fz - w (l - s)``; on the tension branch ``r_s`` is parallel to
 ``N``, so ``r_s = N/SE + (1+Theta) N/|N|``, the stretch is
 ``1 + Theta + |N|/SE`` and the effective tension is ``|N|``. Integrating
-once more gives eq 58-59 (elastic, ``Theta = 0``) and eq 91-94
-(redistribution, ``Theta`` from the length constraint, eq 90). The
+once more gives eq 58-59 (elastic, ``Theta = 0``) and eq 92-93
+(redistribution, ``Theta`` from the length constraint, eq 94). The
 hanging string is the case ``F = 0``; the both-ends-fixed string is the
 case where ``F`` is chosen so that ``r(l)`` hits the second support.
 The paper's own forms for the hanging (eq 23, 73-74) and symmetric
-both-fixed (eq 39-47, 84-89) strings are implemented separately from
+both-fixed (eq 39-47, 86-89) strings are implemented separately from
 their own formulas, so that they can be checked against the workhorse.
 """
 
@@ -50,7 +50,9 @@ __all__ = [
     "unit_tangent_integral",
     "force_norm_integral",
     "redistribution_theta",
+    "min_force_norm",
     "min_stretch",
+    "redistribution_end_force_threshold",
     "end_force_shape",
     "elastic_end_force",
     "redistribution_end_force",
@@ -125,10 +127,12 @@ def internal_force(s: np.ndarray, l: float, w: float, Fx: float, Fz: float) -> t
     return np.full_like(s, Fx), Fz - w * (l - s)
 
 
-def unit_tangent_integral(s: np.ndarray, l: float, w: float, Fx: float, Fz: float) -> tuple[np.ndarray, np.ndarray]:
+def unit_tangent_integral(
+    s: np.ndarray, l: float, w: float, Fx: float, Fz: float
+) -> tuple[np.ndarray, np.ndarray]:
     """``int_0^s N/|N| ds'``: the inextensible catenary under end force ``F``.
 
-    This is the ``(1+Theta)`` part of eq 58-59 / 91-94,
+    This is the ``(1+Theta)`` part of eq 58-59 / 92-93,
     ``X = (Fx/w) [asinh(A/|Fx|) - asinh(A0/|Fx|)]``,
     ``Z = (sqrt(Fx^2 + A^2) - sqrt(Fx^2 + A0^2)) / w``, evaluated in forms
     that stay exact for ``Fx = 0`` (a vertical, possibly folded string) and
@@ -179,7 +183,7 @@ def force_norm_integral(l: float, w: float, Fx: float, Fz: float) -> float:
 
 
 def redistribution_theta(l: float, w: float, SE: float, Fx: float, Fz: float) -> float:
-    """Multiplier ``Theta`` of the redistribution string under end force ``F`` (eq 90).
+    """Multiplier ``Theta`` of the redistribution string under end force ``F`` (eq 94).
 
     From the length constraint ``int |r_s| ds = (1+Theta) l + I(F)/SE = l``:
     ``Theta = -I(F) / (SE l)``; 0 for ``SE = inf``.
@@ -187,18 +191,31 @@ def redistribution_theta(l: float, w: float, SE: float, Fx: float, Fz: float) ->
     return -force_norm_integral(l, w, Fx, Fz) / (SE * l)
 
 
-def min_stretch(l: float, w: float, SE: float, Fx: float, Fz: float, theta: float) -> float:
-    """Minimum over ``[0, l]`` of the stretch ``1 + Theta + |N(s)|/SE``.
+def min_force_norm(l: float, w: float, Fx: float, Fz: float) -> float:
+    """Minimum over ``[0, l]`` of ``|N(s)|``.
 
-    ``|N|`` is smallest where ``A(s) = 0`` if that point lies on the
-    string, otherwise at the end nearer to it.
+    ``|Fx|`` if the point where ``A(s) = 0`` lies on the string, otherwise
+    ``|N|`` at the end nearer to it.
     """
     A0 = Fz - w * l
     if A0 <= 0.0 <= Fz:
-        nmin = abs(Fx)
-    else:
-        nmin = min(math.hypot(Fx, A0), math.hypot(Fx, Fz))
-    return 1.0 + theta + nmin / SE
+        return abs(Fx)
+    return min(math.hypot(Fx, A0), math.hypot(Fx, Fz))
+
+
+def min_stretch(l: float, w: float, SE: float, Fx: float, Fz: float, theta: float) -> float:
+    """Minimum over ``[0, l]`` of the stretch ``1 + Theta + |N(s)|/SE``."""
+    return 1.0 + theta + min_force_norm(l, w, Fx, Fz) / SE
+
+
+def redistribution_end_force_threshold(l: float, w: float, Fx: float, Fz: float) -> float:
+    """Smallest ``SE`` for which the redistribution wire under end force ``F`` has stretch >= 0.
+
+    With ``Theta = -I/(SE l)`` (eq 94) the minimum stretch is
+    ``1 + (min |N| - I/l)/SE``, so the threshold is ``I(F)/l - min |N|``
+    (``w l/2`` for ``F = 0``, the hanging wire of eq 74).
+    """
+    return max(0.0, force_norm_integral(l, w, Fx, Fz) / l - min_force_norm(l, w, Fx, Fz))
 
 
 # --------------------------------------------------------- end-force family
@@ -208,7 +225,7 @@ def end_force_shape(
     """Shape of a string fixed at the origin with force ``F`` on its end ``s = l``.
 
     ``r(s) = int_0^s [N/SE + (1+Theta) N/|N|] ds'`` (eq 58-59 with
-    ``Theta = 0``, eq 91-94 with the ``Theta`` of eq 90); with
+    ``Theta = 0``, eq 92-93 with the ``Theta`` of eq 94); with
     ``SE = inf`` the inextensible end-force catenary.
 
     Parameters
@@ -246,8 +263,11 @@ def elastic_end_force(s: np.ndarray, l: float, w: float, SE: float, Fx: float, F
 def redistribution_end_force(s: np.ndarray, l: float, w: float, SE: float, Fx: float, Fz: float) -> PlanarShape:
     """Redistribution wire, end a fixed at the origin, force ``F`` at ``s = l`` (eq 90-94).
 
+    Boundary condition eq 90, shape eq 92-93, ``Theta`` eq 94.
+
     The result is a smooth equilibrium only if its stretch is positive
-    everywhere, i.e. ``SE >= I(F)/l - min |N|`` (see :func:`min_stretch`).
+    everywhere, i.e. ``SE >= I(F)/l - min |N|``
+    (:func:`redistribution_end_force_threshold`).
     """
     return end_force_shape(s, l, w, SE, Fx, Fz, theta=redistribution_theta(l, w, SE, Fx, Fz))
 
@@ -341,7 +361,7 @@ def _log_sinhc(y: float) -> float:
 
 
 def _solve_sinhc(rho_minus_1: float) -> float:
-    """Positive root ``y`` of ``sinh(y)/y = rho`` given ``rho - 1 > 0`` (exactly, to keep taut strings accurate)."""
+    """Positive root ``y`` of ``sinh(y)/y = rho``, given ``rho - 1 > 0`` (exact, for taut strings)."""
     if not rho_minus_1 > 0.0:
         raise ValueError("sinh(y)/y = rho needs rho > 1 (the string cannot reach the support)")
     target = math.log1p(rho_minus_1)
@@ -371,7 +391,7 @@ def classical_catenary(s: np.ndarray, l: float, w: float, d: float) -> PlanarSha
 
 
 def elastic_mu(l: float, w: float, SE: float, d: float) -> float:
-    """Root of ``mu l/2 = sinh(mu d/2 - w l/(2 SE))`` (eq 41), ``d > 0``.
+    """Root of ``mu l/2 = sinh(mu d/2 - w l/(2 SE))`` (eq 39), ``d > 0``.
 
     Written as ``f(mu) = asinh(mu l/2) - mu d/2 + w l/(2 SE) = 0``: ``f`` is
     concave with ``f(0) > 0`` (finite ``SE``), so the positive root is unique.
@@ -393,6 +413,8 @@ def elastic_mu(l: float, w: float, SE: float, d: float) -> float:
 def elastic_both_fixed(s: np.ndarray, l: float, w: float, SE: float, d: float) -> PlanarShape:
     """Elastic string fixed at ``(0, 0)`` and ``(d, 0)`` (eq 39-41, 47; ``SE = inf``: eq 42-46).
 
+    ``mu`` solves eq 39; the shape is eq 40-41 and the stretch eq 47.
+
     With ``mu`` from :func:`elastic_mu` and ``u = s - l/2``:
     ``x = w u/(mu SE) + d/2 + asinh(mu u)/mu``,
     ``z = w s (s - l)/(2 SE) + (sqrt(1 + mu^2 u^2) - sqrt(1 + mu^2 l^2/4))/mu``,
@@ -410,16 +432,16 @@ def elastic_both_fixed(s: np.ndarray, l: float, w: float, SE: float, d: float) -
 
 
 def _redistribution_theta_mu(l: float, w: float, SE: float, mu: float) -> float:
-    """``Theta(mu) = -(w/(SE mu^2 l)) (a sqrt(1+a^2) + asinh a)``, ``a = mu l/2`` (eq 84 with D = -w l/(2 SE))."""
+    """``Theta(mu) = -(w/(SE mu^2 l)) (a sqrt(1+a^2) + asinh a)``, ``a = mu l/2`` (eq 87)."""
     a = 0.5 * mu * l
     return -(w / (SE * mu * mu * l)) * (a * math.sqrt(1.0 + a * a) + math.asinh(a))
 
 
 def redistribution_mu(l: float, w: float, SE: float, d: float) -> float:
-    """Catenary parameter of the redistribution wire fixed at ``(0,0)``, ``(d,0)`` (eq 85-86).
+    """Catenary parameter of the redistribution wire fixed at ``(0,0)``, ``(d,0)`` (eq 86).
 
     Solves ``x(l; mu) = d``, i.e. ``w l/(mu SE) + 2 (1+Theta(mu)) asinh(mu l/2)/mu = d``
-    (eq 85 multiplied out, so ``1 + Theta = 0`` is harmless).
+    (eq 86 multiplied out, so ``1 + Theta = 0`` is harmless), ``Theta`` from eq 87.
 
     Root selection: all sign changes on a logarithmic grid around the
     classical ``mu`` are refined with Brent's method; the physical root is
@@ -439,7 +461,8 @@ def redistribution_mu(l: float, w: float, SE: float, d: float) -> float:
         raise ValueError(f"the symmetric redistribution form needs 0 < d < l, got d = {d!r}, l = {l!r}")
 
     def g(mu: float) -> float:
-        return w * l / (mu * SE) + 2.0 * (1.0 + _redistribution_theta_mu(l, w, SE, mu)) * math.asinh(0.5 * mu * l) / mu - d
+        c = 1.0 + _redistribution_theta_mu(l, w, SE, mu)
+        return w * l / (mu * SE) + 2.0 * c * math.asinh(0.5 * mu * l) / mu - d
 
     mu_cat = catenary_mu(l, d)
     grid = mu_cat * np.logspace(-3, 3, 601)
@@ -460,7 +483,7 @@ def redistribution_mu(l: float, w: float, SE: float, d: float) -> float:
 
 
 def redistribution_both_fixed(s: np.ndarray, l: float, w: float, SE: float, d: float) -> PlanarShape:
-    """Redistribution wire fixed at ``(0, 0)`` and ``(d, 0)`` (eq 84-89).
+    """Redistribution wire fixed at ``(0, 0)`` and ``(d, 0)`` (eq 86-89; stretch eq 81).
 
     With ``mu`` from :func:`redistribution_mu`, ``a = mu l/2``, ``u = s - l/2``:
     ``x = w s/(mu SE) + ((1+Theta)/mu)(asinh(mu u) + asinh a)``,

@@ -62,9 +62,10 @@ from .solution import StaticSolution
 
 __all__ = ["solve_static", "threshold", "StaticSolution"]
 
-# Relative accuracy of the both-fixed root (end position error / length) and
-# of the threshold bisection.
-_ROOT_RTOL = 1e-14
+# Both-fixed root: Newton stops at this residual relative to the size of the terms
+# summed in the end position (a few ulps), and accepts 1000 times more when rounding
+# stops any further decrease. Relative accuracy of the threshold bisection.
+_ROOT_RTOL = 4.0 * np.finfo(float).eps
 _THRESHOLD_RTOL = 1e-6
 
 
@@ -137,20 +138,13 @@ def _plan(case: Case) -> _Plan:
 
 
 # ------------------------------------------------------ end-force family
-def _end_force_threshold(l: float, w: float, Fx: float, Fz: float) -> float:
-    """Smallest ``SE`` with stretch ``1 - I/(SE l) + |N|/SE >= 0`` everywhere: ``I/l - min |N|``."""
-    A0 = Fz - w * l
-    nmin = abs(Fx) if A0 <= 0.0 <= Fz else min(math.hypot(Fx, A0), math.hypot(Fx, Fz))
-    return max(0.0, cf.force_norm_integral(l, w, Fx, Fz) / l - nmin)
-
-
 def _given_force(plan: _Plan) -> _Planar:
-    """Hanging (``F = 0``) and end-force cases: ``F`` is known, ``Theta`` explicit (eq 90)."""
+    """Hanging (``F = 0``) and end-force cases: ``F`` is known, ``Theta`` explicit (eq 94)."""
     Fx, Fz = plan.planar if plan.configuration == "end_force" else (0.0, 0.0)
     l, w, SE = plan.l, plan.w, plan.SE
     if plan.model != "redistribution" or math.isinf(SE):
         return _Planar(Fx, Fz, 0.0)
-    thr = 0.5 * w * l if plan.configuration == "hanging" else _end_force_threshold(l, w, Fx, Fz)
+    thr = 0.5 * w * l if plan.configuration == "hanging" else cf.redistribution_end_force_threshold(l, w, Fx, Fz)
     if SE < thr:
         raise NoEquilibrium(
             f"no smooth static equilibrium of the redistribution wire ({plan.configuration}): "
@@ -170,8 +164,10 @@ def _newton(
     The Newton step is a descent direction of ``|r(l; F) - target|`` whenever
     ``J`` is nonsingular, so backtracking on that norm is safe.
     """
-    tol = _ROOT_RTOL * max(l, float(np.linalg.norm(target)))
     F = np.array(F0, dtype=float)
+    # rounding floor: the end position sums terms as large as the elastic stretch l |N|/SE
+    load = float(np.linalg.norm(F)) + w * l
+    tol = _ROOT_RTOL * max(l, float(np.linalg.norm(target)), l * load / SE)
     r_end, jac, _ = cf.end_position_and_jacobian(l, w, SE, F[0], F[1], model)
     res = r_end - target
     norm = float(np.linalg.norm(res))
@@ -194,17 +190,21 @@ def _newton(
             lam *= 0.5
         else:
             # no decrease possible: converged to rounding, or stuck
-            return F if norm <= 100.0 * tol else None
+            return F if norm <= 1e3 * tol else None
         F, res, jac, norm = trial, res_try, j_try, n_try
-    return F if norm <= 100.0 * tol else None
+    return F if norm <= 1e3 * tol else None
 
 
 class _RedistributionBranch:
     """The physical branch ``F(t)``, ``t = 1/SE``, of a redistribution wire between two supports.
 
     Starts at the inextensible catenary (``t = 0``) and is followed by
-    continuation; solved points are kept so that repeated queries (the
-    threshold bisection) restart from the nearest solved ``t`` below.
+    continuation (tangent predictor, Newton corrector) while the stretch
+    stays positive everywhere; in that region the Jacobian is positive
+    definite, so the branch has no fold and the first ``t`` where the
+    minimum stretch becomes negative ends it (the existence threshold is
+    ``SE = 1/t`` there). Solved points are kept so that repeated queries
+    (the threshold bisection) restart from the nearest solved ``t`` below.
     """
 
     def __init__(self, l: float, w: float, D: float, H: float) -> None:
@@ -215,19 +215,27 @@ class _RedistributionBranch:
         if F0 is None:  # pragma: no cover - the inextensible problem is convex
             raise CaseError("could not solve the inextensible catenary between the supports")
         self._known: list[tuple[float, np.ndarray]] = [(0.0, F0)]
+        self._end = math.inf  # smallest t known to lie beyond the branch's end
 
     def _tangent(self, t: float, F: np.ndarray) -> np.ndarray:
         """``dF/dt`` along the branch: ``-J^{-1} dR/dt``, ``dR/dt = int N ds - (I/l) grad I``."""
         l, w = self.l, self.w
         SE = math.inf if t == 0.0 else 1.0 / t
-        r_end, jac, theta = cf.end_position_and_jacobian(l, w, SE, F[0], F[1], "redistribution")
+        _, jac, _ = cf.end_position_and_jacobian(l, w, SE, F[0], F[1], "redistribution")
         X, Z = cf.unit_tangent_integral(np.array([l]), l, w, F[0], F[1])
         i_over_l = cf.force_norm_integral(l, w, F[0], F[1]) / l
         drdt = np.array([F[0] * l, (F[1] - w * l) * l + 0.5 * w * l * l]) - i_over_l * np.array([X[0], Z[0]])
         return -np.linalg.solve(jac, drdt)
 
+    def _physical(self, t: float, F: np.ndarray) -> bool:
+        SE = 1.0 / t
+        theta = cf.redistribution_theta(self.l, self.w, SE, F[0], F[1])
+        return cf.min_stretch(self.l, self.w, SE, F[0], F[1], theta) >= 0.0
+
     def force(self, t: float) -> np.ndarray | None:
-        """``F`` at ``t = 1/SE``, or None if the branch cannot be followed that far."""
+        """``F`` at ``t = 1/SE`` (``t > 0``), or None if ``t`` lies beyond the end of the branch."""
+        if t >= self._end:
+            return None
         t0, F = max((k for k in self._known if k[0] <= t), key=lambda k: k[0])
         dt = t - t0
         while t0 < t:
@@ -235,13 +243,17 @@ class _RedistributionBranch:
             try:
                 guess = F + (t1 - t0) * self._tangent(t0, F)
             except np.linalg.LinAlgError:
-                return None
+                guess = F
             F1 = _newton(self.l, self.w, 1.0 / t1, "redistribution", self.target, guess, max_iter=12)
             if F1 is None:
                 dt *= 0.25
-                if dt < 1e-10 * t:
+                if dt < 1e-10 * t:  # pragma: no cover - J is positive definite on the branch
+                    self._end = t
                     return None
                 continue
+            if not self._physical(t1, F1):
+                self._end = t1
+                return None
             t0, F = t1, F1
             self._known.append((t0, F))
             dt *= 2.0
@@ -322,9 +334,7 @@ def _both_fixed_force(plan: _Plan, branch: _RedistributionBranch | None = None) 
         branch = branch or _RedistributionBranch(l, w, D, H)
         F = branch.force(1.0 / SE)
         if F is None:
-            raise NoEquilibrium(
-                "the redistribution equilibrium branch could not be followed down to "
-                f"string.stiffness = {SE:.6g}", threshold=None)
+            raise _below_threshold(plan, _both_fixed_threshold(plan, branch))
         return _Planar(F[0], F[1], cf.redistribution_theta(l, w, SE, F[0], F[1]), w / F[0])
     F = _newton(l, w, SE, "elastic", target, _initial_force(l, w, SE, D, H))
     if F is None:  # pragma: no cover - convex problem
@@ -358,18 +368,21 @@ def _min_stretch(plan: _Plan, sol: _Planar) -> float:
     return cf.min_stretch(plan.l, plan.w, plan.SE, sol.Fx, sol.Fz, sol.theta)
 
 
+def _below_threshold(plan: _Plan, thr: float) -> NoEquilibrium:
+    return NoEquilibrium(
+        "no smooth static equilibrium of the redistribution wire (both ends fixed): "
+        f"string.stiffness = {plan.SE:.6g} is below the existence threshold SE = {thr:.6g} "
+        "for this geometry (the stretch would become negative where the tension is least)",
+        threshold=thr,
+    )
+
+
 def _solve_planar(plan: _Plan) -> _Planar:
     if plan.configuration != "both_fixed":
         return _given_force(plan)
     sol = _both_fixed_force(plan)
-    if plan.model == "redistribution" and _min_stretch(plan, sol) < 0.0:
-        thr = _both_fixed_threshold(plan)
-        raise NoEquilibrium(
-            "no smooth static equilibrium of the redistribution wire (both ends fixed): "
-            f"string.stiffness = {plan.SE:.6g} is below the existence threshold SE = {thr:.6g} "
-            f"for this geometry (the stretch would reach {_min_stretch(plan, sol):.3g} < 0)",
-            threshold=thr,
-        )
+    if plan.model == "redistribution" and _min_stretch(plan, sol) < 0.0:  # vertical supports
+        raise _below_threshold(plan, _both_fixed_threshold(plan))
     return sol
 
 
@@ -443,25 +456,23 @@ def solve_static(case: Case) -> StaticSolution:
     return _assemble(case, plan, _solve_planar(plan))
 
 
-def _both_fixed_threshold(plan: _Plan) -> float:
+def _both_fixed_threshold(plan: _Plan, branch: _RedistributionBranch | None = None) -> float:
     """Bisection (in ``log SE``) on the existence of a positive-stretch root."""
     l, w = plan.l, plan.w
     D, H = plan.planar
-    chord = math.hypot(D, H)
-    if D <= 1e-14 * l:
-        if chord >= l * (1.0 - 1e-12):
-            return 0.5 * w * l  # Appendix A: the taut vertical wire is the hanging string
-    elif chord >= l * (1.0 - 1e-12):
-        return 0.0
-    branch = None if D <= 1e-14 * l else _RedistributionBranch(l, w, D, H)
+    vertical = D <= 1e-14 * l
+    if math.hypot(D, H) >= l * (1.0 - 1e-12):
+        # taut: on a vertical it is the hanging wire (Appendix A), otherwise the straight
+        # wire whose stretch tends to 1 for every SE
+        return 0.5 * w * l if vertical else 0.0
+    if not vertical:
+        branch = branch or _RedistributionBranch(l, w, D, H)
 
     def exists(SE: float) -> bool:
+        if branch is not None:
+            return branch.force(1.0 / SE) is not None
         trial = replace(plan, SE=SE, model="redistribution")
-        try:
-            sol = _both_fixed_force(trial, branch)
-        except NoEquilibrium:
-            return False
-        return _min_stretch(trial, sol) >= 0.0
+        return _min_stretch(trial, _both_fixed_force(trial)) >= 0.0
 
     hi = w * l
     while not exists(hi):
@@ -490,16 +501,16 @@ def threshold(case: Case) -> float:
 
     * hanging: ``w l/2`` exactly (eq 74, Appendix A);
     * end force: ``I(F)/l - min_s |N(s)|`` (the stretch
-      ``1 - I/(SE l) + |N|/SE`` of eq 90-94 is then zero at its minimum);
+      ``1 - I/(SE l) + |N|/SE`` of eq 92-94 is then zero at its minimum);
     * both ends fixed: bisection on ``SE`` (relative accuracy 1e-6, the
       value returned is on the existing side) with the criterion "the
       physical root has positive stretch everywhere"; for supports on one
       vertical at distance ``l`` it is the hanging value ``w l/2``.
 
     Returns 0.0 when there is no threshold: ``g = 0``, a non-vertical chord
-    equal to ``l`` (the straight wire has stretch 1 for every ``SE``), an
-    end force that keeps the tension uniform, or a geometry whose
-    equilibrium persists down to ``SE = 1e-12 w l``.
+    equal to ``l`` (the straight wire's stretch tends to 1 for every ``SE``,
+    although :func:`solve_static` rejects that taut geometry), or a geometry
+    whose equilibrium persists down to ``SE = 1e-12 w l``.
     """
     plan = _plan(case)
     l, w = plan.l, plan.w
@@ -508,5 +519,5 @@ def threshold(case: Case) -> float:
     if plan.configuration == "hanging":
         return 0.5 * w * l
     if plan.configuration == "end_force":
-        return _end_force_threshold(l, w, *plan.planar)
+        return cf.redistribution_end_force_threshold(l, w, *plan.planar)
     return _both_fixed_threshold(plan)

@@ -1,0 +1,225 @@
+"""A relaxation report of one run: figures and a short Markdown summary.
+
+:func:`write_report` reads a run file and writes into a directory
+
+* ``shapes.png``: shapes coloured by time, static limit dashed;
+* ``fields.png``: stretch and tension over ``(s, t)``;
+* ``energy.png``: energy budget and balance error;
+* ``distance.png``: distance to static (log scale), decay fit, settle time;
+* ``paper.png``: the final state over the closed-form statics;
+* ``animation.gif``: the run, at most 100 frames;
+* ``summary.md``: case, solver statistics, settling, distance to static,
+  decay rates, frequency, energy balance, peak tension, end forces.
+
+Like every output of catenaria, existing report files are not replaced
+unless ``overwrite=True``.
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+from typing import Sequence
+
+import numpy as np
+import xarray as xr
+
+from . import analysis as an
+from . import figures as fg
+from .errors import CaseError, CatenariaError
+from .output import case_of, check_writable, components, dimension_of, open_output
+from .statics.solution import StaticSolution
+
+__all__ = ["REPORT_FILES", "write_report"]
+
+#: the files :func:`write_report` writes, by role
+REPORT_FILES = {
+    "shapes": "shapes.png",
+    "fields": "fields.png",
+    "energy": "energy.png",
+    "distance": "distance.png",
+    "paper": "paper.png",
+    "animation": "animation.gif",
+    "summary": "summary.md",
+}
+
+
+def _num(value: float, fmt: str = ".4g") -> str:
+    value = float(value)
+    return "n/a" if not math.isfinite(value) else format(value, fmt)
+
+
+def _pm(value: xr.DataArray, err: xr.DataArray) -> str:
+    v, e = float(value), float(err)
+    if not math.isfinite(v):
+        return "n/a"
+    return f"{v:.5g} ± {e:.2g} {value.attrs.get('units', '')}".rstrip()
+
+
+def _closed_form_distance(ds: xr.Dataset) -> tuple[xr.Dataset | None, str]:
+    """Distance to the closed form (what ``catenaria compare`` prints), or the reason there is none."""
+    try:
+        return an.distance_to_static(ds, "closed_form"), ""
+    except (CatenariaError, ValueError, ArithmeticError, NotImplementedError) as err:
+        return None, str(err)
+
+
+def _summary(ds: xr.Dataset, run_path: Path, metrics: xr.Dataset, files: dict[str, Path],
+             variable: str | None) -> str:
+    a = ds.attrs
+    case = case_of(ds)
+    names = components(dimension_of(ds))
+    t = ds["time"].values
+    n = ds.sizes.get("s", 1) - 1
+    lines = [f"# Relaxation report: {a.get('title', '')}", ""]
+    status = str(a.get("status", "?"))
+    reason = str(a.get("status_reason", ""))
+    settled = bool(int(a.get("settled", 0)))
+    file_settle = float(a.get("settle_time", math.nan))
+    lines += [
+        "| | |", "| --- | --- |",
+        f"| run file | `{run_path}` |",
+        f"| model | {a.get('model', '')} (SE = {case.string.stiffness:g}, l = {case.string.length:g}, "
+        f"lam = {case.string.density:g}, g = {case.gravity.g:g}) |",
+        f"| configuration | {a.get('configuration', '')}, {len(names)}-D ({', '.join(names)}) |",
+        f"| segments N | {n} |",
+        f"| damping | drag {case.damping.drag:g}, internal {case.damping.internal:g}, "
+        f"transverse {case.damping.transverse:g} |",
+        f"| status | {status}" + (f" ({reason})" if reason else "") + " |",
+        "| settled (solver criterion) | " + (f"yes, at t = {file_settle:.6g} s" if settled else "no") + " |",
+        f"| output | {t.size} times, t = {t[0]:.6g} .. {t[-1]:.6g} s |",
+        "",
+        "## Solver",
+        "",
+        "| statistic | value |",
+        "| --- | --- |",
+    ]
+    for key in sorted(k for k in a if k.startswith("solver_")):
+        v = a[key]
+        lines.append(f"| {key[len('solver_'):]} | {_num(v, '.6g') if isinstance(v, (float, np.floating)) else v} |")
+
+    tol = float(metrics.attrs["tolerance"])
+    ref = metrics.attrs.get("static_method", "discrete")
+    closed, why = _closed_form_distance(ds)
+    if closed is not None:
+        closed_text = (f"max {float(closed['max_distance'][-1]):.3e} m, RMS {float(closed['rms_distance'][-1]):.3e} m"
+                       " (as `catenaria compare`; the discretisation error of N)")
+    else:
+        closed_text = f"n/a ({why})"
+    freq_node = metrics["frequency"].attrs.get("node_s", math.nan)
+    variable = metrics["frequency"].attrs.get("variable", variable or "z")
+    settle = float(metrics["settle_time"])
+    settle_text = f"{settle:.5g} s" if math.isfinite(settle) else "not within the run"
+    pk = metrics["peak_tension"]
+    lines += [
+        "",
+        "## Relaxation",
+        "",
+        "| quantity | value |",
+        "| --- | --- |",
+        f"| distance to the {ref} static limit, final | max {_num(metrics['final_max_distance'], '.3e')} m, "
+        f"RMS {_num(metrics['final_rms_distance'], '.3e')} m |",
+        f"| distance to the closed form, final | {closed_text} |",
+        f"| settle time (max distance < {tol:.3g} m for good) | {settle_text} |",
+        f"| decay rate of the distance to static | {_pm(metrics['distance_decay_rate'], metrics['distance_decay_rate_uncertainty'])} |",
+        f"| decay rate of the kinetic energy | {_pm(metrics['kinetic_decay_rate'], metrics['kinetic_decay_rate_uncertainty'])} |",
+        f"| dominant frequency ({variable} at s = {_num(freq_node)} m) | "
+        f"{_pm(metrics['frequency'], metrics['frequency_uncertainty'])} |",
+        f"| energy balance error, max / energy scale | {_num(metrics['max_relative_balance_error'], '.2e')} |",
+        f"| peak tension | {_num(pk, '.5g')} N at s = {_num(pk.attrs['peak_s'])} m, "
+        f"t = {_num(pk.attrs['peak_time'])} s |",
+    ]
+    forces = an.end_forces(ds).isel(time=-1)
+    for end in ("a", "b"):
+        vec = ", ".join(f"{float(forces[f'force_{end}_{c}']):.5g}" for c in names)
+        lines.append(f"| force on the string at end {end}, final | ({vec}) N, "
+                     f"magnitude {float(forces[f'force_{end}_magnitude']):.5g} N |")
+    notes = str(metrics.attrs.get("notes", ""))
+    if notes:
+        lines += ["", f"Notes: {notes}"]
+    lines += [
+        "",
+        "Decay rates are log-linear least-squares fits on the envelope (peaks) of the decaying part; "
+        "the kinetic energy decays at twice the amplitude rate. Uncertainties are one standard error "
+        "of the fit.",
+        "",
+        "## Figures",
+        "",
+    ]
+    for role in ("shapes", "fields", "energy", "distance", "paper", "animation"):
+        if role in files:
+            lines.append(f"![{role}]({files[role].name})")
+            lines.append("")
+    return "\n".join(lines)
+
+
+def write_report(run_path: str | Path, out_dir: str | Path, *, tolerance: float | None = None,
+                 static: str | StaticSolution = "discrete", variable: str | None = None,
+                 s: float | Sequence[float] | None = None, animation: bool = True,
+                 overwrite: bool = False) -> Path:
+    """Write the figures and the Markdown summary of a run.
+
+    Parameters
+    ----------
+    run_path : path-like
+        A run file.
+    out_dir : path-like
+        Directory for the report (created if missing).
+    tolerance : float, optional
+        Settle tolerance on the largest node distance to static (m);
+        default ``1e-6 l``.
+    static : {"discrete", "closed_form"} or StaticSolution
+        Reference of the distance to static (see
+        :func:`catenaria.analysis.static_limit`).
+    variable, s
+        Node variable and node(s) of the frequency fit (default: the
+        position component and node that move most).
+    animation : bool
+        Write ``animation.gif`` (the slowest part of the report).
+    overwrite : bool
+        Replace existing report files; otherwise an existing one is an error,
+        raised before anything is written.
+
+    Returns
+    -------
+    Path
+        The summary (``summary.md``).
+
+    Raises
+    ------
+    CaseError
+        Not a run file, no output time, or a report file exists.
+    """
+    run_path = Path(run_path)
+    out_dir = Path(out_dir)
+    if out_dir.exists() and not out_dir.is_dir():
+        raise CaseError(f"report directory {str(out_dir)!r} is a file")
+    out_dir.mkdir(parents=True, exist_ok=True)
+    roles = [r for r in REPORT_FILES if animation or r != "animation"]
+    paths = {r: check_writable(out_dir / REPORT_FILES[r], overwrite) for r in roles}
+    with open_output(run_path) as ds:
+        if ds.attrs.get("kind") != "run":
+            raise CaseError(f"report needs a run file (kind = 'run'); {str(run_path)!r} has kind = "
+                            f"{ds.attrs.get('kind')!r}")
+        ds = ds.load()
+    try:  # solved once here, not once per figure
+        static = an.static_limit(ds, static)
+    except CatenariaError:
+        pass  # every figure and the summary then say there is no static limit
+    metrics = an.relaxation_metrics(ds, tolerance=tolerance, static=static, variable=variable, s=s)
+    tol = float(metrics.attrs["tolerance"])
+    builders = {
+        "shapes": lambda: fg.shape_snapshots(ds, static),
+        "fields": lambda: fg.field_maps(ds, static),
+        "energy": lambda: fg.energy_figure(ds),
+        "distance": lambda: fg.distance_figure(ds, static, tol),
+        "paper": lambda: fg.paper_panels([ds]),
+    }
+    written: dict[str, Path] = {}
+    for role, build in builders.items():
+        written[role] = fg.save(build(), paths[role])
+    if animation:
+        written["animation"] = fg.animate(ds, paths["animation"], static)
+    summary = paths["summary"]
+    summary.write_text(_summary(ds, run_path, metrics, written, variable) + "\n", encoding="utf-8")
+    return summary

@@ -1,0 +1,84 @@
+"""Runs that cannot start, fail, or stop on an event: clear errors, data kept on disk."""
+
+import math
+
+import numpy as np
+import pytest
+import xarray as xr
+
+from catenaria.case import load_case
+from catenaria.errors import CaseError, EventStop, SolverFailure
+from catenaria.integrate import simulate
+
+BOTH = {"a": {"kind": "fixed", "position": [0.0, 0.0]}, "b": {"kind": "fixed", "position": [0.5, 0.0]}}
+
+
+def test_infinite_stiffness_is_rejected_for_runs(tmp_path):
+    case = load_case({"string": {"stiffness": "inf"}, "ends": BOTH})
+    with pytest.raises(CaseError, match=r"string.stiffness = inf.*finite.*statics"):
+        simulate(case, tmp_path / "x.nc", progress=False)
+    assert not (tmp_path / "x.nc").exists()
+
+
+@pytest.mark.parametrize("release", [-1.0, 0.0, 200.0])
+def test_release_time_outside_the_run(tmp_path, release):
+    case = load_case({"ends": {"a": BOTH["a"], "b": {**BOTH["b"], "release_time": release}},
+                      "run": {"t_end": 10.0}})
+    with pytest.raises(CaseError, match=r"ends.b.release_time.*inside the run"):
+        simulate(case, tmp_path / "x.nc", progress=False)
+
+
+def test_straight_redistribution_wire_shorter_chord_is_rejected(tmp_path):
+    case = load_case({"string": {"model": "redistribution"}, "ends": BOTH, "initial": {"shape": "straight"}})
+    with pytest.raises(CaseError, match=r"initial.shape = 'straight'.*cannot be built \(rejected\)"):
+        simulate(case, tmp_path / "x.nc", progress=False)
+
+
+def test_perturbed_redistribution_shape_is_rescaled_and_says_so(tmp_path):
+    case = load_case({"string": {"model": "redistribution", "stiffness": 0.5}, "ends": BOTH, "mesh": {"segments": 20},
+                      "initial": {"shape": "parabola", "perturbation": {"amplitude": [0.0, 0.05]}},
+                      "run": {"t_end": 0.5, "output_interval": 0.25}})
+    result = simulate(case, tmp_path / "x.nc", progress=False)
+    ds = xr.open_dataset(result.path)
+    assert "rescaled" in ds.attrs["notes"]
+    assert abs(float(ds.length_error[0])) < 1e-12
+
+
+def test_file_shape_with_wrong_length_is_rejected(tmp_path):
+    src = load_case({"string": {"stiffness": 1.0}, "ends": BOTH, "mesh": {"segments": 10},
+                     "run": {"t_end": 0.5, "output_interval": 0.25}})
+    old = simulate(src, tmp_path / "old.nc", progress=False).path  # an elastic run: stretched, length != l
+    case = load_case({"string": {"model": "redistribution", "stiffness": 1.0}, "ends": BOTH, "mesh": {"segments": 10},
+                      "initial": {"shape": "file", "file": str(old)}})
+    with pytest.raises(CaseError, match=r"initial.file.*differs from string.length.*rejected"):
+        simulate(case, tmp_path / "x.nc", progress=False)
+
+
+@pytest.mark.slow
+def test_support_pulling_the_chord_past_l_stops_the_run(tmp_path):
+    case = load_case({
+        "string": {"model": "redistribution", "stiffness": 1.0}, "mesh": {"segments": 20},
+        "ends": {"a": BOTH["a"], "b": {**BOTH["b"], "motion": {"type": "ramp", "start": [0.0, 0.0], "end": [1.0, 0.0], "t1": 4.0}}},
+        "run": {"t_end": 10.0, "output_interval": 0.1},
+    })
+    with pytest.raises(EventStop, match=r"chord.*string.length"):
+        simulate(case, tmp_path / "pull.nc", progress=False)
+    ds = xr.open_dataset(tmp_path / "pull.nc")
+    assert ds.attrs["status"] == "event"
+    # stopped where the chord reached l (1 - 1e-4): b at x = 1 at t = 2 (ramp speed 0.25)
+    assert math.isclose(float(ds.time[-1]), 2.0 - 4e-4, abs_tol=1e-6)
+    assert math.isclose(float(ds.x.isel(s=-1, time=-1)), 1.0 - 1e-4, abs_tol=1e-7)
+    assert float(np.abs(ds.length_error).max()) <= 1e-10
+
+
+def test_support_too_fast_for_the_solver_fails_cleanly(tmp_path):
+    case = load_case({
+        "mesh": {"segments": 10}, "ends": {"a": {**BOTH["a"], "motion": {"type": "sine", "amplitude": [0.2, 0.2], "frequency": 5e3}},
+                                            "b": BOTH["b"]},
+        "run": {"t_end": 10.0, "output_interval": 1.0, "max_num_steps": 200},
+    })
+    with pytest.raises(SolverFailure, match=r"IDA could not reach the next output time .* steps"):
+        simulate(case, tmp_path / "fast.nc", progress=False)
+    ds = xr.open_dataset(tmp_path / "fast.nc")
+    assert ds.attrs["status"] == "failed" and "max_num_steps" in ds.attrs["status_reason"]
+    assert ds.time.size >= 1 and int(ds.attrs["solver_steps"]) > 0
