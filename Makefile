@@ -19,7 +19,7 @@ demo: $(STAMP)
 	$(BIN)/catenaria compare $(OUT)/demo.nc
 
 test: $(STAMP)
-	$(BIN)/python -m pytest -q -n 2 tests
+	$(BIN)/python -m pytest -q -n 2 --dist loadfile tests
 
 bench: $(STAMP)
 	$(BIN)/python bench/bench_settle.py

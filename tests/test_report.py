@@ -107,3 +107,17 @@ def test_sweep_script_opens_runs_along_case(tmp_path):
         assert np.all(m["final_max_distance"] < 1e-8) and np.all(m["distance_decay_rate"] > 0)
     with Image.open(tmp_path / "sweep.png") as im:
         assert im.size == (1300, 420)
+
+
+def test_relaxation_report_script_wires_the_options(report, capsys):
+    import importlib.util
+    from pathlib import Path
+
+    run, summary = report
+    script = Path(__file__).resolve().parents[1] / "postprocess" / "relaxation_report.py"
+    spec = importlib.util.spec_from_file_location("relaxation_report_script", script)
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    # an existing report: refused with the CLI's bad-input code, before any work
+    assert mod.main([str(run), "-o", str(summary.parent), "--tolerance", "1e-8", "--no-animation"]) == 2
+    assert "already exists" in capsys.readouterr().err

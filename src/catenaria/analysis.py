@@ -600,8 +600,9 @@ def relaxation_metrics(ds: xr.Dataset, *, tolerance: float | None = None,
         ``kinetic_decay_rate`` (+ ``_uncertainty``), ``distance_decay_rate``
         (+ ``_uncertainty``); ``frequency`` (+ ``_uncertainty``);
         ``max_relative_balance_error``; ``peak_tension``. A figure that cannot
-        be had (no static equilibrium, no oscillation) is NaN and its reason
-        is in the attribute ``notes``.
+        be had (no static equilibrium, no oscillation: an overdamped creep
+        with fitted damping rate >= 2 pi f) is NaN and its reason is in the
+        attribute ``notes``.
     """
     from .errors import CatenariaError
 
@@ -641,6 +642,12 @@ def relaxation_metrics(ds: xr.Dataset, *, tolerance: float | None = None,
     rate("distance", None if dist is None else dist["max_distance"])
     try:
         fr = oscillation_frequency(ds, variable, s).isel(s=0)
+        f, gamma = float(fr["frequency"]), float(fr["damping_rate"])
+        if gamma >= 2 * math.pi * f:
+            # the amplitude falls by e^(2 pi) or more in one "period": an
+            # overdamped creep, whose fitted frequency means nothing
+            raise ValueError(f"no oscillation (overdamped: fitted damping rate {gamma:.3g} s-1 >= 2 pi f = "
+                             f"{2 * math.pi * f:.3g} s-1)")
         out["frequency"] = fr["frequency"].drop_vars("s")
         out["frequency_uncertainty"] = fr["frequency_uncertainty"].drop_vars("s")
         out["frequency"].attrs.update(node_s=float(fr["s"]), variable=str(fr.attrs["variable"]))

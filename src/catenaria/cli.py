@@ -106,7 +106,13 @@ def cmd_compare(args: argparse.Namespace) -> int:
     from .output import open_output
 
     with open_output(args.run) as ds:
-        r = compare_to_static(ds)
+        static = None
+        if args.static == "discrete":
+            from .discretisation.static_solve import discrete_static
+            from .output import case_of
+
+            static = discrete_static(case_of(ds), t=float(ds.time[-1]))
+        r = compare_to_static(ds, static)
     names = ",".join(r["components"])
     print(
         f"{args.run}: t = {r['time']:.6g} (status {r['status'] or '?'}) vs static limit "
@@ -124,6 +130,15 @@ def cmd_compare(args: argparse.Namespace) -> int:
         f"  Theta             run {r['theta_run']:.6g}   static {r['theta_static']:.6g}"
         f"   difference {r['theta_difference']:.3e}"
     )
+    return 0
+
+
+def cmd_report(args: argparse.Namespace) -> int:
+    """``catenaria report``: figures and a Markdown summary of a run."""
+    from .report import report_from_args
+
+    summary = report_from_args(args)
+    print(f"{args.run}: report -> {summary}")
     return 0
 
 
@@ -225,12 +240,26 @@ def build_parser() -> argparse.ArgumentParser:
                        description="Compare the last output time of a run with the static equilibrium "
                                    "of the run's own case (same mesh).")
     p.add_argument("run", metavar="RUN.nc", help="run output file")
+    p.add_argument(
+        "--static", choices=["closed_form", "discrete"], default="closed_form",
+        help="the static limit: the closed form sampled at the nodes (default; the difference of a "
+             "settled run is the O(h^2) discretisation error) or the discrete chain's own equilibrium "
+             "(the difference is how far the run is from having settled)",
+    )
     p.set_defaults(func=cmd_compare)
 
     p = sub.add_parser("info", help="summary of a netCDF output",
                        description="Summarise a catenaria netCDF output (static or run).")
     p.add_argument("file", metavar="OUT.nc", help="netCDF output file")
     p.set_defaults(func=cmd_info)
+
+    from .report import add_arguments as add_report_arguments
+
+    p = sub.add_parser("report", help="figures and a Markdown summary of a run",
+                       description="Write the relaxation report of a run file: shapes, (s, t) maps, energies, "
+                                   "distance to static, closed-form panels, an animation and summary.md.")
+    add_report_arguments(p)
+    p.set_defaults(func=cmd_report)
     return parser
 
 

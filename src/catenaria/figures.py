@@ -211,7 +211,8 @@ def energy_figure(ds: xr.Dataset) -> Figure:
     ax1.set_xlabel(_label(ds["time"], "time"))
     ax1.set_ylabel(_label(eb["kinetic"], "energy"))
     ax1.set_title("energy budget", fontsize="medium")
-    ax1.legend(fontsize="small", loc="center right")
+    # below the axes: the zero line (K, W and the total) runs through any legend inside
+    ax1.legend(fontsize="small", loc="upper center", bbox_to_anchor=(0.5, -0.14), ncols=3)
     ax1.grid(alpha=0.3)
 
     def positive(v: np.ndarray) -> np.ndarray:
