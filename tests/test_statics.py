@@ -333,7 +333,7 @@ def fig7_threshold():
 def test_fig7_threshold_is_just_below_the_papers_value(fig7_threshold):
     assert 0.13 < fig7_threshold < 0.138
     # the paper's SE = 0.138 is "close to the threshold": small but positive minimum stretch
-    near = solve_static(load_case(CASES / "fig7.toml"))
+    near = solve_static(load_case(CASES / "fig7.toml", {"string.stiffness": 0.138}))
     assert 0.0 < near.extra["min_stretch"] < 0.02
 
 
