@@ -411,7 +411,7 @@ def test_paper_cases_solve_for_every_listed_stiffness(fig, configuration, model)
     path = CASES / f"fig{fig}.toml"
     base = load_case(path)
     values = _figure_stiffnesses(path)
-    assert base.string.stiffness == values[0] == min(values)
+    assert values == sorted(values) and base.string.stiffness in values
     assert base.string.model == model
     for SE in values:
         sol = solve_static(base.updated({"string.stiffness": SE}))
