@@ -48,9 +48,8 @@ import math
 import re
 import sys
 import time
-from dataclasses import dataclass
 from pathlib import Path
-from typing import Sequence
+from typing import NamedTuple, Sequence
 
 import numpy as np
 import xarray as xr
@@ -74,6 +73,9 @@ DEFAULT_OUT = "out/paper_figures"
 DPI = 100
 SIZE_TWO_PANELS = (11.0, 4.5)
 SIZE_FOUR_PANELS = (11.0, 8.5)
+# fixed margins (constrained layout would double the drawing time)
+_MARGINS_TWO = dict(left=0.065, right=0.985, bottom=0.11, top=0.8, wspace=0.18)
+_MARGINS_FOUR = dict(left=0.07, right=0.985, bottom=0.06, top=0.89, wspace=0.2, hspace=0.24)
 
 _SWEEP_LINE = re.compile(r"^#\s*string\.stiffness\s*=\s*(.+?)\s*$")
 
@@ -176,8 +178,7 @@ def solve_and_write(out: Path, fig: int, segments: int | None, overwrite: bool) 
     return paths
 
 
-@dataclass
-class Member:
+class Member(NamedTuple):
     """One stiffness of a sweep, read back from its netCDF file."""
 
     SE: float
@@ -329,16 +330,16 @@ def draw_figure(fig_no: int, members: Sequence[Member]) -> tuple[Figure, list[st
     styles = _styles(members)
     warnings: list[str] = []
     if configuration == "both_fixed":
-        fig = Figure(figsize=SIZE_FOUR_PANELS, dpi=DPI, layout="constrained")
-        axs = fig.subplots(2, 2)
+        fig = Figure(figsize=SIZE_FOUR_PANELS, dpi=DPI)
+        axs = fig.subplots(2, 2, gridspec_kw=_MARGINS_FOUR)
         warnings += _graphical_panel(axs[0, 0], members, styles, model)
         _xz_of_s_panel(axs[0, 1], members, styles)
         _shape_panel(axs[1, 0], members, styles, equal=True)
         _stretch_panel(axs[1, 1], members, styles, model, hanging=False)
-        legend_ax = axs[1, 1]
+        legend_ax, legend_loc = axs[1, 1], "upper center"
     else:
-        fig = Figure(figsize=SIZE_TWO_PANELS, dpi=DPI, layout="constrained")
-        left, right = fig.subplots(1, 2)
+        fig = Figure(figsize=SIZE_TWO_PANELS, dpi=DPI)
+        left, right = fig.subplots(1, 2, gridspec_kw=_MARGINS_TWO)
         if configuration == "hanging":
             for m, st in zip(members, styles):
                 left.plot(m.ds["s"], m.ds["z"], **st)
@@ -349,8 +350,9 @@ def draw_figure(fig_no: int, members: Sequence[Member]) -> tuple[Figure, list[st
         else:
             _shape_panel(left, members, styles, equal=False)
         _stretch_panel(right, members, styles, model, hanging=configuration == "hanging")
-        legend_ax = left
-    legend_ax.legend(fontsize=8, loc="best")
+        # end force: the shapes fill the left panel, the stretch panel is empty at the top middle
+        legend_ax, legend_loc = (left, "upper right") if configuration == "hanging" else (right, "upper center")
+    legend_ax.legend(fontsize=8, loc=legend_loc)
     fig.suptitle(_suptitle(fig_no, members))
     FigureCanvasAgg(fig)
     return fig, warnings

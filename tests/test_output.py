@@ -322,7 +322,7 @@ def test_exception_marks_status(tmp_path, exc, status):
 
 
 def test_sigint_during_append_keeps_the_record_whole(tmp_path):
-    """Ctrl-C arriving mid-record is delivered only once the record is complete."""
+    """Ctrl-C arriving mid-write is delivered only once the buffered records are complete on disk."""
     if threading.current_thread() is not threading.main_thread():
         pytest.skip("signals are only delivered to the main thread")
     path = tmp_path / "run.nc"
@@ -339,8 +339,9 @@ def test_sigint_during_append_keeps_the_record_whole(tmp_path):
             return dict.__getitem__(self, key)
 
     w._vars = Interrupting(real)
+    w.append(1.0, make_state(1, N + 1, 2))  # buffered: records are written as slabs at sync
     with pytest.raises(KeyboardInterrupt):
-        w.append(1.0, make_state(1, N + 1, 2))
+        w.sync()
     w._vars = real
     assert w.count == 2
     w.close()
@@ -444,13 +445,16 @@ def test_memory_does_not_grow_with_run_length(tmp_path):
     size0 = os.path.getsize(partial_path(path))
     tracemalloc.start()
     before = tracemalloc.get_traced_memory()[0]
+    peak_pending = 0
     for i in range(1, n_times):
         fresh = {k: (v.copy() if isinstance(v, np.ndarray) else v) for k, v in state.items()}
         w.append(float(i), fresh)
         del fresh
+        peak_pending = max(peak_pending, len(w._pending))
+    assert peak_pending < 20  # the write buffer is bounded by sync_every
+    w.sync()
     after = tracemalloc.get_traced_memory()[0]
     tracemalloc.stop()
-    w.sync()
     size1 = os.path.getsize(partial_path(path))
     data_bytes = n_times * 9 * n_nodes * 8  # about 14 MB went to disk
     assert size1 - size0 > 0.5 * data_bytes

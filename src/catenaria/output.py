@@ -425,6 +425,8 @@ class RunWriter:
         self.sync_seconds = float(sync_seconds)
         self.status = "running"
         self._count = 0
+        self._written = 0
+        self._pending: list[dict[str, Any]] = []
         self._since_sync = 0
         self._last_time = -math.inf
         self._closed = False
@@ -541,28 +543,42 @@ class RunWriter:
         if self._closed:
             raise RuntimeError("RunWriter.append: the writer is closed")
         rec = self._check_state(t, state)
-        i = self._count
-        v = self._vars
+        # Records are buffered (at most sync_every of them) and written as one slab per
+        # variable: a netCDF write per variable per record costs ~10 ms at N = 200.
+        self._pending.append(rec)
+        self._count += 1
+        self._last_time = rec["time"]
+        if len(self._pending) >= self.sync_every or _time.monotonic() - self._last_sync >= self.sync_seconds:
+            self.sync()
+
+    def _write_pending(self) -> None:
+        if not self._pending:
+            return
+        recs, v = self._pending, self._vars
+        i0 = self._written
+        i1 = i0 + len(recs)
         with _DeferSignals():
+            pos = np.stack([r["position"] for r in recs])
+            vel = np.stack([r["velocity"] for r in recs])
+            fa = np.stack([r["force_a"] for r in recs])
+            fb = np.stack([r["force_b"] for r in recs])
             for k, c in enumerate(self.components):
-                v[c][i, :] = rec["position"][:, k]
-                v[f"v{c}"][i, :] = rec["velocity"][:, k]
-                v[f"force_a_{c}"][i] = rec["force_a"][k]
-                v[f"force_b_{c}"][i] = rec["force_b"][k]
+                v[c][i0:i1, :] = pos[:, :, k]
+                v[f"v{c}"][i0:i1, :] = vel[:, :, k]
+                v[f"force_a_{c}"][i0:i1] = fa[:, k]
+                v[f"force_b_{c}"][i0:i1] = fb[:, k]
             for key in (*_NODE_KEYS, *_SEGMENT_KEYS):
-                v[key][i, :] = rec[key]
+                v[key][i0:i1, :] = np.stack([r[key] for r in recs])
             for key in _SCALAR_KEYS:
-                v[key][i] = rec[key]
-            v["time"][i] = rec["time"]  # last: the record is complete
-            self._count = i + 1
-            self._last_time = rec["time"]
-            self._since_sync += 1
-            if self._since_sync >= self.sync_every or _time.monotonic() - self._last_sync >= self.sync_seconds:
-                self.sync()
+                v[key][i0:i1] = np.array([r[key] for r in recs])
+            v["time"][i0:i1] = np.array([r["time"] for r in recs])  # last: the records are complete
+            self._written = i1
+            self._pending = []
 
     def sync(self) -> None:
-        """Flush everything written so far to disk."""
+        """Write the buffered records and flush everything to disk."""
         if not self._closed:
+            self._write_pending()
             self._nc.sync()
             self._since_sync = 0
             self._last_sync = _time.monotonic()
@@ -614,8 +630,11 @@ class RunWriter:
             if self.status == "running":
                 self.set_status("interrupted", "the writer was closed before the run reported an end status")
         finally:
-            self._closed = True
-            self._nc.close()
+            try:
+                self._write_pending()
+            finally:
+                self._closed = True
+                self._nc.close()
             _finalize(self.tmp_path, self.path)
         return self.path
 
