@@ -71,18 +71,20 @@ def test_jacobian_matches_finite_differences(model, kind_b, dim, compression):
     assert np.max(np.abs(J - Jfd) / scale) < 1e-6
 
 
-@pytest.mark.parametrize("model,kind_b,dim,compression", CONFIGS[:4])
-def test_residual_is_local_within_the_declared_band(model, kind_b, dim, compression):
-    """Perturbing one unknown changes residual rows only inside the bandwidth."""
+@pytest.mark.parametrize("model,kind_b,dim,compression", CONFIGS)
+def test_residual_couples_exactly_the_declared_pattern(model, kind_b, dim, compression):
+    """Perturbing one unknown changes only residual rows the pattern declares, and the band is tight."""
     case = _case(model, kind_b, dim, compression, N=9)
     chain = Chain(case, (True, kind_b == "fixed"))
-    lower, upper = chain.layout.bandwidth()
+    lay = chain.layout
+    declared = np.zeros((lay.size, lay.size), bool)
+    declared[chain._rows, chain._cols] = True
     rng = np.random.default_rng(2)
     y = _random_state(chain, rng)
     yp = rng.normal(size=y.size)
     base = np.zeros(y.size)
     chain.residual(0.7, y, yp, base)
-    seen_lower = seen_upper = 0
+    seen = np.zeros_like(declared)
     for k in range(y.size):
         for target in (y, yp):
             pert = target.copy()
@@ -90,20 +92,28 @@ def test_residual_is_local_within_the_declared_band(model, kind_b, dim, compress
             out = np.zeros(y.size)
             args = (pert, yp) if target is y else (y, pert)
             chain.residual(0.7, *args, out)
-            rows = np.nonzero(np.abs(out - base) > 1e-14)[0]
-            if rows.size:
-                seen_lower = max(seen_lower, int(np.max(rows - k)))
-                seen_upper = max(seen_upper, int(np.max(k - rows)))
-    assert seen_lower <= lower and seen_upper <= upper
-    # the declared band is not wastefully wide: within one node block of what is used
-    p = chain.layout.per_node
-    assert lower - seen_lower < p and upper - seen_upper < p
+            seen[np.abs(out - base) > 1e-14, k] = True
+    assert not np.any(seen & ~declared)  # nothing outside the pattern
+    rows, cols = np.nonzero(seen)
+    assert (int(np.max(rows - cols)), int(np.max(cols - rows))) == lay.bandwidth()  # the band is used
+
+
+@pytest.mark.parametrize("model,kind_b,dim,compression", CONFIGS)
+def test_jacobian_writes_only_the_pattern(model, kind_b, dim, compression):
+    case = _case(model, kind_b, dim, compression)
+    chain = Chain(case, (True, kind_b == "fixed"))
+    J = chain.jacobian_blocks(0.3, _random_state(chain, np.random.default_rng(4)), 2.0)
+    outside = np.ones(J.size, bool)
+    outside[chain.layout.pattern_index()] = False
+    assert not np.any(J.ravel()[outside])
 
 
 def test_bandwidth_formula():
+    """The widest couplings: velocity rows to the neighbours' r and v (lower p + 2d - 1, upper p + d - 1)."""
     for dim, redis in [(2, False), (3, False), (2, True), (3, True)]:
         lay = StateLayout(10, dim, redis)
-        assert lay.bandwidth() == (2 * lay.per_node - 1,) * 2
+        p = lay.per_node
+        assert lay.bandwidth() == (p + 2 * dim - 1, p + dim - 1)
 
 
 @pytest.mark.parametrize("model,kind_b,dim,compression", CONFIGS)

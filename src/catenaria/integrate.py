@@ -136,7 +136,7 @@ class _Solver:
     def __init__(self, chain: Chain, case: Case, t: float) -> None:
         self.chain = chain
         lay = chain.layout
-        rows, cols = chain._rows[chain._mask], chain._cols[chain._mask]
+        rows, cols = chain._rows, chain._cols
         self._rows, self._cols = rows, cols
         scale_v = math.sqrt(max(case.gravity.g * case.string.length, 1e-300) + chain.stiffness / case.string.density)
         atol = np.empty((lay.nodes, lay.per_node))
@@ -153,7 +153,7 @@ class _Solver:
                 algebraic += list(np.arange(lay.nodes) * lay.per_node + k)
         for node, held in zip(chain.end_nodes, chain.held):
             if held:
-                algebraic += list(node * lay.per_node + np.arange(2 * chain.dim))
+                algebraic += list(node * lay.per_node + lay.r.start + np.arange(2 * chain.dim))
         options = dict(
             rtol=case.run.rtol,
             atol=atol.ravel(),
@@ -305,7 +305,9 @@ def simulate(
                 f"--restart {restart}: its state has {r.shape[0]} nodes in {r.shape[1]} dimensions; "
                 f"the case needs mesh.segments + 1 = {case.mesh.segments + 1} nodes in {case.dimension}"
             )
-    check_runnable(case, t0)
+    # the release window is a property of the case (0 < release_time < t_end): a restart
+    # after a release continues with that end free, it is not a release outside the run
+    check_runnable(case)
     if restart is None:
         r, v, notes = initial_positions(case)
     run = case.run
@@ -343,7 +345,7 @@ def simulate(
     with writer, _sigterm_as_interrupt():
         if notes:
             writer.set_attrs(notes="; ".join(notes))
-        bar = tqdm(total=t_end - t0, disable=not progress, delay=1.0, unit="t",
+        bar = tqdm(total=t_end, initial=t0, disable=not progress, delay=1.0, unit="t",  # absolute t on restarts
                    bar_format="{l_bar}{bar}| t={n:.3g}/{total:.3g} [{elapsed}<{remaining}{postfix}]")
         t = t0
         steps_since_output = 0

@@ -100,7 +100,7 @@ class Chain:
         self.held = held
         self.end_nodes = (0, self.N)
         self._rows, self._cols = self.layout.pattern()
-        self._mask = self.layout.pattern_mask()
+        self._index = self.layout.pattern_index()
         self.n_residual_calls = 0
         self.n_jacobian_calls = 0
 
@@ -172,7 +172,8 @@ class Chain:
                 R[node, lay.r] = r[node] - p
                 R[node, lay.v] = v[node] - pv
                 reaction = self.mass[node] * pa - F[node] - ext[node]
-                power[node] += reaction @ v[node]
+                # booked on the node left of the end segment, so W rows only look right (band)
+                power[min(node, self.N - 1)] += reaction @ v[node]
             elif sup.kind == "force":
                 power[node] += sup.applied_force(t, dim) @ v[node]
         R[:, lay.W] = Bp[:, lay.W] - power
@@ -257,7 +258,7 @@ class Chain:
             J[:-1, 1, lay.D, rs] -= (kt * seg.rate / L)[:, None] * Pdu
         # work rows: W' - g'(t) m z - (end power)
         J[:, 1, lay.W, lay.W] = cj
-        J[:, 1, lay.W, dim - 1] -= self.gravity.rate(t) * m
+        J[:, 1, lay.W, rs.start + dim - 1] -= self.gravity.rate(t) * m
         if self.redistribution:
             self._constraint_jacobian(J, y, seg, K, Pm, L, Pdu, mu)
         for end, (node, sup, held) in enumerate(zip(self.end_nodes, self.supports, self.held)):
@@ -320,7 +321,11 @@ class Chain:
         ext = self.external_forces(t, v)
         reaction = m * pa - F[node] - ext[node]
         # dR/dy blocks equal the velocity-row blocks without the cj m term
-        jr = J[node, :, lay.W, :]
+        # the reaction power is booked on W of node min(node, N-1): its blocks relative to
+        # that row are shifted by `shift` (node N's neighbour k is row N-1's neighbour k+1)
+        row = min(node, N - 1)
+        shift = node - row
+        jr = np.zeros((3, lay.per_node))
         jr[1, vs] -= reaction
         dR_dr = np.zeros((3, dim, dim))
         dR_dv = np.zeros((3, dim, dim))
@@ -343,17 +348,22 @@ class Chain:
                 jr[1, lay.theta] -= self.stiffness * (seg.e[node] @ vn)
             if node > 0:
                 jr[0, lay.theta] += self.stiffness * (seg.e[node - 1] @ vn)
+        for k in range(3):
+            if 0 <= k + shift <= 2:
+                J[row, k + shift, lay.W, :] += jr[k]
+            else:
+                assert not np.any(jr[k]), "held end N has no right neighbour"
 
     def jacobian_values(self, t: float, y: np.ndarray, cj: float) -> np.ndarray:
         """Jacobian entries in :meth:`StateLayout.pattern` order, inside the matrix."""
         self.n_jacobian_calls += 1
-        return self.jacobian_blocks(t, y, cj).ravel()[self._mask]
+        return self.jacobian_blocks(t, y, cj).ravel()[self._index]
 
     def jacobian_dense(self, t: float, y: np.ndarray, cj: float) -> np.ndarray:
         """The full Jacobian as a dense matrix (tests, small problems)."""
         n = self.layout.size
         Jd = np.zeros((n, n))
-        Jd[self._rows[self._mask], self._cols[self._mask]] = self.jacobian_blocks(t, y, cj).ravel()[self._mask]
+        Jd[self._rows, self._cols] = self.jacobian_blocks(t, y, cj).ravel()[self._index]
         return Jd
 
     # ------------------------------------------------------ consistent start

@@ -1,28 +1,36 @@
 """State layout of the method-of-lines chain: which entry of ``y`` is what.
 
 Unknowns are interleaved node by node so the Jacobian is block-tridiagonal
-(each node couples only to its two neighbours). Per node ``i = 0..N``:
+(each node couples only to its two neighbours). Per node ``i = 0..N``, in
+this order (``d`` = 2 or 3 components):
 
-=========  ===========  ===============================================
-offset     name         meaning
-=========  ===========  ===============================================
-0..d-1     ``r``        position (x, z) or (x, y, z)
-d..2d-1    ``v``        velocity
-2d         ``D``        dissipated energy accumulated at this node
-2d+1       ``W``        external work accumulated at this node
-2d+2       ``sigma``    running sum of segment lengths (redistribution)
-2d+3       ``rho``      running sum of segment length rates (redistribution)
-2d+4       ``Theta``    copy of the uniform multiplier (redistribution)
-2d+5       ``mu``       copy of the GGL position multiplier (redistribution)
-=========  ===========  ===============================================
+=============  ===========  ===============================================
+elastic        name         meaning
+=============  ===========  ===============================================
+0..d-1         ``r``        position (x, z) or (x, y, z)
+d..2d-1        ``v``        velocity
+2d             ``D``        dissipated energy accumulated at this node
+2d+1           ``W``        external work accumulated at this node
+=============  ===========  ===============================================
 
-``D`` and ``W`` are quadratures carried per node (a global sum would be a
-dense row); totals are sums over nodes. See :mod:`.chain` for the equations.
+The redistribution model puts two running sums in front and two
+multipliers behind: ``sigma, rho, r, v, D, W, Theta, mu`` (``sigma`` the
+running sum of segment lengths, ``rho`` of their rates, ``Theta`` and
+``mu`` per-node copies of the uniform multipliers). See :mod:`.chain` for
+the equations.
+
+The order is chosen for a narrow band: the widest couplings are the
+velocity rows to the neighbours' positions and velocities, so ``r, v``
+stay contiguous and everything that couples to one side only sits on that
+side of them (the running sums look left, the multiplier copies right).
+The bandwidth is derived from :meth:`StateLayout.block_mask`, the
+structural non-zeros of the Jacobian blocks.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 
@@ -57,38 +65,42 @@ class StateLayout:
     def size(self) -> int:
         return self.nodes * self.per_node
 
+    @property
+    def _base(self) -> int:
+        return 2 if self.redistribution else 0
+
     # offsets inside a node block
     @property
-    def r(self) -> slice:
-        return slice(0, self.dim)
-
-    @property
-    def v(self) -> slice:
-        return slice(self.dim, 2 * self.dim)
-
-    @property
-    def D(self) -> int:
-        return 2 * self.dim
-
-    @property
-    def W(self) -> int:
-        return 2 * self.dim + 1
-
-    @property
     def sigma(self) -> int:
-        return 2 * self.dim + 2
+        return 0
 
     @property
     def rho(self) -> int:
-        return 2 * self.dim + 3
+        return 1
+
+    @property
+    def r(self) -> slice:
+        return slice(self._base, self._base + self.dim)
+
+    @property
+    def v(self) -> slice:
+        return slice(self._base + self.dim, self._base + 2 * self.dim)
+
+    @property
+    def D(self) -> int:
+        return self._base + 2 * self.dim
+
+    @property
+    def W(self) -> int:
+        return self._base + 2 * self.dim + 1
 
     @property
     def theta(self) -> int:
-        return 2 * self.dim + 4
+        return self._base + 2 * self.dim + 2
 
     @property
     def mu(self) -> int:
-        return 2 * self.dim + 5
+        return self._base + 2 * self.dim + 3
 
     def blocks(self, y: np.ndarray) -> np.ndarray:
         """View of ``y`` as ``(nodes, per_node)``."""
@@ -126,30 +138,60 @@ class StateLayout:
         base = np.arange(self.nodes) * self.per_node
         return np.sort(np.concatenate([base + self.theta, base + self.mu]))
 
-    def pattern(self) -> tuple[np.ndarray, np.ndarray]:
-        """Rows and columns of the block-tridiagonal Jacobian pattern.
+    def block_mask(self) -> np.ndarray:
+        """Structural non-zeros ``mask[k, a, b]`` of d res_i[a] / d y_{i+k-1}[b].
 
-        Ordered as ``blocks[i, k, a, b]`` for node ``i``, neighbour offset
-        ``k - 1`` in {-1, 0, +1}, row ``a`` and column ``b`` inside the blocks;
-        entries that fall outside the matrix (node 0's left and node N's
-        right neighbour) are dropped by the caller with :meth:`pattern_mask`.
+        Every node's rows couple to the neighbour blocks only as listed here;
+        :meth:`Chain.jacobian_blocks` writes nothing else (tested).
         """
+        p = self.per_node
+        m = np.zeros((3, p, p), bool)
+        r, v = self.r, self.v
+        rv = np.r_[r, v]
+        LEFT, SELF, RIGHT = 0, 1, 2
+        m[SELF, r, r] = m[SELF, r, v] = True
+        m[np.ix_(range(3), np.arange(p)[v], rv)] = True  # springs and damping couple both neighbours
+        m[SELF, self.D, self.D] = m[SELF, self.W, self.W] = True
+        # D and W rows: powers of segment i (nodes i, i+1), incl. the reactions of held ends
+        for row in (self.D, self.W):
+            m[SELF, row, rv] = m[RIGHT, row, rv] = True
+        if self.redistribution:
+            m[LEFT, r, r] = m[RIGHT, r, r] = True  # GGL term mu_i (e_{i-1} - e_i)
+            m[SELF, r, self.mu] = True
+            m[LEFT, v, self.theta] = m[SELF, v, self.theta] = True
+            m[SELF, self.W, self.theta] = True
+            m[SELF, self.sigma, self.sigma] = m[LEFT, self.sigma, self.sigma] = True
+            m[SELF, self.sigma, r] = m[LEFT, self.sigma, r] = True
+            m[SELF, self.rho, self.rho] = m[LEFT, self.rho, self.rho] = True
+            m[SELF, self.rho, rv] = m[LEFT, self.rho, rv] = True
+            m[SELF, self.theta, self.theta] = m[RIGHT, self.theta, self.theta] = True
+            m[SELF, self.theta, self.rho] = True  # rho_N = 0 at the last node
+            m[SELF, self.mu, self.mu] = m[RIGHT, self.mu, self.mu] = True
+            m[SELF, self.mu, self.sigma] = True  # sigma_N - l at the last node
+        return m
+
+    @cached_property
+    def _pattern(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         n, p = self.nodes, self.per_node
         i = np.arange(n)[:, None, None, None]
         k = np.arange(3)[None, :, None, None]
         a = np.arange(p)[None, None, :, None]
         b = np.arange(p)[None, None, None, :]
-        rows = np.broadcast_to(i * p + a, (n, 3, p, p))
-        cols = np.broadcast_to((i + k - 1) * p + b, (n, 3, p, p))
-        return rows.ravel(), cols.ravel()
+        rows = np.broadcast_to(i * p + a, (n, 3, p, p)).ravel()
+        cols = np.broadcast_to((i + k - 1) * p + b, (n, 3, p, p)).ravel()
+        keep = (cols >= 0) & (cols < self.size) & np.broadcast_to(self.block_mask(), (n, 3, p, p)).ravel()
+        return rows[keep], cols[keep], np.flatnonzero(keep)
 
-    def pattern_mask(self) -> np.ndarray:
-        """Which entries of :meth:`pattern` lie inside the matrix."""
-        rows, cols = self.pattern()
-        return (cols >= 0) & (cols < self.size)
+    def pattern(self) -> tuple[np.ndarray, np.ndarray]:
+        """Rows and columns of the structural non-zeros of the Jacobian."""
+        rows, cols, _ = self._pattern
+        return rows, cols
+
+    def pattern_index(self) -> np.ndarray:
+        """Positions of :meth:`pattern` entries in ``blocks.ravel()`` of shape (N+1, 3, p, p)."""
+        return self._pattern[2]
 
     def bandwidth(self) -> tuple[int, int]:
         """(lower, upper) bandwidth of the Jacobian, derived from the pattern."""
         rows, cols = self.pattern()
-        m = self.pattern_mask()
-        return int(np.max(rows[m] - cols[m])), int(np.max(cols[m] - rows[m]))
+        return int(np.max(rows - cols)), int(np.max(cols - rows))

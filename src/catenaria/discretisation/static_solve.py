@@ -90,7 +90,7 @@ def discrete_static(case: Case, t: float = 0.0, tol: float = 1e-11, max_iter: in
     free = [i for i in range(N + 1) if not (i in chain.end_nodes and chain.held[chain.end_nodes.index(i)])]
     free = np.array(free)
     p = lay.per_node
-    r_idx = (free[:, None] * p + np.arange(dim)[None, :]).ravel()
+    r_idx = (free[:, None] * p + lay.r.start + np.arange(dim)[None, :]).ravel()
     v_idx = r_idx + dim
     free_flat = (free[:, None] * dim + np.arange(dim)[None, :]).ravel()  # into r.reshape(-1)
     theta_cols = np.arange(N + 1) * p + lay.theta if chain.redistribution else None
@@ -102,7 +102,7 @@ def discrete_static(case: Case, t: float = 0.0, tol: float = 1e-11, max_iter: in
             lay.blocks(y)[:, lay.theta] = theta
         res = np.zeros(lay.size)
         chain.residual(t, y, np.zeros(lay.size), res)
-        J = sp.csr_matrix((chain.jacobian_values(t, y, 0.0), (chain._rows[chain._mask], chain._cols[chain._mask])),
+        J = sp.csr_matrix((chain.jacobian_values(t, y, 0.0), (chain._rows, chain._cols)),
                           shape=(lay.size, lay.size))
         F = res[v_idx]
         A = J[v_idx][:, r_idx]
