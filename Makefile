@@ -25,7 +25,7 @@ bench: $(STAMP)
 	$(BIN)/python bench/bench_settle.py
 
 figures: $(STAMP)
-	$(BIN)/python postprocess/paper_figures.py -o $(OUT)/figures
+	$(BIN)/python postprocess/paper_figures.py -o $(OUT)/figures --overwrite
 
 clean:
 	rm -rf $(VENV) $(OUT)

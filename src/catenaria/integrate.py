@@ -54,8 +54,9 @@ class RunResult:
 
     Attributes
     ----------
-    path : Path
-        The netCDF output.
+    path : Path or None
+        The netCDF output (None for ``simulate(case, None)``: the output was
+        read into memory and its temporary file removed).
     status : str
         ``"complete"``, ``"settled"``, ``"event"``, ``"failed"`` or ``"interrupted"``.
     message : str
@@ -74,9 +75,12 @@ class RunResult:
     settle_time: float | None = None
     t_final: float = 0.0
     stats: dict = field(default_factory=dict)
+    _loaded: object = field(default=None, repr=False, compare=False)
 
     def dataset(self):
         """The output as an :class:`xarray.Dataset` (loaded into memory)."""
+        if self._loaded is not None:
+            return self._loaded
         from .output import open_output
 
         with open_output(self.path) as ds:
@@ -253,7 +257,7 @@ def _settle_scales(case: Case) -> tuple[float, float, float]:
 
 def simulate(
     case: Case,
-    path: str | Path,
+    path: str | Path | None,
     *,
     overwrite: bool = False,
     progress: bool = True,
@@ -265,9 +269,12 @@ def simulate(
     ----------
     case : Case
         The validated case (``string.stiffness`` must be finite).
-    path : path-like
+    path : path-like or None
         Output netCDF file (written as a temporary file, moved into place at
-        the end whatever the outcome).
+        the end whatever the outcome). ``None``: run into a temporary file
+        and keep the output in memory only (``result.dataset()``; for
+        notebooks); if the run raises, the temporary file is kept and its
+        path is noted on the exception.
     overwrite : bool
         Allow replacing an existing ``path``.
     progress : bool
@@ -292,6 +299,8 @@ def simulate(
     """
     from .output import RunWriter, read_last_state
 
+    if path is None:
+        return _simulate_in_memory(case, progress=progress, restart=restart)
     t0, D0, W0 = 0.0, 0.0, 0.0
     if restart is not None:
         state = read_last_state(restart)
@@ -445,6 +454,26 @@ def simulate(
                          events="; ".join(events))
         writer.set_status(status, message)
     return RunResult(Path(writer.path), status, message, status == "settled", settle_time, t, stats)
+
+
+def _simulate_in_memory(case: Case, *, progress: bool, restart: str | Path | None) -> RunResult:
+    """``simulate(case, None)``: run into a temporary file, return the output loaded in memory."""
+    import shutil
+    import tempfile
+
+    tmpdir = Path(tempfile.mkdtemp(prefix="catenaria-"))
+    try:
+        result = simulate(case, tmpdir / "run.nc", progress=progress, restart=restart)
+    except BaseException as err:
+        if (tmpdir / "run.nc").exists() and hasattr(err, "add_note"):
+            err.add_note(f"the output up to the stop is in {tmpdir / 'run.nc'}")
+        else:
+            shutil.rmtree(tmpdir, ignore_errors=True)
+        raise
+    result._loaded = result.dataset()
+    result.path = None
+    shutil.rmtree(tmpdir, ignore_errors=True)
+    return result
 
 
 def _event_message(case: Case, chain: Chain, t: float, y: np.ndarray, names: list[str]) -> str:
