@@ -221,14 +221,7 @@ def energy_figure(ds: xr.Dataset) -> Figure:
 
     ax2.semilogy(t, positive(eb["kinetic"]), label="kinetic K")
     ax2.semilogy(t, positive(eb["balance_error"]), "k", lw=0.8, label="|balance error|")
-    try:
-        fit = an.decay_rate(eb["kinetic"])
-        tf = np.array([fit.attrs["t_start"], fit.attrs["t_end"]])
-        ax2.semilogy(tf, float(fit["amplitude"]) * np.exp(-float(fit["rate"]) * tf), "r--",
-                     label=f"fit: rate {float(fit['rate']):.4g} ± {float(fit['rate_uncertainty']):.2g} "
-                           f"{fit['rate'].attrs['units']}")
-    except ValueError:
-        pass
+    _overlay_decay_fit(ax2, eb["kinetic"])
     ax2.set_xlabel(_label(ds["time"], "time"))
     ax2.set_ylabel(_label(eb["kinetic"], "energy"))
     ax2.set_title(f"log scale; max |balance error| / scale = {eb.attrs['max_relative_balance_error']:.2g}",
@@ -237,6 +230,18 @@ def energy_figure(ds: xr.Dataset) -> Figure:
     ax2.grid(alpha=0.3, which="both")
     fig.suptitle(_title(ds), fontsize="medium")
     return fig
+
+
+def _overlay_decay_fit(ax, series: xr.DataArray) -> None:
+    """Draw the fitted exponential envelope of ``series`` (nothing when it cannot be fitted)."""
+    try:
+        fit = an.decay_rate(series)
+    except ValueError:
+        return
+    tf = np.array([fit.attrs["t_start"], fit.attrs["t_end"]])
+    ax.semilogy(tf, float(fit["amplitude"]) * np.exp(-float(fit["rate"]) * tf), "r--",
+                label=f"fit: rate {float(fit['rate']):.4g} ± {float(fit['rate_uncertainty']):.2g} "
+                      f"{fit['rate'].attrs['units']}")
 
 
 def distance_figure(ds: xr.Dataset, static: str | StaticSolution = "discrete",
@@ -259,14 +264,7 @@ def distance_figure(ds: xr.Dataset, static: str | StaticSolution = "discrete",
     dist = an.distance_to_static(ds, sol)
     ax.semilogy(t, dist["max_distance"].where(dist["max_distance"] > 0), label="max node distance")
     ax.semilogy(t, dist["rms_distance"].where(dist["rms_distance"] > 0), label="RMS node distance")
-    try:
-        fit = an.decay_rate(dist["max_distance"])
-        tf = np.array([fit.attrs["t_start"], fit.attrs["t_end"]])
-        ax.semilogy(tf, float(fit["amplitude"]) * np.exp(-float(fit["rate"]) * tf), "r--",
-                    label=f"fit: rate {float(fit['rate']):.4g} ± {float(fit['rate_uncertainty']):.2g} "
-                          f"{fit['rate'].attrs['units']}")
-    except ValueError:
-        pass
+    _overlay_decay_fit(ax, dist["max_distance"])
     if sol.method == "discrete":
         closed, _ = _try_static(ds, "closed_form")
         if closed is not None:
