@@ -62,7 +62,7 @@ IVP_CAP = 120.0  # seconds
 
 
 # --------------------------------------------------------------------- cases
-LINSOLVER = "band"  # set from --linsolver
+LINSOLVER = "auto"  # set from --linsolver
 
 
 def make_case(N: int, model: str, t_end: float = 100.0, settle: bool = True) -> Case:
@@ -477,8 +477,8 @@ def main(argv=None) -> int:
     ap.add_argument("--repeats", type=int, default=0, help="repeats per N (default 3 for N <= 400, 1 above)")
     ap.add_argument("--ivp-sizes", type=int, nargs="*", default=list(IVP_SIZES), help="N for the solve_ivp comparison")
     ap.add_argument("--ivp-cap", type=float, default=IVP_CAP, help="seconds before solve_ivp is stopped")
-    ap.add_argument("--linsolver", choices=["band", "sparse"], default="band",
-                    help="run.linsolver of the IDA runs (default band, the case default)")
+    ap.add_argument("--linsolver", choices=["auto", "band", "sparse"], default="auto",
+                    help="run.linsolver of the IDA runs (default auto, the case default: band up to 5000 unknowns)")
     ap.add_argument("--profile", type=int, metavar="N", help="only cProfile one settling run at this N")
     ap.add_argument("--profile-model", choices=list(MODELS), default="elastic")
     args = ap.parse_args(argv)
