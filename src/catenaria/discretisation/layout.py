@@ -53,52 +53,52 @@ class StateLayout:
     dim: int
     redistribution: bool = False
 
-    @property
+    @cached_property
     def nodes(self) -> int:
         return self.segments + 1
 
-    @property
+    @cached_property
     def per_node(self) -> int:
         return 2 * self.dim + 2 + (4 if self.redistribution else 0)
 
-    @property
+    @cached_property
     def size(self) -> int:
         return self.nodes * self.per_node
 
-    @property
+    @cached_property
     def _base(self) -> int:
         return 2 if self.redistribution else 0
 
-    # offsets inside a node block
-    @property
+    # offsets inside a node block (cached: the residual reads them many times per call)
+    @cached_property
     def sigma(self) -> int:
         return 0
 
-    @property
+    @cached_property
     def rho(self) -> int:
         return 1
 
-    @property
+    @cached_property
     def r(self) -> slice:
         return slice(self._base, self._base + self.dim)
 
-    @property
+    @cached_property
     def v(self) -> slice:
         return slice(self._base + self.dim, self._base + 2 * self.dim)
 
-    @property
+    @cached_property
     def D(self) -> int:
         return self._base + 2 * self.dim
 
-    @property
+    @cached_property
     def W(self) -> int:
         return self._base + 2 * self.dim + 1
 
-    @property
+    @cached_property
     def theta(self) -> int:
         return self._base + 2 * self.dim + 2
 
-    @property
+    @cached_property
     def mu(self) -> int:
         return self._base + 2 * self.dim + 3
 
