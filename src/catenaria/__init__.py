@@ -2,14 +2,21 @@
 
 Public API
 ----------
-load_case, Case        validated case from a TOML file or a mapping, with overrides
+load_case, Case         validated case from a TOML file or a mapping, with overrides
 solve_static, threshold closed-form statics of the paper (and beyond), existence threshold
+StaticSolution          what every static solver returns
 discrete_static         equilibrium of the discrete chain (Newton)
 simulate, RunResult     dynamic run with SUNDIALS IDA, streamed to netCDF
 open_output             open a catenaria netCDF file as an xarray.Dataset
+write_report            figures and a Markdown summary of a run
+
+The heavy parts (scipy, xarray, SUNDIALS) are imported on first use, so
+``import catenaria`` and the command line start quickly.
 """
 
+from importlib import import_module
 from importlib.metadata import PackageNotFoundError, version
+from typing import Any
 
 try:
     __version__ = version("catenaria")
@@ -17,26 +24,40 @@ except PackageNotFoundError:  # pragma: no cover - running from a source tree
     __version__ = "0+unknown"
 
 from .case import Case, load_case
-from .discretisation.static_solve import discrete_static
 from .errors import CaseError, CatenariaError, EventStop, NoEquilibrium, SolverFailure
-from .integrate import RunResult, simulate
-from .output import open_output
-from .statics import StaticSolution, solve_static, threshold
+
+_LAZY = {
+    "solve_static": ".statics",
+    "threshold": ".statics",
+    "StaticSolution": ".statics.solution",
+    "discrete_static": ".discretisation.static_solve",
+    "simulate": ".integrate",
+    "RunResult": ".integrate",
+    "open_output": ".output",
+    "write_report": ".report",
+}
+
+
+def __getattr__(name: str) -> Any:
+    if name in _LAZY:
+        value = getattr(import_module(_LAZY[name], __name__), name)
+        globals()[name] = value
+        return value
+    raise AttributeError(f"module 'catenaria' has no attribute {name!r}")
+
+
+def __dir__() -> list[str]:
+    return sorted(__all__)
+
 
 __all__ = [
     "__version__",
     "Case",
     "load_case",
-    "solve_static",
-    "threshold",
-    "StaticSolution",
-    "discrete_static",
-    "simulate",
-    "RunResult",
-    "open_output",
     "CaseError",
     "CatenariaError",
     "EventStop",
     "NoEquilibrium",
     "SolverFailure",
+    *_LAZY,
 ]

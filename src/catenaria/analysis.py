@@ -119,15 +119,15 @@ def static_limit(ds: xr.Dataset, static: str | StaticSolution = "discrete") -> S
     if isinstance(static, StaticSolution):
         return static
     case = case_of(ds)
+    t = float(ds["time"].values[-1]) if ds.sizes.get("time", 0) else 0.0
     if static == "discrete":
         from .discretisation.static_solve import discrete_static
 
-        t = float(ds["time"].values[-1]) if ds.sizes.get("time", 0) else 0.0
         return discrete_static(case, t=t)
     if static == "closed_form":
         from .statics import solve_static
 
-        return solve_static(case)
+        return solve_static(case.at_time(t))
     raise ValueError(f"static must be 'discrete', 'closed_form' or a StaticSolution, got {static!r}")
 
 

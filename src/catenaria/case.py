@@ -22,6 +22,7 @@ try:  # Python >= 3.11
 except ModuleNotFoundError:  # pragma: no cover - Python 3.10
     import tomli as tomllib  # type: ignore[no-redef]
 
+import numpy as np
 import tomli_w
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
 
@@ -289,6 +290,32 @@ class Case(BaseModel):
     def weight_per_length(self) -> float:
         """``w = lam g``."""
         return self.string.density * self.gravity.g
+
+    def at_time(self, t: float) -> "Case":
+        """The static configuration of this case at time ``t``.
+
+        Supports are frozen where their motion has them at ``t``, ends
+        released by ``t`` become free, end forces take their value at ``t``
+        and gravity its ramped value. This is the case whose static
+        equilibrium a run settling at ``t`` approaches; at ``t = 0`` with
+        nothing time-dependent it equals the case.
+        """
+        data = self.to_dict()
+        for name in ("a", "b"):
+            spec = getattr(self.ends, name)
+            end = data["ends"][name]
+            if spec.kind == "fixed":
+                if spec.release_time is not None and t >= spec.release_time:
+                    data["ends"][name] = {"kind": "free"}
+                    continue
+                if spec.motion is not None:
+                    end["position"] = [float(v) for v in np.asarray(spec.position) + spec.motion.value(t)]
+                end.pop("motion", None)
+                end.pop("release_time", None)
+            elif spec.kind == "force":
+                end["force"] = [float(v) for v in spec.force_function.value(t)]
+        data["gravity"] = {"g": self.gravity.value(t), "ramp_time": 0.0}
+        return case_from_dict(data)
 
     def to_dict(self) -> dict[str, Any]:
         """The full resolved case as plain data (defaults filled in)."""

@@ -135,9 +135,12 @@ def cmd_compare(args: argparse.Namespace) -> int:
 
 def cmd_report(args: argparse.Namespace) -> int:
     """``catenaria report``: figures and a Markdown summary of a run."""
-    from .report import report_from_args
+    from .report import write_report
 
-    summary = report_from_args(args)
+    run = Path(args.run)
+    out = Path(args.output) if args.output else run.with_name(f"{run.stem}_report")
+    summary = write_report(run, out, tolerance=args.tolerance, static=args.static, variable=args.variable,
+                           s=args.s, animation=not args.no_animation, overwrite=args.overwrite)
     print(f"{args.run}: report -> {summary}")
     return 0
 
@@ -253,12 +256,21 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("file", metavar="OUT.nc", help="netCDF output file")
     p.set_defaults(func=cmd_info)
 
-    from .report import add_arguments as add_report_arguments
-
     p = sub.add_parser("report", help="figures and a Markdown summary of a run",
                        description="Write the relaxation report of a run file: shapes, (s, t) maps, energies, "
                                    "distance to static, closed-form panels, an animation and summary.md.")
-    add_report_arguments(p)
+    p.add_argument("run", metavar="RUN.nc", help="run output file")
+    p.add_argument("-o", "--output", metavar="DIR", help="report directory (default: RUN_report next to RUN.nc)")
+    p.add_argument("--overwrite", action="store_true", help="replace existing report files")
+    p.add_argument("--tolerance", type=float, metavar="TOL",
+                   help="settle tolerance on the largest node distance to static, m (default 1e-6 l)")
+    p.add_argument("--static", choices=("discrete", "closed_form"), default="discrete",
+                   help="static reference: the discrete chain's equilibrium (default) or the closed form")
+    p.add_argument("--variable", metavar="NAME",
+                   help="node variable of the frequency fit, e.g. z (default: the component that moves most)")
+    p.add_argument("--s", type=float, nargs="+", metavar="S",
+                   help="arc length(s) of the node(s) of the frequency fit (default: the node that moves most)")
+    p.add_argument("--no-animation", action="store_true", help="skip animation.gif")
     p.set_defaults(func=cmd_report)
     return parser
 

@@ -55,7 +55,8 @@ def compare_to_static(ds: xr.Dataset, static: Any = None) -> dict[str, Any]:
     if static is None:
         from .statics import solve_static
 
-        static = solve_static(case_of(ds))
+        # the configuration the run settles in: releases, moved supports and final forces applied
+        static = solve_static(case_of(ds).at_time(float(ds["time"].values[-1])))
 
     last = ds.isel(time=-1).load()
     s = np.asarray(ds["s"].values, dtype=float)

@@ -17,7 +17,6 @@ unless ``overwrite=True``.
 
 from __future__ import annotations
 
-import argparse
 import math
 from pathlib import Path
 from typing import Sequence
@@ -31,7 +30,7 @@ from .errors import CaseError, CatenariaError
 from .output import case_of, check_writable, components, dimension_of, open_output
 from .statics.solution import StaticSolution
 
-__all__ = ["REPORT_FILES", "add_arguments", "report_from_args", "write_report"]
+__all__ = ["REPORT_FILES", "write_report"]
 
 #: the files :func:`write_report` writes, by role
 REPORT_FILES = {
@@ -224,29 +223,3 @@ def write_report(run_path: str | Path, out_dir: str | Path, *, tolerance: float 
     summary = paths["summary"]
     summary.write_text(_summary(ds, run_path, metrics, written, variable) + "\n", encoding="utf-8")
     return summary
-
-
-# ---------------------------------------------------------------------- command line
-def add_arguments(parser: argparse.ArgumentParser) -> None:
-    """The options of ``catenaria report`` / ``postprocess/relaxation_report.py`` (one definition for both)."""
-    parser.add_argument("run", metavar="RUN.nc", help="run output file")
-    parser.add_argument("-o", "--output", metavar="DIR",
-                        help="report directory (default: RUN_report next to RUN.nc)")
-    parser.add_argument("--overwrite", action="store_true", help="replace existing report files")
-    parser.add_argument("--tolerance", type=float, metavar="TOL",
-                        help="settle tolerance on the largest node distance to static, m (default 1e-6 l)")
-    parser.add_argument("--static", choices=("discrete", "closed_form"), default="discrete",
-                        help="static reference: the discrete chain's equilibrium (default) or the closed form")
-    parser.add_argument("--variable", metavar="NAME",
-                        help="node variable of the frequency fit, e.g. z (default: the component that moves most)")
-    parser.add_argument("--s", type=float, nargs="+", metavar="S",
-                        help="arc length(s) of the node(s) of the frequency fit (default: the node that moves most)")
-    parser.add_argument("--no-animation", action="store_true", help="skip animation.gif")
-
-
-def report_from_args(args: argparse.Namespace) -> Path:
-    """:func:`write_report` with the options of :func:`add_arguments`; returns the summary path."""
-    run = Path(args.run)
-    out = Path(args.output) if args.output else run.with_name(f"{run.stem}_report")
-    return write_report(run, out, tolerance=args.tolerance, static=args.static, variable=args.variable,
-                        s=args.s, animation=not args.no_animation, overwrite=args.overwrite)

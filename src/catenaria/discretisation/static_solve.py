@@ -18,7 +18,6 @@ from scipy.sparse.linalg import spsolve
 from ..case import Case
 from ..errors import CatenariaError, NoEquilibrium
 from ..statics.solution import StaticSolution
-from ..supports import Support
 from .chain import Chain
 
 
@@ -68,7 +67,8 @@ def discrete_static(case: Case, t: float = 0.0, tol: float = 1e-11, max_iter: in
     case : Case
         Any validated case (dynamic keys are ignored).
     t : float
-        Time at which supports, end forces and gravity are evaluated.
+        Time at which supports, end forces and gravity are evaluated
+        (:meth:`Case.at_time`).
     tol : float
         Convergence tolerance on the largest nodal force imbalance per unit
         weight of a node (and on the length error relative to ``l``).
@@ -83,8 +83,10 @@ def discrete_static(case: Case, t: float = 0.0, tol: float = 1e-11, max_iter: in
     NoEquilibrium
         Newton did not converge (e.g. below the existence threshold).
     """
-    chain = Chain(case.updated({"damping.internal": 0.0, "damping.drag": 0.0, "damping.transverse": 0.0}),
-                  held=(Support.from_spec(case.ends.a).held(t), Support.from_spec(case.ends.b).held(t)))
+    # the configuration at time t (moved supports, releases, forces, gravity), then statics at 0
+    case = case.at_time(t)
+    t = 0.0
+    chain = Chain(case, held=(case.ends.a.kind == "fixed", case.ends.b.kind == "fixed"))
     lay, dim, N = chain.layout, chain.dim, chain.N
     r, theta = _initial_guess(case)
     free = [i for i in range(N + 1) if not (i in chain.end_nodes and chain.held[chain.end_nodes.index(i)])]
