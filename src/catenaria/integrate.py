@@ -297,163 +297,191 @@ def simulate(
     SolverFailure
         IDA failed; the file holds everything up to the last output.
     """
-    from .output import RunWriter, read_last_state
-
     if path is None:
         return _simulate_in_memory(case, progress=progress, restart=restart)
-    t0, D0, W0 = 0.0, 0.0, 0.0
-    if restart is not None:
-        state = read_last_state(restart)
-        t0 = float(state["time"])
-        r = np.asarray(state["position"], float)
-        v = np.asarray(state["velocity"], float)
-        D0, W0 = float(state["dissipated"]), float(state["work"])
-        notes = [f"restarted from {restart} at t = {t0:.12g}"]
-        if r.shape != (case.mesh.segments + 1, case.dimension):
-            raise CaseError(
-                f"--restart {restart}: its state has {r.shape[0]} nodes in {r.shape[1]} dimensions; "
-                f"the case needs mesh.segments + 1 = {case.mesh.segments + 1} nodes in {case.dimension}"
-            )
-    # the release window is a property of the case (0 < release_time < t_end): a restart
-    # after a release continues with that end free, it is not a release outside the run
-    check_runnable(case)
-    if restart is None:
-        r, v, notes = initial_positions(case)
-    run = case.run
-    t_end = run.t_end
-    if t0 >= t_end:
-        raise CaseError(f"run.t_end = {t_end}: must be later than the restart time {t0}")
-    s_nodes = np.linspace(0.0, case.string.length, case.mesh.segments + 1)
-    boundaries = _phase_boundaries(case, t0, t_end)
-    quiet_after = _forcing_quiet_after(case)
-    v_ref, a_ref, a_floor = _settle_scales(case)
-    tol, dwell = run.settle_tolerance, run.settle_dwell
-    supports = (Support.from_spec(case.ends.a), Support.from_spec(case.ends.b))
+    return _Run(case, restart).execute(path, overwrite=overwrite, progress=progress)
 
-    stats = dict(solver_steps=0, solver_residual_calls=0, solver_jacobian_calls=0,
-                 solver_phases=0, solver_projections=0, solver_wall_time=0.0, solver_last_step=0.0)
-    status, message = "complete", ""
-    settle_start: float | None = None
-    settle_time: float | None = None
-    events: list[str] = []
-    wall0 = _time.perf_counter()
-    chains: list[Chain] = []
 
-    written = [-math.inf]  # time of the last output written
+class SettleTracker:
+    """Steady-state detection: the run has settled when, for ``settle_dwell`` in a row,
+    every node is slower than ``tol * v_ref`` and the largest net force per unit mass
+    on a free node is below ``tol * a_ref`` (or the round-off floor of that test),
+    and nothing external changes any more.
+    """
 
-    def emit(chain: Chain, t: float, y: np.ndarray) -> None:
-        writer.append(t, chain.diagnostics(t, y))
-        written[0] = t
+    def __init__(self, case: Case) -> None:
+        self.tol, self.dwell = case.run.settle_tolerance, case.run.settle_dwell
+        self.v_ref, self.a_ref, self.a_floor = _settle_scales(case)
+        self.quiet_after = _forcing_quiet_after(case)
+        self.start: float | None = None
 
-    def count_calls() -> None:
-        stats["solver_residual_calls"] = sum(c.n_residual_calls for c in chains)
-        stats["solver_jacobian_calls"] = sum(c.n_jacobian_calls for c in chains)
-        stats["solver_wall_time"] = _time.perf_counter() - wall0
+    def update(self, chain: Chain, t: float, y: np.ndarray) -> bool:
+        """Record the state at ``t``; True once the criteria have held for the dwell time."""
+        if t < self.quiet_after:
+            return False
+        vmax = float(np.max(np.abs(chain.layout.blocks(y)[:, chain.layout.v])))
+        quiet = vmax <= self.tol * self.v_ref and chain.static_residual(t, y) <= max(
+            self.tol * self.a_ref, self.a_floor)
+        if not quiet:
+            self.start = None
+        elif self.start is None:
+            self.start = t
+        return self.start is not None and t - self.start >= self.dwell
 
-    writer = RunWriter(path, case, s_nodes, case.dimension, overwrite=overwrite)
-    with writer, _sigterm_as_interrupt():
-        if notes:
-            writer.set_attrs(notes="; ".join(notes))
-        bar = tqdm(total=t_end, initial=t0, disable=not progress, delay=1.0, unit="t",  # absolute t on restarts
-                   bar_format="{l_bar}{bar}| t={n:.3g}/{total:.3g} [{elapsed}<{remaining}{postfix}]")
-        t = t0
-        steps_since_output = 0
-        next_out = t0
-        chain = None
+
+class _Run:
+    """One call of :func:`simulate`: the phases, the stepping loop and the bookkeeping."""
+
+    def __init__(self, case: Case, restart: str | Path | None) -> None:
+        from .output import read_last_state
+
+        self.case = case
+        self.t0, self.D, self.W = 0.0, 0.0, 0.0
+        if restart is not None:
+            state = read_last_state(restart)
+            self.t0 = float(state["time"])
+            self.r = np.asarray(state["position"], float)
+            self.v = np.asarray(state["velocity"], float)
+            self.D, self.W = float(state["dissipated"]), float(state["work"])
+            self.notes = [f"restarted from {restart} at t = {self.t0:.12g}"]
+            if self.r.shape != (case.mesh.segments + 1, case.dimension):
+                raise CaseError(
+                    f"--restart {restart}: its state has {self.r.shape[0]} nodes in {self.r.shape[1]} "
+                    f"dimensions; the case needs mesh.segments + 1 = {case.mesh.segments + 1} nodes in "
+                    f"{case.dimension}"
+                )
+        # the release window is a property of the case (0 < release_time < t_end): a restart
+        # after a release continues with that end free, it is not a release outside the run
+        check_runnable(case)
+        if restart is None:
+            self.r, self.v, self.notes = initial_positions(case)
+        if self.t0 >= case.run.t_end:
+            raise CaseError(f"run.t_end = {case.run.t_end}: must be later than the restart time {self.t0}")
+        self.supports = (Support.from_spec(case.ends.a), Support.from_spec(case.ends.b))
+        self.stats = dict(solver_steps=0, solver_residual_calls=0, solver_jacobian_calls=0, solver_phases=0,
+                          solver_projections=0, solver_wall_time=0.0, solver_last_step=0.0)
+        self.settle = SettleTracker(case)
+        self.chains: list[Chain] = []
+        self.status, self.message, self.events = "complete", "", []
+        self.t = self.t0
+        self.written = -math.inf
+        self.next_out = self.t0
+
+    # ------------------------------------------------------------ output
+    def _emit(self, chain: Chain, y: np.ndarray) -> None:
+        self.writer.append(self.t, chain.diagnostics(self.t, y))
+        self.written = self.t
+        self.next_out = self.t0 + (round((self.t - self.t0) / self.case.run.output_interval) + 1) \
+            * self.case.run.output_interval
+
+    def _record(self) -> None:
+        st = self.stats
+        st["solver_residual_calls"] = sum(c.n_residual_calls for c in self.chains)
+        st["solver_jacobian_calls"] = sum(c.n_jacobian_calls for c in self.chains)
+        st["solver_wall_time"] = _time.perf_counter() - self.wall0
+        settled = self.status == "settled"
+        self.writer.set_attrs(**st, settled=int(settled), events="; ".join(self.events),
+                              settle_time=self.settle.start if settled else float("nan"))
+
+    # ----------------------------------------------------------- running
+    def execute(self, path: str | Path, *, overwrite: bool, progress: bool) -> RunResult:
+        from .output import RunWriter
+
+        case = self.case
+        s_nodes = np.linspace(0.0, case.string.length, case.mesh.segments + 1)
+        self.writer = RunWriter(path, case, s_nodes, case.dimension, overwrite=overwrite)
+        self.wall0 = _time.perf_counter()
+        with self.writer, _sigterm_as_interrupt():
+            if self.notes:
+                self.writer.set_attrs(notes="; ".join(self.notes))
+            self.bar = tqdm(total=case.run.t_end, initial=self.t0, disable=not progress, delay=1.0, unit="t",
+                            bar_format="{l_bar}{bar}| t={n:.3g}/{total:.3g} [{elapsed}<{remaining}{postfix}]")
+            try:
+                self._phases()
+            except BaseException as err:
+                if isinstance(err, EventStop):
+                    self.writer.set_status("event", self.message)
+                self._record()
+                raise
+            finally:
+                self.bar.close()
+            self._record()
+            self.writer.set_status(self.status, self.message)
+        st = self.status
+        return RunResult(Path(self.writer.path), st, self.message, st == "settled",
+                         self.settle.start if st == "settled" else None, self.t, self.stats)
+
+    def _phases(self) -> None:
         y = None
-        try:
-            for phase_end in boundaries:
-                held = (supports[0].held(t), supports[1].held(t))
-                chain = Chain(case, held)
-                if y is not None:
-                    lay_old = chain.layout
-                    Bold = lay_old.blocks(y)
-                    r, v = Bold[:, lay_old.r].copy(), Bold[:, lay_old.v].copy()
-                    D0, W0 = float(np.sum(Bold[:, lay_old.D])), float(np.sum(Bold[:, lay_old.W]))
-                y, yp = chain.consistent_state(t, r, v, D0, W0)
-                if written[0] == -math.inf:
-                    emit(chain, t, y)
-                    next_out = t0 + run.output_interval
-                solver = _Solver(chain, case, t)
-                chains.append(chain)
-                solver.ida.init_step(t, y, yp)
-                stats["solver_phases"] += 1
-                while t < phase_end * (1 - 1e-14) - 1e-300:
-                    target = min(next_out, phase_end)
-                    res = solver.ida.step(target, method="onestep", tstop=target)
-                    stats["solver_steps"] += 1
-                    steps_since_output += 1
-                    if steps_since_output > run.max_num_steps:
-                        raise SolverFailure(
-                            f"IDA could not reach the next output time {target:.6g} in run.max_num_steps = "
-                            f"{run.max_num_steps} steps (at t = {res.t:.6g}, last step {float(res.t - t):.3g}; "
-                            f"steps {stats['solver_steps']}); the output holds the run up to the last "
-                            "completed output time"
-                        )
-                    if not res.success:
-                        raise SolverFailure(
-                            f"IDA failed at t = {res.t:.6g} (status {res.status}: {res.message}); "
-                            f"steps {stats['solver_steps']}, last step {stats['solver_last_step']:.3g}; "
-                            "the output holds the run up to the last completed output time"
-                        )
-                    stats["solver_last_step"] = float(res.t - t)
-                    bar.update(float(res.t - t))
-                    t, y = float(res.t), res.y
-                    if res.status == 2:  # IDA_ROOT_RETURN
-                        # i_events: one row of IDAGetRootInfo flags per occurrence; the last row is this one
-                        flags = np.atleast_2d(res.i_events)[-1]
-                        hit = [name for name, f in zip(solver.event_names, flags) if f != 0]
-                        status = "event"
-                        message = _event_message(case, chain, t, y, hit)
-                        events.append(message)
-                        emit(chain, t, y)
-                        raise EventStop(message)
-                    if t >= next_out - 1e-12 * max(1.0, abs(next_out)):
-                        steps_since_output = 0
-                        if chain.redistribution and abs(chain.length_defect(y)) > LENGTH_TOLERANCE * chain.length:
-                            # IDA holds sum L = l only to its Newton tolerance (~1e-9 l);
-                            # put the output state back on the constraint and restart there
-                            y, yp = chain.project(t, y)
-                            solver.ida.init_step(t, y, yp)
-                            stats["solver_projections"] += 1
-                        emit(chain, t, y)
-                        next_out = t0 + (round((t - t0) / run.output_interval) + 1) * run.output_interval
-                        bar.set_postfix_str(f"steps={stats['solver_steps']}", refresh=False)
-                    if run.stop_when_settled and t >= quiet_after:
-                        B = chain.layout.blocks(y)
-                        vmax = float(np.max(np.abs(B[:, chain.layout.v])))
-                        quiet = vmax <= tol * v_ref and chain.static_residual(t, y) <= max(tol * a_ref, a_floor)
-                        if not quiet:
-                            settle_start = None
-                        elif settle_start is None:
-                            settle_start = t
-                        elif t - settle_start >= dwell:
-                            settle_time = settle_start
-                            status = "settled"
-                            message = f"settled at t = {settle_start:.6g} (criteria held for {dwell:g})"
-                            break
-                if status == "settled":
-                    break
-            # the last state is always on file
-            if chain is not None and written[0] < t:
-                emit(chain, t, y)
-            if status == "complete":
-                message = f"reached t_end = {t_end:g}"
-        except BaseException as err:
-            count_calls()
-            writer.set_attrs(**stats, settled=0, events="; ".join(events))
-            if isinstance(err, EventStop):
-                writer.set_status("event", message)
-            bar.close()
-            raise
-        finally:
-            bar.close()
-        count_calls()
-        writer.set_attrs(**stats, settled=int(status == "settled"),
-                         settle_time=settle_time if settle_time is not None else float("nan"),
-                         events="; ".join(events))
-        writer.set_status(status, message)
-    return RunResult(Path(writer.path), status, message, status == "settled", settle_time, t, stats)
+        for phase_end in _phase_boundaries(self.case, self.t0, self.case.run.t_end):
+            chain = Chain(self.case, (self.supports[0].held(self.t), self.supports[1].held(self.t)))
+            if y is not None:  # carry the state over; the multipliers are recomputed
+                B, lay = chain.layout.blocks(y), chain.layout
+                self.r, self.v = B[:, lay.r].copy(), B[:, lay.v].copy()
+                self.D, self.W = float(np.sum(B[:, lay.D])), float(np.sum(B[:, lay.W]))
+            y, yp = chain.consistent_state(self.t, self.r, self.v, self.D, self.W)
+            if self.written == -math.inf:
+                self._emit(chain, y)
+            y = self._phase(chain, y, yp, phase_end)
+            if self.status == "settled":
+                break
+        if self.written < self.t:  # the last state is always on file
+            self._emit(chain, y)
+        if self.status == "complete":
+            self.message = f"reached t_end = {self.case.run.t_end:g}"
+
+    def _phase(self, chain: Chain, y: np.ndarray, yp: np.ndarray, phase_end: float) -> np.ndarray:
+        """Step one phase to its end (or to an event / settling); returns the last state."""
+        run, st = self.case.run, self.stats
+        solver = _Solver(chain, self.case, self.t)
+        self.chains.append(chain)
+        solver.ida.init_step(self.t, y, yp)
+        st["solver_phases"] += 1
+        steps_since_output = 0
+        while self.t < phase_end * (1 - 1e-14) - 1e-300:
+            target = min(self.next_out, phase_end)
+            res = solver.ida.step(target, method="onestep", tstop=target)
+            st["solver_steps"] += 1
+            steps_since_output += 1
+            if not res.success:
+                raise SolverFailure(
+                    f"IDA failed at t = {res.t:.6g} (status {res.status}: {res.message}); "
+                    f"steps {st['solver_steps']}, last step {st['solver_last_step']:.3g}; "
+                    "the output holds the run up to the last completed output time"
+                )
+            if steps_since_output > run.max_num_steps:
+                raise SolverFailure(
+                    f"IDA could not reach the next output time {target:.6g} in run.max_num_steps = "
+                    f"{run.max_num_steps} steps (at t = {res.t:.6g}, last step {float(res.t - self.t):.3g}; "
+                    f"steps {st['solver_steps']}); the output holds the run up to the last completed output time"
+                )
+            st["solver_last_step"] = float(res.t - self.t)
+            self.bar.update(float(res.t - self.t))
+            self.t, y = float(res.t), res.y
+            if res.status == 2:  # IDA_ROOT_RETURN
+                # i_events: one row of IDAGetRootInfo flags per occurrence; the last row is this one
+                flags = np.atleast_2d(res.i_events)[-1]
+                hit = [name for name, f in zip(solver.event_names, flags) if f != 0]
+                self.status = "event"
+                self.message = _event_message(self.case, chain, self.t, y, hit)
+                self.events.append(self.message)
+                self._emit(chain, y)
+                raise EventStop(self.message)
+            if self.t >= self.next_out - 1e-12 * max(1.0, abs(self.next_out)):
+                steps_since_output = 0
+                if chain.redistribution and abs(chain.length_defect(y)) > LENGTH_TOLERANCE * chain.length:
+                    # IDA holds sum L = l only to its Newton tolerance (~1e-9 l);
+                    # put the output state back on the constraint and restart there
+                    y, yp = chain.project(self.t, y)
+                    solver.ida.init_step(self.t, y, yp)
+                    st["solver_projections"] += 1
+                self._emit(chain, y)
+                self.bar.set_postfix_str(f"steps={st['solver_steps']}", refresh=False)
+            if run.stop_when_settled and self.settle.update(chain, self.t, y):
+                self.status = "settled"
+                self.message = f"settled at t = {self.settle.start:.6g} (criteria held for {self.settle.dwell:g})"
+                break
+        return y
 
 
 def _simulate_in_memory(case: Case, *, progress: bool, restart: str | Path | None) -> RunResult:
