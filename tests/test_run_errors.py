@@ -8,7 +8,7 @@ import xarray as xr
 
 from catenaria.case import load_case
 from catenaria.errors import CaseError, EventStop, SolverFailure
-from catenaria.integrate import simulate
+from catenaria.integrate import CHORD_MARGIN, simulate
 
 BOTH = {"a": {"kind": "fixed", "position": [0.0, 0.0]}, "b": {"kind": "fixed", "position": [0.5, 0.0]}}
 
@@ -65,9 +65,10 @@ def test_support_pulling_the_chord_past_l_stops_the_run(tmp_path):
         simulate(case, tmp_path / "pull.nc", progress=False)
     ds = xr.open_dataset(tmp_path / "pull.nc")
     assert ds.attrs["status"] == "event"
-    # stopped where the chord reached l (1 - 1e-4): b at x = 1 at t = 2 (ramp speed 0.25)
-    assert math.isclose(float(ds.time[-1]), 2.0 - 4e-4, abs_tol=1e-6)
-    assert math.isclose(float(ds.x.isel(s=-1, time=-1)), 1.0 - 1e-4, abs_tol=1e-7)
+    # stopped where the chord reached l (1 - CHORD_MARGIN); b moves from x = 0.5 at speed 0.25
+    chord = 1.0 - CHORD_MARGIN
+    assert math.isclose(float(ds.time[-1]), (chord - 0.5) / 0.25, abs_tol=1e-6)
+    assert math.isclose(float(ds.x.isel(s=-1, time=-1)), chord, abs_tol=1e-7)
     assert float(np.abs(ds.length_error).max()) <= 1e-10
 
 

@@ -161,11 +161,11 @@ class DampingSpec(_Section):
         0.2, description="Kelvin-Voigt time constant tau: tension gains SE tau d(stretch)/dt"
     )
     transverse: NonNegativeFloat = Field(
-        0.01,
+        0.05,
         description=(
-            "viscosity eta of the transverse relative motion of the string: force per length "
-            "eta d/ds[(I - t t^T) dv/ds]; damps short transverse waves at rate eta k^2 / (2 lam), "
-            "leaves the static shapes unchanged"
+            "transverse relaxation time tau_t: a segment's tension acts along a direction lagging "
+            "its rotation by tau_t (force T (e + tau_t de/dt)); damps transverse waves at rate "
+            "~ tau_t omega^2 / 2, overdamps the grid-scale ones, leaves static shapes unchanged"
         ),
     )
 

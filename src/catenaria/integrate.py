@@ -40,8 +40,9 @@ from .supports import Support
 STRETCH_FLOOR = 1e-3
 #: linsolver = "auto" uses the band solver up to this many unknowns (its dense template is NEQ^2 doubles)
 BAND_LIMIT = 5000
-#: the chord event fires this (relative) short of l: a wire pulled straight has unbounded tension
-CHORD_MARGIN = 1e-4
+#: the chord event fires this (relative) short of l: a wire pulled straight has unbounded tension,
+#: and closer than this the rings are thrown along the wire (the stretch event would fire first)
+CHORD_MARGIN = 5e-3
 #: output states of the redistribution model are projected back when sum L - l exceeds this (relative)
 LENGTH_TOLERANCE = 1e-11
 #: atol on the multipliers: keeps them out of IDA's error test (no IDASetSuppressAlg in scikit-sundae)
@@ -517,13 +518,20 @@ def _event_message(case: Case, chain: Chain, t: float, y: np.ndarray, names: lis
             thr = f"{threshold(case):.6g}"
         except Exception as err:  # the threshold is advice; never hide the event for it
             thr = f"unavailable ({err})"
-        return (
+        message = (
             f"stretch fell to {L[j] / chain.h:.3g} at s = {s_mid:.6g}, t = {t:.6g}: the wire's masses "
             f"collapse (string.stiffness = {chain.stiffness:g}; static existence threshold SE = {thr})"
         )
+        if all(chain.held):
+            sa, sb = chain.supports
+            chord = float(np.linalg.norm(sb.point(t)[0] - sa.point(t)[0]))
+            if chord > 0.98 * chain.length:
+                message += (f"; the supports have pulled the chord to {chord:.6g}, close to "
+                            f"string.length = {chain.length:g}")
+        return message
     sa, sb = chain.supports
     chord = float(np.linalg.norm(sb.point(t)[0] - sa.point(t)[0]))
     return (
-        f"t = {t:.6g}: the supports pull the chord to {chord:.6g}, within {CHORD_MARGIN:g} of "
+        f"t = {t:.6g}: the supports pull the chord to {chord:.6g}, within {CHORD_MARGIN:g} (relative) of "
         f"string.length = {chain.length:g}; the inextensible wire cannot follow (run stopped)"
     )

@@ -62,6 +62,8 @@ class SegmentState:
     perp: np.ndarray  # (N, dim) transverse part of du, (I - e e^T) du
     tension: np.ndarray  # (N,)
     slope: np.ndarray  # (N,) dT/d(stretch)
+    lag: np.ndarray  # (N,) tau_t max(T_elastic, 0) / L: transverse damping coefficient
+    taut: np.ndarray  # (N,) bool, T_elastic > 0
 
 
 class Chain:
@@ -89,7 +91,7 @@ class Chain:
         self.h = s.length / self.N
         self.stiffness = s.stiffness
         self.tau = case.damping.internal
-        self.eta = case.damping.transverse
+        self.tau_t = case.damping.transverse
         self.drag = case.damping.drag
         self.law = StringLaw(s.stiffness, self.tau, s.compression == "slack", self.redistribution)
         m = np.full(self.N + 1, s.density * self.h)
@@ -113,13 +115,19 @@ class Chain:
         du = v[1:] - v[:-1]
         rate = np.einsum("ij,ij->i", e, du)
         T, slope = self.law.tension(L / self.h, rate / self.h, theta)
-        return SegmentState(d, L, e, du, rate, du - rate[:, None] * e, T, slope)
+        elastic = T - self.stiffness * self.tau * rate / self.h
+        taut = elastic > 0.0
+        lag = self.tau_t * np.where(taut, elastic, 0.0) / L
+        return SegmentState(d, L, e, du, rate, du - rate[:, None] * e, T, slope, lag, taut)
 
     def internal_forces(self, seg: SegmentState) -> np.ndarray:
-        """Net spring force on every node, ``T_i e_i - T_{i-1} e_{i-1}``."""
-        f = seg.tension[:, None] * seg.e
-        if self.eta:
-            f = f + (self.eta / self.h) * seg.perp
+        """Net segment force on every node, ``f_i - f_{i-1}``.
+
+        ``f_j = T_j e_j + tau_t T_j^+ de_j/dt``: the tension acts along a
+        direction that lags the segment's rotation by ``tau_t`` (transverse
+        relaxation; ``de/dt = (I - e e^T) du / L``).
+        """
+        f = seg.tension[:, None] * seg.e + seg.lag[:, None] * seg.perp
         F = np.zeros((self.N + 1, self.dim))
         F[:-1] += f
         F[1:] -= f
@@ -161,9 +169,8 @@ class Chain:
         R[:, lay.v] = m * Bp[:, lay.v] - F - ext
         # dissipation: drag on every node, Kelvin-Voigt on segment i at node i
         diss = self.drag * self.mass * np.einsum("ij,ij->i", v, v)
-        diss[:-1] += (
-            self.stiffness * self.tau * seg.rate**2 + self.eta * np.einsum("ij,ij->i", seg.perp, seg.perp)
-        ) / self.h
+        diss[:-1] += self.stiffness * self.tau * seg.rate**2 / self.h + seg.lag * np.einsum(
+            "ij,ij->i", seg.perp, seg.perp)
         R[:, lay.D] = Bp[:, lay.D] - diss
         power = self.gravity.rate(t) * self.mass * r[:, -1]
         for node, sup, held in zip(self.end_nodes, self.supports, self.held):
@@ -223,10 +230,12 @@ class Chain:
             + (seg.tension / L)[:, None, None] * Pm
         )
         C = (se * tau / h) * ee
-        if self.eta:
-            ct = self.eta / h
-            K -= (ct / L)[:, None, None] * (seg.rate[:, None, None] * Pm + e[:, :, None] * Pdu[:, None, :])
-            C = C + ct * Pm
+        # transverse relaxation f_t = a (I - e e^T) du, a = tau_t T^+ / L
+        a = seg.lag
+        da_dL = (self.tau_t * np.where(seg.taut, seg.slope / h, 0.0) - a) / L  # d a / d L
+        K += (Pdu[:, :, None] * (da_dL[:, None] * e)[:, None, :]
+              - (a / L)[:, None, None] * (seg.rate[:, None, None] * Pm + e[:, :, None] * Pdu[:, None, :]))
+        C = C + a[:, None, None] * Pm
         m = self.mass
         rs, vs = lay.r, lay.v
         # velocity rows: m v' - F - ext
@@ -250,12 +259,13 @@ class Chain:
         J[:-1, 2, lay.D, vs] -= kv[:, None] * e
         J[:-1, 2, lay.D, rs] -= (kv / L)[:, None] * Pdu
         J[:-1, 1, lay.D, rs] += (kv / L)[:, None] * Pdu
-        if self.eta:  # d(eta |P du|^2 / h): du part 2 ct P du, d part -2 ct rate P du / L
-            kt = 2 * self.eta / h
-            J[:-1, 2, lay.D, vs] -= kt * Pdu
-            J[:-1, 1, lay.D, vs] += kt * Pdu
-            J[:-1, 2, lay.D, rs] += (kt * seg.rate / L)[:, None] * Pdu
-            J[:-1, 1, lay.D, rs] -= (kt * seg.rate / L)[:, None] * Pdu
+        # d(a |P du|^2): du part 2 a P du; d part |P du|^2 da/dd - 2 a rate P du / L
+        pp = np.einsum("ij,ij->i", Pdu, Pdu)
+        J[:-1, 2, lay.D, vs] -= 2 * a[:, None] * Pdu
+        J[:-1, 1, lay.D, vs] += 2 * a[:, None] * Pdu
+        dd = (pp * da_dL)[:, None] * e - (2 * a * seg.rate / L)[:, None] * Pdu
+        J[:-1, 2, lay.D, rs] -= dd
+        J[:-1, 1, lay.D, rs] += dd
         # work rows: W' - g'(t) m z - (end power)
         J[:, 1, lay.W, lay.W] = cj
         J[:, 1, lay.W, rs.start + dim - 1] -= self.gravity.rate(t) * m
@@ -272,9 +282,13 @@ class Chain:
         lay, se = self.layout, self.stiffness
         rs, vs = lay.r, lay.v
         e = seg.e
-        # Theta in the tension: d(-F_i)/dTheta_i = +SE e_i, d(-F_i)/dTheta_{i-1} = -SE e_{i-1}
-        J[:-1, 1, vs, lay.theta] += se * e
-        J[1:, 0, vs, lay.theta] -= se * e
+        # Theta in the tension: d(-F_i)/dTheta_i = +g_i, d(-F_i)/dTheta_{i-1} = -g_{i-1},
+        # g_j = -df_j/dTheta_j = SE (e_j + tau_t [taut] (I - e e^T) du_j / L_j)
+        g = self.theta_gradient(seg)
+        J[:-1, 1, vs, lay.theta] += g
+        J[1:, 0, vs, lay.theta] -= g
+        # the dissipation a |P du|^2 depends on Theta through a
+        J[:-1, 1, lay.D, lay.theta] += se * self.tau_t * seg.taut * np.einsum("ij,ij->i", Pdu, Pdu) / L
         # GGL term -mu_i (e_{i-1} - e_i) in the position rows
         Q = Pm / L[:, None, None]
         J[:-1, 1, rs, rs] -= mu[:-1, None, None] * Q
@@ -303,6 +317,10 @@ class Chain:
         J[:-1, 1, lay.mu, lay.mu] = 1.0
         J[:-1, 2, lay.mu, lay.mu] = -1.0
         J[-1, 1, lay.mu, lay.sigma] = 1.0
+
+    def theta_gradient(self, seg: SegmentState) -> np.ndarray:
+        """``-df_j / dTheta_j`` for every segment (redistribution model)."""
+        return self.stiffness * (seg.e + (self.tau_t * seg.taut / seg.length)[:, None] * seg.perp)
 
     def _held_node_jacobian(self, J, t, node, v, seg, K, C) -> None:
         """Rows of a prescribed node: algebraic position/velocity, reaction power."""
@@ -344,10 +362,11 @@ class Chain:
             jr[k, rs] -= vn @ dR_dr[k]
             jr[k, vs] -= vn @ dR_dv[k]
         if self.redistribution:
+            g = self.theta_gradient(seg)
             if node < N:
-                jr[1, lay.theta] -= self.stiffness * (seg.e[node] @ vn)
+                jr[1, lay.theta] -= g[node] @ vn
             if node > 0:
-                jr[0, lay.theta] += self.stiffness * (seg.e[node - 1] @ vn)
+                jr[0, lay.theta] += g[node - 1] @ vn
         for k in range(3):
             if 0 <= k + shift <= 2:
                 J[row, k + shift, lay.W, :] += jr[k]
@@ -379,7 +398,10 @@ class Chain:
     def consistent_theta(self, t: float, r: np.ndarray, v: np.ndarray) -> float:
         """``Theta`` from the acceleration-level constraint ``d^2/dt^2 sum L = 0``.
 
-        The second derivative is affine in ``Theta``, so two evaluations give it exactly.
+        The second derivative is piecewise affine in ``Theta`` (affine but for
+        segments whose tension changes sign, which switches their transverse
+        relaxation on or off): a secant from ``Theta = 0, 1``, then Newton
+        steps on the branch, exact in a few iterations.
         """
 
         def lddot(theta: float) -> float:
@@ -388,7 +410,15 @@ class Chain:
             return float(np.sum(np.einsum("ij,ij->i", seg.e, da) + np.einsum("ij,ij->i", seg.perp, seg.perp) / seg.length))
 
         f0, f1 = lddot(0.0), lddot(1.0)
-        return -f0 / (f1 - f0)
+        theta = -f0 / (f1 - f0)
+        for _ in range(30):
+            f = lddot(theta)
+            delta = 1e-7 * (1.0 + abs(theta))
+            step = f * delta / (lddot(theta + delta) - f)
+            theta -= step
+            if abs(step) <= 1e-14 * (1.0 + abs(theta)):
+                break
+        return theta
 
     def consistent_state(self, t: float, r: np.ndarray, v: np.ndarray, D: float = 0.0, W: float = 0.0):
         """Consistent ``(y, y')`` from positions and velocities.

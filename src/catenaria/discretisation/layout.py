@@ -159,7 +159,7 @@ class StateLayout:
             m[LEFT, r, r] = m[RIGHT, r, r] = True  # GGL term mu_i (e_{i-1} - e_i)
             m[SELF, r, self.mu] = True
             m[LEFT, v, self.theta] = m[SELF, v, self.theta] = True
-            m[SELF, self.W, self.theta] = True
+            m[SELF, self.W, self.theta] = m[SELF, self.D, self.theta] = True
             m[SELF, self.sigma, self.sigma] = m[LEFT, self.sigma, self.sigma] = True
             m[SELF, self.sigma, r] = m[LEFT, self.sigma, r] = True
             m[SELF, self.rho, self.rho] = m[LEFT, self.rho, self.rho] = True
