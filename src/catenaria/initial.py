@@ -16,6 +16,7 @@ from scipy.optimize import brentq
 
 from .case import Case
 from .errors import CaseError
+from .supports import Support
 
 
 def _unit(v: np.ndarray) -> np.ndarray:
@@ -109,8 +110,6 @@ def initial_positions(case: Case, t0: float = 0.0) -> tuple[np.ndarray, np.ndarr
     notes : list of str
         Human-readable remarks (e.g. a rescaling), stored in the output.
     """
-    from .supports import Support  # local: supports imports case only
-
     N, l, dim = case.mesh.segments, case.string.length, case.dimension
     nodes = N + 1
     redis = case.string.model == "redistribution"
