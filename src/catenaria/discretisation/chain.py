@@ -271,9 +271,11 @@ class Chain:
         J[:, 1, lay.W, rs.start + dim - 1] -= self.gravity.rate(t) * m
         if self.redistribution:
             self._constraint_jacobian(J, y, seg, K, Pm, L, Pdu, mu)
-        for end, (node, sup, held) in enumerate(zip(self.end_nodes, self.supports, self.held)):
+        if any(self.held):  # the reactions need the net forces once
+            F_ext = self.internal_forces(seg) + self.external_forces(t, v)
+        for node, sup, held in zip(self.end_nodes, self.supports, self.held):
             if held:
-                self._held_node_jacobian(J, t, node, v, seg, K, C)
+                self._held_node_jacobian(J, t, node, v, seg, K, C, F_ext[node])
             elif sup.kind == "force":
                 J[node, 1, lay.W, vs] -= sup.applied_force(t, dim)
         return J
@@ -322,7 +324,7 @@ class Chain:
         """``-df_j / dTheta_j`` for every segment (redistribution model)."""
         return self.stiffness * (seg.e + (self.tau_t * seg.taut / seg.length)[:, None] * seg.perp)
 
-    def _held_node_jacobian(self, J, t, node, v, seg, K, C) -> None:
+    def _held_node_jacobian(self, J, t, node, v, seg, K, C, net_force) -> None:
         """Rows of a prescribed node: algebraic position/velocity, reaction power."""
         lay, dim, N = self.layout, self.dim, self.N
         rs, vs = lay.r, lay.v
@@ -335,9 +337,7 @@ class Chain:
         m = self.mass[node]
         sup = self.supports[0 if node == 0 else 1]
         _, _, pa = sup.point(t)
-        F = self.internal_forces(seg)
-        ext = self.external_forces(t, v)
-        reaction = m * pa - F[node] - ext[node]
+        reaction = m * pa - net_force
         # dR/dy blocks equal the velocity-row blocks without the cj m term
         # the reaction power is booked on W of node min(node, N-1): its blocks relative to
         # that row are shifted by `shift` (node N's neighbour k is row N-1's neighbour k+1)
