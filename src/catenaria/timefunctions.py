@@ -31,9 +31,6 @@ class _TimeFunctionBase(BaseModel):
         """Number of components of the value."""
         raise NotImplementedError
 
-    def __call__(self, t: float) -> np.ndarray:
-        return self.value(t)
-
     def value(self, t: float) -> np.ndarray:  # pragma: no cover - abstract
         raise NotImplementedError
 

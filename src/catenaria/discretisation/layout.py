@@ -131,13 +131,6 @@ class StateLayout:
             b[:, self.mu] = mu
         return y
 
-    def multiplier_indices(self) -> np.ndarray:
-        """Indices of ``Theta`` and ``mu`` (kept out of the error test)."""
-        if not self.redistribution:
-            return np.zeros(0, dtype=int)
-        base = np.arange(self.nodes) * self.per_node
-        return np.sort(np.concatenate([base + self.theta, base + self.mu]))
-
     def block_mask(self) -> np.ndarray:
         """Structural non-zeros ``mask[k, a, b]`` of d res_i[a] / d y_{i+k-1}[b].
 
