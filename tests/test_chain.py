@@ -142,12 +142,12 @@ def test_consistent_state_solves_the_residual(model, kind_b, dim, compression):
         assert abs(np.sum(seg2.rate) - np.sum(seg1.rate)) / (2 * eps) < 1e-6
 
 
-def test_to_nodes_is_second_order():
+@pytest.mark.parametrize("graded", [False, True])
+def test_to_nodes_is_second_order(graded):
+    errors = []
     for N in (20, 40):
-        s = np.linspace(0, 1, N + 1)
+        u = np.linspace(0, 1, N + 1)
+        s = u**2 * (3 - 2 * u) if graded else u  # a smooth non-uniform map
         mid = 0.5 * (s[1:] + s[:-1])
-        f = np.cos(3 * s)
-        err = np.max(np.abs(to_nodes(np.cos(3 * mid)) - f))
-        if N == 20:
-            e20 = err
-    assert 3.5 < e20 / err < 4.5
+        errors.append(np.max(np.abs(to_nodes(np.cos(3 * mid), np.diff(s)) - np.cos(3 * s))))
+    assert 3.5 < errors[0] / errors[1] < 4.5

@@ -4,10 +4,12 @@ The hanging configurations (figures 3 and 6) have closed forms quadratic in
 ``s``, which the chain's difference equations reproduce *exactly* at the
 nodes: there is no discretisation error to observe an order from, so those
 runs are checked for exactness instead. The end-force runs use ``Fx = 0.1``
-rather than the paper's 0.01: with 0.01 the string bends through a radius of
-about ``Fx / w = 0.01 l`` near its low point, only 2 segments at N = 200, and
-the error there is 1.07e-4 l (still second order, see
-``test_paper_end_force_is_second_order``).
+rather than the paper's 0.01 on the uniform mesh: with 0.01 the string bends
+through a radius of about ``Fx / w = 0.01 l`` near its low point, only 2
+segments at N = 200, and the error there is 1.07e-4 l (still second order,
+see ``test_paper_end_force_is_second_order``). With the paper's 0.01 on the
+curvature-refined mesh (``fig5-curvature``, ``fig8-curvature``) the bound
+and the order hold.
 """
 
 import numpy as np
@@ -26,6 +28,11 @@ CONFIGS = {
     "fig4": ("elastic", 1.5, {"kind": "fixed", "position": [0.5, 0.0]}, {"shape": "parabola"}),
     "fig5": ("elastic", 0.8, {"kind": "force", "force": [0.1, 0.4]}, {"shape": "straight", "direction": [0.3, -1.0]}),
     "fig5-paper": ("elastic", 0.8, {"kind": "force", "force": [0.01, 0.4]}, {"shape": "straight", "direction": [0.3, -1.0]}),
+    # the paper's Fx = 0.01 on a mesh refined at the bend (mesh.spacing = "curvature")
+    "fig5-curvature": ("elastic", 0.8, {"kind": "force", "force": [0.01, 0.4]},
+                       {"shape": "straight", "direction": [0.3, -1.0]}, "curvature"),
+    "fig8-curvature": ("redistribution", 0.8, {"kind": "force", "force": [0.01, 0.4]},
+                       {"shape": "straight", "direction": [0.3, -1.0]}, "curvature"),
     "fig6": ("redistribution", 1.2, {"kind": "free"}, {"shape": "straight", "direction": [1.0, -1.0]}),
     "fig7": ("redistribution", 0.4, {"kind": "fixed", "position": [0.5, 0.0]}, {"shape": "parabola"}),
     "fig8": ("redistribution", 0.8, {"kind": "force", "force": [0.1, 0.4]}, {"shape": "straight", "direction": [0.3, -1.0]}),
@@ -33,10 +40,11 @@ CONFIGS = {
 
 
 def _case(fig, N):
-    model, SE, end_b, initial = CONFIGS[fig]
+    model, SE, end_b, initial, *spacing = CONFIGS[fig]
     return load_case({
         "title": f"{fig} damped", "string": {"model": model, "stiffness": SE},
-        "ends": {"a": FIXED_A, "b": end_b}, "mesh": {"segments": N}, "initial": initial,
+        "ends": {"a": FIXED_A, "b": end_b}, "mesh": {"segments": N, "spacing": (spacing or ["uniform"])[0]},
+        "initial": initial,
         "run": {"t_end": 200.0, "output_interval": 0.5, "stop_when_settled": True},
     })
 
@@ -64,7 +72,7 @@ def _node_error(case, ds):
 
 
 HANGING = ["fig3", "fig6"]
-SMOOTH = ["fig4", "fig5", "fig7", "fig8"]
+SMOOTH = ["fig4", "fig5", "fig7", "fig8", "fig5-curvature", "fig8-curvature"]
 
 
 @pytest.mark.slow
@@ -121,7 +129,7 @@ def test_settled_state_is_the_discrete_equilibrium(settled, fig):
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("fig", ["fig6", "fig7", "fig8"])
+@pytest.mark.parametrize("fig", ["fig6", "fig7", "fig8", "fig8-curvature"])
 def test_redistribution_theta_and_length(settled, fig):
     theta_err = []
     for N in (50, 100, 200):

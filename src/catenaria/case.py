@@ -151,6 +151,13 @@ class EndsSpec(_Section):
 
 class MeshSpec(_Section):
     segments: Annotated[int, Field(ge=2, le=200_000)] = 200
+    spacing: Literal["uniform", "curvature"] = Field(
+        "uniform",
+        description=(
+            "node spacing in s: 'uniform', or 'curvature' (refined where the static shape of the "
+            "case bends, density ~ curvature^(2/3); needs a closed-form static solution)"
+        ),
+    )
 
 
 class DampingSpec(_Section):

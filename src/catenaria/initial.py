@@ -16,6 +16,7 @@ from scipy.optimize import brentq
 
 from .case import Case
 from .errors import CaseError
+from .discretisation.mesh import mesh_nodes
 from .supports import Support
 
 
@@ -48,10 +49,11 @@ def _sag_direction(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     return _unit(perp)
 
 
-def parabola(a: np.ndarray, b: np.ndarray, length: float, nodes: int) -> np.ndarray:
+def parabola(a: np.ndarray, b: np.ndarray, length: float, fractions: np.ndarray) -> np.ndarray:
     """Nodes of a parabola from ``a`` to ``b`` with polygon length ``length``.
 
-    The nodes are equally spaced in arc length along the parabola (every
+    ``fractions`` are the nodes' ``s / l``. The nodes sit at those fractions of
+    the arc length along the parabola (on a uniform mesh every
     segment has the same length), and the sag is solved so that the
     polygon, not the smooth curve, has the requested length.
     """
@@ -61,14 +63,14 @@ def parabola(a: np.ndarray, b: np.ndarray, length: float, nodes: int) -> np.ndar
             f"initial.shape = 'parabola': the chord {chord:.6g} is not shorter than the string "
             f"length {length:.6g}; use shape = 'straight'"
         )
-    n_dense = max(64 * nodes, 4096)
+    n_dense = max(64 * len(fractions), 4096)
     xi = np.linspace(0.0, 1.0, n_dense)
     perp = _sag_direction(a, b)
 
     def nodes_for(sag: float) -> np.ndarray:
         curve = a + np.outer(xi, b - a) + np.outer(4 * sag * xi * (1 - xi), perp)
         arc = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(curve, axis=0), axis=1))])
-        target = np.linspace(0.0, arc[-1], nodes)
+        target = arc[-1] * np.asarray(fractions)
         return np.column_stack([np.interp(target, arc, curve[:, k]) for k in range(a.size)])
 
     hi = max(length, 1e-3)
@@ -78,9 +80,9 @@ def parabola(a: np.ndarray, b: np.ndarray, length: float, nodes: int) -> np.ndar
     return r
 
 
-def straight(start: np.ndarray, end: np.ndarray, nodes: int) -> np.ndarray:
-    """Equally spaced nodes on the segment from ``start`` to ``end``."""
-    return start + np.outer(np.linspace(0.0, 1.0, nodes), end - start)
+def straight(start: np.ndarray, end: np.ndarray, fractions: np.ndarray) -> np.ndarray:
+    """Nodes at ``fractions`` (``s / l``) of the segment from ``start`` to ``end``."""
+    return start + np.outer(fractions, end - start)
 
 
 def _rescale_free(r: np.ndarray, length: float) -> np.ndarray:
@@ -88,9 +90,9 @@ def _rescale_free(r: np.ndarray, length: float) -> np.ndarray:
     return r[0] + (r - r[0]) * (length / _polyline_length(r))
 
 
-def _rescale_between(r: np.ndarray, length: float) -> np.ndarray:
+def _rescale_between(r: np.ndarray, length: float, fractions: np.ndarray) -> np.ndarray:
     """Scale the deviation from the chord so that the polygon length is ``length``."""
-    chord_pts = straight(r[0], r[-1], r.shape[0])
+    chord_pts = straight(r[0], r[-1], fractions)
     dev = r - chord_pts
     f = lambda k: _polyline_length(chord_pts + k * dev) - length  # noqa: E731
     hi = 1.0
@@ -112,6 +114,7 @@ def initial_positions(case: Case, t0: float = 0.0) -> tuple[np.ndarray, np.ndarr
     """
     N, l, dim = case.mesh.segments, case.string.length, case.dimension
     nodes = N + 1
+    fractions = mesh_nodes(case) / l
     redis = case.string.model == "redistribution"
     sa, sb = Support.from_spec(case.ends.a), Support.from_spec(case.ends.b)
     both = sa.kind == "fixed" and sb.kind == "fixed"
@@ -151,7 +154,7 @@ def initial_positions(case: Case, t0: float = 0.0) -> tuple[np.ndarray, np.ndarr
                 "initial.shape = 'parabola' needs both ends fixed; with a free or forced end use "
                 "shape = 'straight' (with initial.direction) or 'static'"
             )
-        r = parabola(a, b, l, nodes)
+        r = parabola(a, b, l, fractions)
     else:  # straight
         if both:
             chord = float(np.linalg.norm(b - a))
@@ -161,14 +164,14 @@ def initial_positions(case: Case, t0: float = 0.0) -> tuple[np.ndarray, np.ndarr
                     f"redistribution wire has length string.length = {l:.6g}; a straight wire cannot be "
                     "built (rejected): use shape = 'parabola' or 'static'"
                 )
-            r = straight(a, b, nodes)
+            r = straight(a, b, fractions)
         else:
             direction = case.initial.direction
             d = _unit(np.asarray(direction, float)) if direction is not None else np.eye(dim)[0]
             if a is not None:
-                r = straight(a, a + l * d, nodes)
+                r = straight(a, a + l * d, fractions)
             else:
-                r = straight(b - l * d, b, nodes)
+                r = straight(b - l * d, b, fractions)
     return _perturbed(case, r, both, sa.kind == "fixed", notes), v, notes
 
 
@@ -176,14 +179,14 @@ def _perturbed(case: Case, r: np.ndarray, both: bool, a_fixed: bool, notes: list
     """Add the case's perturbation; rescale to the wire length for the redistribution model."""
     pert = case.initial.perturbation
     l = case.string.length
-    nodes = r.shape[0]
+    fractions = mesh_nodes(case) / l
     redis = case.string.model == "redistribution"
     if pert is not None:
-        s = np.linspace(0.0, 1.0, nodes)
+        s = fractions
         r = r + np.outer(np.sin(pert.mode * math.pi * s), np.asarray(pert.amplitude, float))
         if redis:
             before = _polyline_length(r)
-            r = _rescale_between(r, l) if both else (
+            r = _rescale_between(r, l, fractions) if both else (
                 _rescale_free(r, l) if a_fixed else _rescale_free(r[::-1], l)[::-1]
             )
             notes.append(

@@ -32,6 +32,7 @@ from tqdm.auto import tqdm
 
 from .case import Case
 from .discretisation.chain import Chain
+from .discretisation.mesh import mesh_nodes
 from .errors import CaseError, EventStop, SolverFailure
 from .initial import initial_positions
 from .supports import Support
@@ -213,7 +214,7 @@ class _Solver:
         def eventsfn(t, y, yp, ev):
             r = lay.blocks(y)[:, lay.r]
             L = np.sqrt(np.sum(np.diff(r, axis=0) ** 2, axis=1))
-            ev[0] = np.min(L) / chain.h - STRETCH_FLOOR
+            ev[0] = np.min(L / chain.h) - STRETCH_FLOOR
             if both:
                 ev[1] = chain.length * (1 - CHORD_MARGIN) - np.linalg.norm(sb.point(t)[0] - sa.point(t)[0])
 
@@ -251,7 +252,7 @@ def _settle_scales(case: Case) -> tuple[float, float, float]:
     """
     s = case.string
     acc = case.gravity.g + s.stiffness / (s.density * s.length)
-    h = s.length / case.mesh.segments
+    h = float(np.min(np.diff(mesh_nodes(case))))
     floor = 10 * np.finfo(float).eps * s.stiffness / (s.density * h * h)
     return math.sqrt(acc * s.length), acc, floor
 
@@ -389,7 +390,7 @@ class _Run:
         from .output import RunWriter
 
         case = self.case
-        s_nodes = np.linspace(0.0, case.string.length, case.mesh.segments + 1)
+        s_nodes = mesh_nodes(case)
         self.writer = RunWriter(path, case, s_nodes, case.dimension, overwrite=overwrite)
         self.wall0 = _time.perf_counter()
         with self.writer, _sigterm_as_interrupt():
@@ -510,8 +511,8 @@ def _event_message(case: Case, chain: Chain, t: float, y: np.ndarray, names: lis
     r = lay.blocks(y)[:, lay.r]
     L = np.linalg.norm(np.diff(r, axis=0), axis=1)
     if "stretch_collapse" in names:
-        j = int(np.argmin(L))
-        s_mid = (j + 0.5) * chain.h
+        j = int(np.argmin(L / chain.h))
+        s_mid = 0.5 * (chain.s[j] + chain.s[j + 1])
         try:
             from .statics import threshold
 
@@ -519,7 +520,7 @@ def _event_message(case: Case, chain: Chain, t: float, y: np.ndarray, names: lis
         except Exception as err:  # the threshold is advice; never hide the event for it
             thr = f"unavailable ({err})"
         message = (
-            f"stretch fell to {L[j] / chain.h:.3g} at s = {s_mid:.6g}, t = {t:.6g}: the wire's masses "
+            f"stretch fell to {L[j] / chain.h[j]:.3g} at s = {s_mid:.6g}, t = {t:.6g}: the wire's masses "
             f"collapse (string.stiffness = {chain.stiffness:g}; static existence threshold SE = {thr})"
         )
         if all(chain.held):

@@ -48,6 +48,7 @@ from ..case import Case
 from ..models import StringLaw
 from ..supports import Support
 from .layout import StateLayout
+from .mesh import mesh_nodes
 
 
 @dataclass
@@ -88,14 +89,16 @@ class Chain:
         self.layout = StateLayout(case.mesh.segments, self.dim, self.redistribution)
         self.N = case.mesh.segments
         self.length = s.length
-        self.h = s.length / self.N
+        self.s = mesh_nodes(case)
+        self.h = np.diff(self.s)  # rest lengths of the segments
         self.stiffness = s.stiffness
         self.tau = case.damping.internal
         self.tau_t = case.damping.transverse
         self.drag = case.damping.drag
         self.law = StringLaw(s.stiffness, self.tau, s.compression == "slack", self.redistribution)
-        m = np.full(self.N + 1, s.density * self.h)
-        m[[0, -1]] *= 0.5
+        m = np.zeros(self.N + 1)
+        m[:-1] += 0.5 * s.density * self.h
+        m[1:] += 0.5 * s.density * self.h
         self.mass = m
         self.gravity = case.gravity
         self.supports = (Support.from_spec(case.ends.a), Support.from_spec(case.ends.b))
@@ -229,7 +232,7 @@ class Chain:
             + (se * tau / (h * L))[:, None, None] * e[:, :, None] * Pdu[:, None, :]
             + (seg.tension / L)[:, None, None] * Pm
         )
-        C = (se * tau / h) * ee
+        C = (se * tau / h)[:, None, None] * ee
         # transverse relaxation f_t = a (I - e e^T) du, a = tau_t T^+ / L
         a = seg.lag
         da_dL = (self.tau_t * np.where(seg.taut, seg.slope / h, 0.0) - a) / L  # d a / d L
@@ -522,18 +525,23 @@ class Chain:
                 forces.append(sup.applied_force(t, self.dim))
         g = self.gravity.value(t)
         th = float(B[0, lay.theta]) if self.redistribution else 0.0
+        # held nodes are written where their supports are (IDA solves r = p(t) only to round-off)
+        position, velocity = r.copy(), v.copy()
+        for node, sup, held in zip(self.end_nodes, self.supports, self.held):
+            if held:
+                position[node], velocity[node] = sup.point(t)[:2]
         return {
-            "position": r.copy(),
-            "velocity": v.copy(),
-            "stretch": to_nodes(seg_stretch),
-            "tension": to_nodes(seg_tension),
+            "position": position,
+            "velocity": velocity,
+            "stretch": to_nodes(seg_stretch, self.h),
+            "tension": to_nodes(seg_tension, self.h),
             "segment_stretch": seg_stretch,
             "segment_tension": seg_tension,
             "theta": th,
             "length_error": self.length_defect(y),
             "gravity": g,
             "kinetic": float(0.5 * np.sum(self.mass * np.einsum("ij,ij->i", v, v))),
-            "elastic": float(self.h * np.sum(self.law.elastic_energy_density(seg_stretch))),
+            "elastic": float(np.sum(self.h * self.law.elastic_energy_density(seg_stretch))),
             "gravitational": float(g * np.sum(self.mass * r[:, -1])),
             "dissipated": float(np.sum(B[:, lay.D])),
             "work": float(np.sum(B[:, lay.W])),
@@ -552,15 +560,15 @@ class Chain:
         return float(np.max(np.linalg.norm(acc, axis=1)))
 
 
-def to_nodes(segment_values: np.ndarray) -> np.ndarray:
-    """Second-order node values of a segment quantity.
+def to_nodes(segment_values: np.ndarray, h: np.ndarray) -> np.ndarray:
+    """Second-order node values of a segment quantity given at the segment midpoints.
 
-    Interior nodes average their two segments; the end nodes extrapolate
-    linearly from the first two segments.
+    Interior nodes interpolate linearly between their two segment midpoints;
+    the end nodes extrapolate linearly from the first two.
     """
     q = segment_values
     out = np.empty(q.size + 1)
-    out[1:-1] = 0.5 * (q[1:] + q[:-1])
-    out[0] = 1.5 * q[0] - 0.5 * q[1]
-    out[-1] = 1.5 * q[-1] - 0.5 * q[-2]
+    out[1:-1] = (q[:-1] * h[1:] + q[1:] * h[:-1]) / (h[1:] + h[:-1])
+    out[0] = q[0] - (q[1] - q[0]) * h[0] / (h[0] + h[1])
+    out[-1] = q[-1] + (q[-1] - q[-2]) * h[-1] / (h[-1] + h[-2])
     return out

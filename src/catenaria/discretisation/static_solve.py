@@ -19,6 +19,7 @@ from ..case import Case
 from ..errors import CatenariaError, NoEquilibrium
 from ..statics.solution import StaticSolution
 from .chain import Chain
+from .mesh import mesh_nodes
 
 
 #: imbalance accepted when Newton stalls at round-off
@@ -48,12 +49,13 @@ def _initial_guess(case: Case) -> tuple[np.ndarray, float]:
         a, b = case.ends.a, case.ends.b
         if a.kind == "fixed" and b.kind == "fixed":
             pa, pb = np.asarray(a.position, float), np.asarray(b.position, float)
-            r = parabola(pa, pb, length, N + 1) if np.linalg.norm(pb - pa) < length else straight(pa, pb, N + 1)
+            frac = mesh_nodes(case) / l
+            r = parabola(pa, pb, length, frac) if np.linalg.norm(pb - pa) < length else straight(pa, pb, frac)
         else:
             down = np.zeros(dim)
             down[-1] = -length
             top = np.asarray((a if a.kind == "fixed" else b).position, float)
-            r = straight(top, top + down, N + 1)
+            r = straight(top, top + down, mesh_nodes(case) / l)
             if a.kind != "fixed":
                 r = r[::-1]
         return r, (-strain if redis else 0.0)
@@ -160,7 +162,7 @@ def discrete_static(case: Case, t: float = 0.0, tol: float = 1e-11, max_iter: in
     held_conf = "both_fixed" if all(chain.held) else (
         "end_force" if any(s.kind == "force" for s in chain.supports) else "hanging")
     return StaticSolution(
-        s=np.linspace(0.0, case.string.length, N + 1),
+        s=chain.s.copy(),
         position=r,
         stretch=diag["stretch"],
         tension=diag["tension"],

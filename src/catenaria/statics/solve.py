@@ -392,10 +392,13 @@ def _to_space(plan: _Plan, x: np.ndarray, z: np.ndarray) -> np.ndarray:
 
 def _assemble(case: Case, plan: _Plan, sol: _Planar) -> StaticSolution:
     l, w, SE = plan.l, plan.w, plan.SE
-    s = np.linspace(0.0, l, case.mesh.segments + 1)
-    s_mid = 0.5 * (s[1:] + s[:-1])
-    nodes = cf.end_force_shape(s, l, w, SE, sol.Fx, sol.Fz, sol.theta)
-    mids = cf.end_force_shape(s_mid, l, w, SE, sol.Fx, sol.Fz, sol.theta)
+    from ..discretisation.mesh import mesh_nodes
+
+    s = mesh_nodes(case)
+    # a mirrored plan is parametrised from the other end: evaluate at l - s, then reverse
+    s_plan = (l - s)[::-1] if plan.mirrored else s
+    nodes = cf.end_force_shape(s_plan, l, w, SE, sol.Fx, sol.Fz, sol.theta)
+    mids = cf.end_force_shape(0.5 * (s_plan[1:] + s_plan[:-1]), l, w, SE, sol.Fx, sol.Fz, sol.theta)
     force_far = sol.Fx * plan.e_h + sol.Fz * plan.e_z
     force_near = -(sol.Fx * plan.e_h + (sol.Fz - w * l) * plan.e_z)
     position = _to_space(plan, nodes.x, nodes.z)
@@ -437,7 +440,7 @@ def solve_static(case: Case) -> StaticSolution:
     Returns
     -------
     StaticSolution
-        Sampled at ``s = linspace(0, l, N + 1)`` and at the segment
+        Sampled at the mesh nodes (:func:`catenaria.discretisation.mesh.mesh_nodes`) and at the segment
         midpoints; ``configuration`` is ``"hanging"``, ``"end_force"`` or
         ``"both_fixed"``; ``tension`` is ``|N|``, the magnitude of the internal
         force (equal to ``SE (|r_s| - 1 - Theta)`` for finite ``SE``).
