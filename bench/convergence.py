@@ -40,6 +40,12 @@ CONFIGS = {
                                        {"shape": "parabola"}),
     "fig8 redistribution end force Fx=0.1": ("redistribution", 0.8, {"kind": "force", "force": [0.1, 0.4]},
                                              {"shape": "straight", "direction": [0.3, -1.0]}),
+    "fig4 elastic both fixed, curvature mesh": ("elastic", 1.5, {"kind": "fixed", "position": [0.5, 0.0]},
+                                                {"shape": "parabola"}, "curvature"),
+    "fig5 Fx=0.01, curvature mesh": ("elastic", 0.8, {"kind": "force", "force": [0.01, 0.4]},
+                                     {"shape": "straight", "direction": [0.3, -1.0]}, "curvature"),
+    "fig8 Fx=0.01, curvature mesh": ("redistribution", 0.8, {"kind": "force", "force": [0.01, 0.4]},
+                                     {"shape": "straight", "direction": [0.3, -1.0]}, "curvature"),
 }
 
 
@@ -48,15 +54,15 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--sizes", type=int, nargs="+", default=[50, 100, 200])
     args = ap.parse_args(argv)
     print(f"command: {' '.join([sys.executable, *sys.argv])}")
-    print(f"{'configuration':40s} {'N':>5s} {'settled t':>9s} {'steps':>6s} {'wall s':>7s} "
+    print(f"{'configuration':42s} {'N':>5s} {'settled t':>9s} {'steps':>6s} {'wall s':>7s} "
           f"{'run-closed':>11s} {'discr-closed':>12s} {'run-discr':>10s} {'order':>6s}")
     with tempfile.TemporaryDirectory() as tmp:
-        for name, (model, SE, end_b, initial) in CONFIGS.items():
+        for name, (model, SE, end_b, initial, *spacing) in CONFIGS.items():
             errors = []
             for N in args.sizes:
                 case = cat.load_case({
                     "string": {"model": model, "stiffness": SE}, "ends": {"a": FIXED_A, "b": end_b},
-                    "mesh": {"segments": N}, "initial": initial,
+                    "mesh": {"segments": N, "spacing": (spacing or ["uniform"])[0]}, "initial": initial,
                     "run": {"t_end": 300.0, "output_interval": 0.5, "stop_when_settled": True},
                 })
                 w = time.perf_counter()
@@ -72,7 +78,7 @@ def main(argv: list[str] | None = None) -> int:
                 order = f"{np.log2(errors[-1] / err):6.3f}" if errors and err > 1e-9 else "     -"
                 errors.append(err)
                 settled = f"{result.settle_time:9.4g}" if result.settled else f"{'no':>9s}"
-                print(f"{name:40s} {N:5d} {settled} {result.stats['solver_steps']:6d} {wall:7.2f} "
+                print(f"{name:42s} {N:5d} {settled} {result.stats['solver_steps']:6d} {wall:7.2f} "
                       f"{err:11.3e} {derr:12.3e} {rd:10.2e} {order}")
     return 0
 
