@@ -62,6 +62,12 @@ def settled(tmp_path_factory):
     return out
 
 
+def _assert_second_order(errors):
+    """Observed orders log2(e_N / e_2N) over N = 50, 100, 200 within 2.0 +- 0.15."""
+    orders = np.log2(np.array(errors[:-1]) / np.array(errors[1:]))
+    assert np.all(np.abs(orders - 2.0) <= 0.15), (errors, orders)
+
+
 def _final_positions(ds):
     return np.column_stack([ds.x.isel(time=-1).values, ds.z.isel(time=-1).values])
 
@@ -93,15 +99,13 @@ def test_settles_to_closed_form_at_second_order(settled, fig):
         assert result.status == "settled", result.message
         errors.append(_node_error(case, ds))
     assert errors[-1] <= 3e-5
-    orders = np.log2(np.array(errors[:-1]) / np.array(errors[1:]))
-    assert np.all(np.abs(orders - 2.0) <= 0.15), (errors, orders)
+    _assert_second_order(errors)
 
 
 @pytest.mark.slow
 def test_paper_end_force_is_second_order(settled):
     errors = [_node_error(*settled["fig5-paper", N][::2]) for N in (50, 100, 200)]
-    orders = np.log2(np.array(errors[:-1]) / np.array(errors[1:]))
-    assert np.all(np.abs(orders - 2.0) <= 0.15), (errors, orders)
+    _assert_second_order(errors)
 
 
 @pytest.mark.slow
@@ -116,8 +120,7 @@ def test_end_forces_converge_at_second_order(settled, fig):
         errors.append(float(np.linalg.norm(fa - exact.force_a)))
     weight = case.weight_per_length * case.string.length
     assert errors[-1] / weight < 1e-4
-    orders = np.log2(np.array(errors[:-1]) / np.array(errors[1:]))
-    assert np.all(np.abs(orders - 2.0) <= 0.15), (errors, orders)
+    _assert_second_order(errors)
 
 
 @pytest.mark.slow
@@ -140,8 +143,7 @@ def test_redistribution_theta_and_length(settled, fig):
     if fig in HANGING:  # exact, like the positions
         assert max(theta_err) < 1e-12
         return
-    orders = np.log2(np.array(theta_err[:-1]) / np.array(theta_err[1:]))
-    assert np.all(np.abs(orders - 2.0) <= 0.15), (theta_err, orders)
+    _assert_second_order(theta_err)
 
 
 @pytest.mark.slow

@@ -272,24 +272,24 @@ class Chain:
         # work rows: W' - g'(t) m z - (end power)
         J[:, 1, lay.W, lay.W] = cj
         J[:, 1, lay.W, rs.start + dim - 1] -= self.gravity.rate(t) * m
+        g_theta = self.theta_gradient(seg) if self.redistribution else None
         if self.redistribution:
-            self._constraint_jacobian(J, y, seg, K, Pm, L, Pdu, mu)
+            self._constraint_jacobian(J, seg, g_theta, Pm, L, Pdu, mu)
         if any(self.held):  # the reactions need the net forces once
             F_ext = self.internal_forces(seg) + self.external_forces(t, v)
         for node, sup, held in zip(self.end_nodes, self.supports, self.held):
             if held:
-                self._held_node_jacobian(J, t, node, v, seg, K, C, F_ext[node])
+                self._held_node_jacobian(J, t, node, v, seg, K, C, F_ext[node], g_theta)
             elif sup.kind == "force":
                 J[node, 1, lay.W, vs] -= sup.applied_force(t, dim)
         return J
 
-    def _constraint_jacobian(self, J, y, seg, K, Pm, L, Pdu, mu) -> None:
+    def _constraint_jacobian(self, J, seg, g, Pm, L, Pdu, mu) -> None:
         lay, se = self.layout, self.stiffness
         rs, vs = lay.r, lay.v
         e = seg.e
         # Theta in the tension: d(-F_i)/dTheta_i = +g_i, d(-F_i)/dTheta_{i-1} = -g_{i-1},
         # g_j = -df_j/dTheta_j = SE (e_j + tau_t [taut] (I - e e^T) du_j / L_j)
-        g = self.theta_gradient(seg)
         J[:-1, 1, vs, lay.theta] += g
         J[1:, 0, vs, lay.theta] -= g
         # the dissipation a |P du|^2 depends on Theta through a
@@ -327,7 +327,7 @@ class Chain:
         """``-df_j / dTheta_j`` for every segment (redistribution model)."""
         return self.stiffness * (seg.e + (self.tau_t * seg.taut / seg.length)[:, None] * seg.perp)
 
-    def _held_node_jacobian(self, J, t, node, v, seg, K, C, net_force) -> None:
+    def _held_node_jacobian(self, J, t, node, v, seg, K, C, net_force, g_theta) -> None:
         """Rows of a prescribed node: algebraic position/velocity, reaction power."""
         lay, dim, N = self.layout, self.dim, self.N
         rs, vs = lay.r, lay.v
@@ -365,11 +365,10 @@ class Chain:
             jr[k, rs] -= vn @ dR_dr[k]
             jr[k, vs] -= vn @ dR_dv[k]
         if self.redistribution:
-            g = self.theta_gradient(seg)
             if node < N:
-                jr[1, lay.theta] -= g[node] @ vn
+                jr[1, lay.theta] -= g_theta[node] @ vn
             if node > 0:
-                jr[0, lay.theta] += g[node - 1] @ vn
+                jr[0, lay.theta] += g_theta[node - 1] @ vn
         for k in range(3):
             if 0 <= k + shift <= 2:
                 J[row, k + shift, lay.W, :] += jr[k]
