@@ -1,7 +1,8 @@
 """Exceptions of catenaria, each mapped to one CLI exit code.
 
 The CLI maps them to exit codes: :class:`CaseError` -> 2 (bad input),
-:class:`NoEquilibrium` and :class:`SolverFailure` / :class:`EventStop` -> 3.
+:class:`NoEquilibrium`, :class:`SolverFailure`, :class:`EventStop` and
+:class:`UnverifiedSolution` -> 3.
 """
 
 from __future__ import annotations
@@ -46,5 +47,11 @@ class SolverFailure(CatenariaError):
 
 class EventStop(CatenariaError):
     """A run was stopped by a physical event (stretch -> 0, chord > l, ...)."""
+
+    exit_code = 3
+
+
+class UnverifiedSolution(CatenariaError):
+    """A computed static solution failed its own post-solve check (boundary conditions, equations, finite values)."""
 
     exit_code = 3

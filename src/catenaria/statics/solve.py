@@ -1,8 +1,11 @@
-"""Static equilibrium of a case from the closed forms, and the existence threshold.
+"""Static equilibrium of a case: closed forms, quadrature for other laws, root solves, threshold.
 
-Every configuration is reduced to the end-force family of
-:mod:`catenaria.statics.closed_forms` (end a fixed, force ``F`` on the
-string at end b):
+Every configuration is reduced to the end-force family (end a fixed, force
+``F`` on the string at end b): the closed forms of
+:mod:`catenaria.statics.closed_forms` for the linear law (elastic and
+redistribution models; results unchanged), quadrature of
+``r_s = stretch(|N|) N/|N|`` (:mod:`catenaria.statics.general`) for any
+other increasing tension law of the elastic string:
 
 ``hanging``
     ``F = 0``.
@@ -11,16 +14,29 @@ string at end b):
 ``both_fixed``
     ``F`` is the root of ``r(l; F) = b - a`` (a 2-D root solve, the
     paper's section 2.3 sketch), see :func:`_both_fixed_force`.
+``spring``
+    the end is tied to an anchor ``p`` by a linear spring ``k``:
+    ``F = -k (r(l; F) - p)``, a 2-D root solve with the Jacobian
+    ``1 + k dr(l)/dF``, see :func:`_spring_force`.
 
-Mirror cases (end a free or forced, end b fixed) are solved with the
-reversed parametrisation ``s -> l - s`` (the equations are invariant under
-it) and the result is reversed back.
+Mirror cases (end a free, forced or on a spring, end b fixed) are solved
+with the reversed parametrisation ``s -> l - s`` (the equations are
+invariant under it) and the result is reversed back.
 
 3-D cases are solved in the vertical plane that contains the chord (both
-fixed) or the horizontal part of the end force (end force); a hanging
-string is vertical. Planar coordinates are ``(X, Z)`` with ``X`` along
-the horizontal unit vector ``e_h`` of that plane; the planar horizontal
-chord or force component is then ``>= 0``.
+fixed), the anchor (spring) or the horizontal part of the end force (end
+force); a hanging string is vertical. Planar coordinates are ``(X, Z)``
+with ``X`` along the horizontal unit vector ``e_h`` of that plane; the
+planar horizontal chord or force component is then ``>= 0``.
+
+Scale invariance
+----------------
+The planar problem is solved nondimensionally: lengths in units of ``l``,
+forces in units of ``w l`` (without gravity: of the end force, ``k l``, or
+the stiffness), so a 1e-6 m thread and a 1e8 m line with the same ``w l/SE``
+are the same problem to rounding. Every solution is then checked by
+:func:`catenaria.statics.verify.verify` (boundary conditions, the spring
+equation, the length constraint, finite values) before it is returned.
 
 Root selection (both ends fixed)
 --------------------------------
@@ -30,26 +46,31 @@ function of ``F`` whose Hessian ``J`` satisfies, for every unit vector
 ``v^T J v >= int (v . n)^2 stretch / |N| ds``, ``n`` the unit normal.
 Hence:
 
-* elastic and inextensible strings: ``J`` is positive definite for every
-  ``F``, the root is unique, and damped Newton on ``r(l; F) = b - a``
-  converges from any start (here the inextensible catenary);
+* elastic and inextensible strings (any increasing law): ``J`` is positive
+  definite for every ``F``, the root is unique, and damped Newton on
+  ``r(l; F) = b - a`` converges from any start (here the inextensible
+  catenary, or the linear law's root for another law); with a spring,
+  ``1 + k J`` is positive definite as well (the root minimises the
+  complementary energy plus ``|F|^2/(2k) - p . F``);
 * redistribution wire: ``J`` is positive definite wherever the stretch is
   positive everywhere. The physical root is the one with positive stretch
   everywhere, taken on the branch that starts at the inextensible
   catenary (``1/SE = 0``) and is followed by continuation in ``1/SE``
-  (tangent predictor, Newton corrector). While the stretch stays positive
-  that branch cannot fold, so it ends only where the minimum stretch
-  reaches zero: that is the existence threshold. Below it the root of
-  the transcendental equations has negative stretch somewhere and
-  :class:`~catenaria.errors.NoEquilibrium` is raised.
+  (tangent predictor, Newton corrector, steps at most doubling ``1/SE``).
+  While the stretch stays positive that branch cannot fold, so it ends
+  only where the minimum stretch reaches zero: that is the existence
+  threshold. Below it the root of the transcendental equations has
+  negative stretch somewhere and :class:`~catenaria.errors.NoEquilibrium`
+  is raised. A spring end starts from the elastic string's root.
 
-Fixed supports are taken at their ``position`` (a prescribed ``motion`` and
-a ``release_time`` belong to runs, not to statics).
+Fixed supports and anchors are taken at their ``position`` (a prescribed
+``motion`` and a ``release_time`` belong to runs, not to statics).
 """
 
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass, replace
 
 import numpy as np
@@ -58,7 +79,9 @@ from scipy.optimize import brentq
 from ..case import Case
 from ..errors import CaseError, NoEquilibrium
 from . import closed_forms as cf
+from . import general
 from .solution import StaticSolution
+from .verify import verify
 
 __all__ = ["solve_static", "threshold", "StaticSolution"]
 
@@ -67,11 +90,19 @@ __all__ = ["solve_static", "threshold", "StaticSolution"]
 # stops any further decrease. Relative accuracy of the threshold bisection.
 _ROOT_RTOL = 4.0 * np.finfo(float).eps
 _THRESHOLD_RTOL = 1e-6
+# first continuation step of the redistribution branch in t = 1/SE (units 1/(w l)); later
+# steps at most double t, so that the branch's end (the threshold) is not stepped over
+_T_FIRST = 0.5
 
 
 @dataclass(frozen=True)
 class _Plan:
-    """A case reduced to a planar end-force problem."""
+    """A case reduced to a nondimensional planar end-force problem.
+
+    ``l``, ``w``, ``SE``, ``planar`` and ``k`` are in units of the length
+    scale ``L`` (``l``) and the force scale ``W``; ``law`` is the statics
+    law in these units, None for the linear law (closed forms).
+    """
 
     configuration: str
     model: str
@@ -81,8 +112,12 @@ class _Plan:
     origin: np.ndarray
     e_h: np.ndarray
     e_z: np.ndarray
-    planar: tuple[float, float]  # chord (D, H) for both_fixed, force (Fx, Fz) for end_force
+    planar: tuple[float, float]  # chord (D, H) for both_fixed, anchor for spring, force (Fx, Fz) for end_force
     mirrored: bool
+    law: general.Response | None = None
+    k: float = math.nan
+    L: float = 1.0
+    W: float = 1.0
 
 
 @dataclass(frozen=True)
@@ -108,6 +143,21 @@ def _split_horizontal(v: np.ndarray) -> tuple[float, np.ndarray]:
     return norm, h / norm
 
 
+def _law(case: Case) -> tuple[float, object | None]:
+    """Nominal stiffness ``SE`` and the string law, None when it is linear (closed forms)."""
+    return float(case.string.stiffness), None
+
+
+def _response(law, W: float) -> general.Response:
+    """The statics law with tensions in units of ``W``."""
+    kinks = tuple(float(T) / W for T in getattr(law, "kink_tensions", ()))
+    return general.Response(
+        stretch=lambda T: law.stretch_of_tension(np.asarray(T) * W),
+        compliance=lambda T: law.compliance(np.asarray(T) * W) * W,
+        kinks=kinks,
+    )
+
+
 def _plan(case: Case) -> _Plan:
     a, b = case.ends.a, case.ends.b
     mirrored = a.kind != "fixed"
@@ -116,28 +166,93 @@ def _plan(case: Case) -> _Plan:
     origin = np.asarray(fixed.position, dtype=float)
     e_z = np.zeros(dim)
     e_z[-1] = 1.0
+    k = math.nan
     if other.kind == "free":
         configuration, vec = "hanging", np.zeros(dim)
     elif other.kind == "force":
         configuration, vec = "end_force", np.asarray(other.force_function.value(0.0), dtype=float)
+    elif other.kind == "spring":
+        configuration, vec = "spring", np.asarray(other.position, dtype=float) - origin
+        k = float(other.stiffness)
     else:
         configuration, vec = "both_fixed", np.asarray(other.position, dtype=float) - origin
     horizontal, e_h = _split_horizontal(vec)
+    SE, law = _law(case)
+    l, w = case.string.length, case.weight_per_length
+    # force scale: the weight, else the applied force, the spring over l, or the stiffness
+    F_norm = float(np.linalg.norm(vec)) if configuration == "end_force" else 0.0
+    for W in (w * l, F_norm, k * l, SE, 1.0):
+        if math.isfinite(W) and W > 0.0:
+            break
+    L = l
+    # forces are scaled by W, positions (chord, anchor) by L
+    P = W if configuration == "end_force" else L
     return _Plan(
         configuration=configuration,
         model=case.string.model,
-        l=case.string.length,
-        w=case.weight_per_length,
-        SE=case.string.stiffness,
+        l=1.0,
+        w=w * l / W,
+        SE=SE / W,
         origin=origin,
         e_h=e_h,
         e_z=e_z,
-        planar=(horizontal, float(vec[-1])),
+        planar=(horizontal / P, float(vec[-1]) / P),
         mirrored=mirrored,
+        law=None if law is None else _response(law, W),
+        k=k * L / W,
+        L=L,
+        W=W,
     )
 
 
+def _family(plan: _Plan, model: str | None = None) -> Callable[[np.ndarray], tuple[np.ndarray, np.ndarray]]:
+    """``F -> (r(l; F), dr(l)/dF)`` of the plan's law (needs ``Fx != 0``)."""
+    l, w, SE = plan.l, plan.w, plan.SE
+    if plan.law is not None:
+        return lambda F: general.end_position_and_jacobian(plan.law, l, w, F[0], F[1])
+    model = model or plan.model
+    return lambda F: cf.end_position_and_jacobian(l, w, SE, F[0], F[1], model)[:2]
+
+
+def _end_height(plan: _Plan, Fz: float, model: str | None = None) -> float:
+    """``z(l)`` of the family for ``Fx = 0`` (a vertical string, possibly folded)."""
+    l, w, SE = plan.l, plan.w, plan.SE
+    if plan.law is not None:
+        return float(general.end_position(plan.law, l, w, 0.0, Fz)[1])
+    model = model or plan.model
+    theta = cf.redistribution_theta(l, w, SE, 0.0, Fz) if model == "redistribution" else 0.0
+    return float(cf.end_force_shape(np.array([l]), l, w, SE, 0.0, Fz, theta).z[0])
+
+
+def _bracket_root(f: Callable[[float], float], lo: float, hi: float) -> float:
+    """Root of an increasing ``f``: widen ``[lo, hi]`` until ``f`` changes sign, then Brent."""
+    for _ in range(200):
+        if f(lo) <= 0.0:
+            break
+        lo = 2.0 * lo - hi
+    for _ in range(200):
+        if f(hi) >= 0.0:
+            break
+        hi = 2.0 * hi - lo
+    return brentq(f, lo, hi, xtol=1e-300, rtol=4 * np.finfo(float).eps)
+
+
+def _verify(plan: _Plan, sol: _Planar, s_plan: np.ndarray, nodes: cf.PlanarShape) -> None:
+    verify(plan.configuration, plan.model, plan.l, plan.w, plan.SE, plan.law, (sol.Fx, sol.Fz), sol.theta,
+           s_plan, nodes, target=plan.planar if plan.configuration in ("both_fixed", "spring") else None,
+           spring=plan.k if plan.configuration == "spring" else None)
+
+
 # ------------------------------------------------------ end-force family
+def _no_equilibrium(plan: _Plan, thr: float, where: str) -> NoEquilibrium:
+    return NoEquilibrium(
+        f"no smooth static equilibrium of the redistribution wire ({plan.configuration}): "
+        f"string.stiffness = {plan.SE * plan.W:.6g} is below the existence threshold "
+        f"SE = {thr * plan.W:.6g}{where} (the stretch would be negative where the tension is least)",
+        threshold=thr * plan.W,
+    )
+
+
 def _given_force(plan: _Plan) -> _Planar:
     """Hanging (``F = 0``) and end-force cases: ``F`` is known, ``Theta`` explicit (eq 94)."""
     Fx, Fz = plan.planar if plan.configuration == "end_force" else (0.0, 0.0)
@@ -146,33 +261,29 @@ def _given_force(plan: _Plan) -> _Planar:
         return _Planar(Fx, Fz, 0.0)
     thr = 0.5 * w * l if plan.configuration == "hanging" else cf.redistribution_end_force_threshold(l, w, Fx, Fz)
     if SE < thr:
-        raise NoEquilibrium(
-            f"no smooth static equilibrium of the redistribution wire ({plan.configuration}): "
-            f"string.stiffness = {SE:.6g} is below the existence threshold SE = {thr:.6g} "
-            "(the stretch would be negative near the point of least tension)",
-            threshold=thr,
-        )
+        raise _no_equilibrium(plan, thr, "")
     return _Planar(Fx, Fz, cf.redistribution_theta(l, w, SE, Fx, Fz))
 
 
 # ------------------------------------------------------- both ends fixed
-def _newton(
-    l: float, w: float, SE: float, model: str, target: np.ndarray, F0: np.ndarray, max_iter: int = 100
+def _damped_newton(
+    evaluate: Callable[[np.ndarray], tuple[np.ndarray, np.ndarray]],
+    F0: np.ndarray,
+    tol: Callable[[np.ndarray], float],
+    max_iter: int = 100,
 ) -> np.ndarray | None:
-    """Damped Newton on ``r(l; F) = target`` keeping ``Fx > 0``; None if it does not converge.
+    """Damped Newton on ``res(F) = 0`` keeping ``Fx > 0``; None if it does not converge.
 
-    The Newton step is a descent direction of ``|r(l; F) - target|`` whenever
-    ``J`` is nonsingular, so backtracking on that norm is safe.
+    ``evaluate(F)`` returns the residual and its Jacobian, ``tol(F)`` the
+    rounding floor of the residual there. The Newton step is a descent
+    direction of ``|res|`` whenever the Jacobian is nonsingular, so
+    backtracking on that norm is safe.
     """
     F = np.array(F0, dtype=float)
-    # rounding floor: the end position sums terms as large as the elastic stretch l |N|/SE
-    load = float(np.linalg.norm(F)) + w * l
-    tol = _ROOT_RTOL * max(l, float(np.linalg.norm(target)), l * load / SE)
-    r_end, jac, _ = cf.end_position_and_jacobian(l, w, SE, F[0], F[1], model)
-    res = r_end - target
+    res, jac = evaluate(F)
     norm = float(np.linalg.norm(res))
     for _ in range(max_iter):
-        if norm <= tol:
+        if norm <= tol(F):
             return F
         try:
             step = -np.linalg.solve(jac, res)
@@ -182,17 +293,48 @@ def _newton(
         while lam > 1e-10:
             trial = F + lam * step
             if trial[0] > 0.0 and np.all(np.isfinite(trial)):
-                r_try, j_try, _ = cf.end_position_and_jacobian(l, w, SE, trial[0], trial[1], model)
-                res_try = r_try - target
+                res_try, j_try = evaluate(trial)
                 n_try = float(np.linalg.norm(res_try))
                 if n_try < (1.0 - 1e-4 * lam) * norm:
                     break
             lam *= 0.5
         else:
             # no decrease possible: converged to rounding, or stuck
-            return F if norm <= 1e3 * tol else None
+            return F if norm <= 1e3 * tol(F) else None
         F, res, jac, norm = trial, res_try, j_try, n_try
-    return F if norm <= 1e3 * tol else None
+    return F if norm <= 1e3 * tol(F) else None
+
+
+def _newton(
+    l: float, w: float, SE: float, model: str, target: np.ndarray, F0: np.ndarray, max_iter: int = 100
+) -> np.ndarray | None:
+    """Damped Newton on the closed-form ``r(l; F) = target`` keeping ``Fx > 0``; None if it fails."""
+    # rounding floor: the end position sums terms as large as the elastic stretch l |N|/SE
+    load = float(np.linalg.norm(F0)) + w * l
+    floor = _ROOT_RTOL * max(l, float(np.linalg.norm(target)), l * load / SE)
+
+    def evaluate(F: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        r_end, jac, _ = cf.end_position_and_jacobian(l, w, SE, F[0], F[1], model)
+        return r_end - target, jac
+
+    return _damped_newton(evaluate, F0, lambda F: floor, max_iter)
+
+
+def _general_newton(plan: _Plan, target: np.ndarray, F0: np.ndarray) -> np.ndarray | None:
+    """Damped Newton on the quadrature ``r(l; F) = target`` for the plan's law."""
+    family = _family(plan)
+    law, l, w = plan.law, plan.l, plan.w
+
+    def evaluate(F: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        r_end, jac = family(F)
+        return r_end - target, jac
+
+    def floor(F: np.ndarray) -> float:
+        # the quadrature sums terms as large as l stretch(max |N|)
+        top = float(law.stretch(np.array(np.hypot(F[0], abs(F[1]) + w * l))))
+        return _ROOT_RTOL * max(l, float(np.linalg.norm(target)), l * top)
+
+    return _damped_newton(evaluate, F0, floor)
 
 
 class _RedistributionBranch:
@@ -239,14 +381,14 @@ class _RedistributionBranch:
         t0, F = max((k for k in self._known if k[0] <= t), key=lambda k: k[0])
         dt = t - t0
         while t0 < t:
-            t1 = min(t0 + dt, t)
+            t1 = min(t0 + dt, t, max(2.0 * t0, _T_FIRST))
             try:
                 guess = F + (t1 - t0) * self._tangent(t0, F)
             except np.linalg.LinAlgError:
                 guess = F
             F1 = _newton(self.l, self.w, 1.0 / t1, "redistribution", self.target, guess, max_iter=12)
             if F1 is None:
-                dt *= 0.25
+                dt = 0.25 * (t1 - t0)
                 if dt < 1e-10 * t:  # pragma: no cover - J is positive definite on the branch
                     self._end = t
                     return None
@@ -254,9 +396,9 @@ class _RedistributionBranch:
             if not self._physical(t1, F1):
                 self._end = t1
                 return None
+            dt = 2.0 * (t1 - t0)
             t0, F = t1, F1
             self._known.append((t0, F))
-            dt *= 2.0
         return F
 
 
@@ -316,15 +458,17 @@ def _both_fixed_force(plan: _Plan, branch: _RedistributionBranch | None = None) 
         return _weightless(plan, chord)
     if inextensible and taut:
         raise CaseError(
-            f"ends: the chord between the fixed ends is {chord:.6g} but the inextensible string "
-            f"(string.stiffness = inf) has length {l:.6g}; it cannot reach (the chord must be < length)"
+            f"ends: the chord between the fixed ends is {chord * plan.L:.6g} but the inextensible string "
+            f"(string.stiffness = inf) has length {l * plan.L:.6g}; it cannot reach (the chord must be < length)"
         )
     if model == "redistribution" and taut and D > 0.0:
         raise CaseError(
-            f"ends: the chord between the fixed ends ({chord:.6g}) equals the wire length {l:.6g}: the "
-            "redistribution wire would be straight with unbounded tension (no smooth equilibrium); "
-            "shorten the chord"
+            f"ends: the chord between the fixed ends ({chord * plan.L:.6g}) equals the wire length "
+            f"{l * plan.L:.6g}: the redistribution wire would be straight with unbounded tension (no smooth "
+            "equilibrium); shorten the chord"
         )
+    if plan.law is not None:
+        return _general_both_fixed(plan, D, H)
     if D == 0.0:
         Fx, Fz = _vertical_force(l, w, SE, "elastic" if inextensible else model, H)
         theta = cf.redistribution_theta(l, w, SE, Fx, Fz) if model == "redistribution" else 0.0
@@ -342,6 +486,20 @@ def _both_fixed_force(plan: _Plan, branch: _RedistributionBranch | None = None) 
     return _Planar(F[0], F[1], 0.0, w / F[0])
 
 
+def _general_both_fixed(plan: _Plan, D: float, H: float) -> _Planar:
+    """Both ends fixed, any increasing law: Newton from the linear law's root (nominal ``SE``)."""
+    l, w = plan.l, plan.w
+    if D == 0.0:
+        # Fx = 0: z(l; Fz) is increasing in Fz (the fold moves along the string)
+        Fz = _bracket_root(lambda Fz: _end_height(plan, Fz) - H, 0.0, w * l)
+        return _Planar(0.0, Fz, 0.0, math.inf)
+    linear = _both_fixed_force(replace(plan, law=None, model="elastic"))
+    F = _general_newton(plan, np.array([D, H]), np.array([linear.Fx, linear.Fz]))
+    if F is None:  # pragma: no cover - convex problem
+        raise CaseError("the both-ends-fixed root solve of the tabulated law did not converge")
+    return _Planar(F[0], F[1], 0.0, w / F[0])
+
+
 def _initial_force(l: float, w: float, SE: float, D: float, H: float) -> np.ndarray:
     """Start for Newton: the inextensible catenary if it exists, else the straight stretched string."""
     chord = math.hypot(D, H)
@@ -354,13 +512,77 @@ def _initial_force(l: float, w: float, SE: float, D: float, H: float) -> np.ndar
 def _weightless(plan: _Plan, chord: float) -> _Planar:
     """``g = 0``: a straight string along the chord (elastic, chord > l); otherwise undetermined."""
     if plan.model == "elastic" and not math.isinf(plan.SE) and chord > plan.l:
-        tension = plan.SE * (chord / plan.l - 1.0)
+        if plan.law is None:
+            tension = plan.SE * (chord / plan.l - 1.0)
+        else:
+            law = plan.law
+            tension = _bracket_root(lambda T: float(law.stretch(np.array(T))) - chord / plan.l,
+                                    0.0, plan.SE * (chord / plan.l - 1.0))
         D, H = plan.planar
         return _Planar(tension * D / chord, tension * H / chord, 0.0, 0.0)
     raise CaseError(
         "gravity.g = 0 with both ends fixed: the static shape is undetermined unless an elastic "
-        f"string is stretched (chord {chord:.6g} > length {plan.l:.6g})"
+        f"string is stretched (chord {chord * plan.L:.6g} > length {plan.l * plan.L:.6g})"
     )
+
+
+# ------------------------------------------------------------- spring end
+def _spring_force(plan: _Plan) -> _Planar:
+    """End b on a spring ``k`` to the anchor ``p``: the root of ``G(F) = F + k (r(l; F) - p)``.
+
+    ``dG/dF = 1 + k J`` with the symmetric ``J = dr(l)/dF`` of the family;
+    for the elastic string (any increasing law) it is positive definite
+    and the root is unique. The redistribution wire starts from the elastic
+    string's root with the same ``SE``; its root must have positive stretch
+    (else :class:`~catenaria.errors.NoEquilibrium`).
+    """
+    l, w, SE, k = plan.l, plan.w, plan.SE, plan.k
+    D, H = plan.planar
+    p = np.array([D, H])
+    model = plan.model
+    if model == "redistribution" and math.isinf(SE):
+        model = "elastic"  # the inextensible limit of both models
+    if D <= 1e-14 * l:
+        # Fx = 0: Fz + k (z(l; Fz) - H) is increasing (elastic); the spring's Fz lies within [..]
+        def g(Fz: float) -> float:
+            return Fz + k * (_end_height(plan, Fz, model) - H)
+
+        Fz = _bracket_root(g, -w * l, w * l)
+        theta = cf.redistribution_theta(l, w, SE, 0.0, Fz) if model == "redistribution" else 0.0
+        return _check_stretch(plan, _Planar(0.0, Fz, theta))
+
+    def solve(family: Callable, F0: np.ndarray) -> np.ndarray | None:
+        def evaluate(F: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+            r_end, jac = family(F)
+            return F + k * (r_end - p), np.eye(2) + k * jac
+
+        def floor(F: np.ndarray) -> float:
+            load = float(np.linalg.norm(F)) + w * l
+            top = float(plan.law.stretch(np.array(load))) if plan.law is not None else 1.0 + load / SE
+            return _ROOT_RTOL * max(load, k * max(l, float(np.linalg.norm(p)), l * top))
+
+        return _damped_newton(evaluate, F0, floor)
+
+    # start: the spring force with the end where the string would hang (F = 0), Fx = k D > 0
+    F0 = -k * (np.array([0.0, _end_height(plan, 0.0, "elastic")]) - p)
+    F = solve(_family(plan, "elastic"), F0)
+    if F is not None and model == "redistribution":
+        F = solve(_family(plan, "redistribution"), F)
+    if F is None:
+        raise CaseError("the spring-end root solve did not converge")  # pragma: no cover - convex
+    theta = cf.redistribution_theta(l, w, SE, F[0], F[1]) if model == "redistribution" else 0.0
+    return _check_stretch(plan, _Planar(F[0], F[1], theta))
+
+
+def _check_stretch(plan: _Plan, sol: _Planar) -> _Planar:
+    """A redistribution root with negative stretch somewhere is no equilibrium."""
+    if plan.model == "redistribution" and not math.isinf(plan.SE) and _min_stretch(plan, sol) < 0.0:
+        raise NoEquilibrium(
+            f"no smooth static equilibrium of the redistribution wire ({plan.configuration}): "
+            f"string.stiffness = {plan.SE * plan.W:.6g} is too low for this spring and anchor "
+            "(the stretch would be negative where the tension is least)"
+        )
+    return sol
 
 
 # ------------------------------------------------------------- assembling
@@ -369,17 +591,14 @@ def _min_stretch(plan: _Plan, sol: _Planar) -> float:
 
 
 def _below_threshold(plan: _Plan, thr: float) -> NoEquilibrium:
-    return NoEquilibrium(
-        "no smooth static equilibrium of the redistribution wire (both ends fixed): "
-        f"string.stiffness = {plan.SE:.6g} is below the existence threshold SE = {thr:.6g} "
-        "for this geometry (the stretch would become negative where the tension is least)",
-        threshold=thr,
-    )
+    return _no_equilibrium(plan, thr, " for this geometry")
 
 
 def _solve_planar(plan: _Plan) -> _Planar:
-    if plan.configuration != "both_fixed":
+    if plan.configuration in ("hanging", "end_force"):
         return _given_force(plan)
+    if plan.configuration == "spring":
+        return _spring_force(plan)
     sol = _both_fixed_force(plan)
     if plan.model == "redistribution" and _min_stretch(plan, sol) < 0.0:  # vertical supports
         raise _below_threshold(plan, _both_fixed_threshold(plan))
@@ -387,22 +606,30 @@ def _solve_planar(plan: _Plan) -> _Planar:
 
 
 def _to_space(plan: _Plan, x: np.ndarray, z: np.ndarray) -> np.ndarray:
-    return plan.origin + np.outer(x, plan.e_h) + np.outer(z, plan.e_z)
+    return plan.origin + plan.L * (np.outer(x, plan.e_h) + np.outer(z, plan.e_z))
 
 
-def _assemble(case: Case, plan: _Plan, sol: _Planar) -> StaticSolution:
+def _planar_shape(plan: _Plan, sol: _Planar, s: np.ndarray) -> cf.PlanarShape:
     l, w, SE = plan.l, plan.w, plan.SE
-    from ..discretisation.mesh import mesh_nodes
+    if plan.law is None:
+        return cf.end_force_shape(s, l, w, SE, sol.Fx, sol.Fz, sol.theta)
+    return general.shape(plan.law, s, l, w, sol.Fx, sol.Fz)
 
-    s = mesh_nodes(case)
+
+def _assemble(plan: _Plan, sol: _Planar, s: np.ndarray) -> StaticSolution:
+    """Sample the solved plan at ``s`` (dimensional), verify it, and scale it back."""
+    l, w, L, W = plan.l, plan.w, plan.L, plan.W
+    s_nd = s / L
+    s_nd[-1] = l  # exactly the far end
     # a mirrored plan is parametrised from the other end: evaluate at l - s, then reverse
-    s_plan = (l - s)[::-1] if plan.mirrored else s
-    nodes = cf.end_force_shape(s_plan, l, w, SE, sol.Fx, sol.Fz, sol.theta)
-    mids = cf.end_force_shape(0.5 * (s_plan[1:] + s_plan[:-1]), l, w, SE, sol.Fx, sol.Fz, sol.theta)
-    force_far = sol.Fx * plan.e_h + sol.Fz * plan.e_z
-    force_near = -(sol.Fx * plan.e_h + (sol.Fz - w * l) * plan.e_z)
+    s_plan = (l - s_nd)[::-1] if plan.mirrored else s_nd
+    nodes = _planar_shape(plan, sol, s_plan)
+    mids = _planar_shape(plan, sol, 0.5 * (s_plan[1:] + s_plan[:-1]))
+    _verify(plan, sol, s_plan, nodes)
+    force_far = W * (sol.Fx * plan.e_h + sol.Fz * plan.e_z)
+    force_near = -W * (sol.Fx * plan.e_h + (sol.Fz - w * l) * plan.e_z)
     position = _to_space(plan, nodes.x, nodes.z)
-    arrays = [position, nodes.stretch, nodes.tension, mids.stretch, mids.tension]
+    arrays = [position, nodes.stretch, W * nodes.tension, mids.stretch, W * mids.tension]
     if plan.mirrored:
         arrays = [arr[::-1].copy() for arr in arrays]
         force_a, force_b = force_far, force_near
@@ -417,66 +644,68 @@ def _assemble(case: Case, plan: _Plan, sol: _Planar) -> StaticSolution:
         segment_stretch=seg_stretch,
         segment_tension=seg_tension,
         theta=float(sol.theta),
-        mu=float(sol.mu) if plan.configuration == "both_fixed" else math.nan,
+        mu=float(sol.mu) / L if plan.configuration == "both_fixed" else math.nan,
         force_a=force_a,
         force_b=force_b,
         configuration=plan.configuration,
-        method="closed_form",
-        extra={"model": plan.model, "min_stretch": float(_min_stretch(plan, sol)),
-               "planar_force": (float(sol.Fx), float(sol.Fz))},
+        method="closed_form" if plan.law is None else "quadrature",
+        extra={"model": plan.model, "min_stretch": float(_min_stretch(plan, sol)) if plan.law is None
+               else float(np.min(nodes.stretch)), "planar_force": (float(W * sol.Fx), float(W * sol.Fz))},
     )
 
 
+def _nodes(case: Case, s: np.ndarray | None) -> np.ndarray:
+    l = case.string.length
+    if s is None:
+        return np.linspace(0.0, l, case.mesh.segments + 1)
+    s = np.array(s, dtype=float)
+    if s.ndim != 1 or s.size < 2 or s[0] != 0.0 or s[-1] != l or np.any(np.diff(s) <= 0.0):
+        raise ValueError(f"s must increase from 0 to string.length = {l!r}, got {s!r}")
+    return s
+
+
 # ------------------------------------------------------------------ public
-def solve_static(case: Case) -> StaticSolution:
-    """Static equilibrium of a case from the paper's closed forms.
+def solve_static(case: Case, s: np.ndarray | None = None) -> StaticSolution:
+    """Static equilibrium of a case, verified before it is returned.
 
     Parameters
     ----------
     case : Case
         A validated case (:func:`catenaria.case.load_case`). One end must be
-        fixed; the other fixed, free or forced (``force_function.value(0)``).
+        fixed; the other fixed, free, forced (``force_function.value(0)``)
+        or on a spring.
+    s : array_like, optional
+        Unstretched arc lengths to sample at, increasing from 0 to ``l``
+        (the run's mesh nodes); default ``linspace(0, l, N + 1)``.
 
     Returns
     -------
     StaticSolution
-        Sampled at the mesh nodes (:func:`catenaria.discretisation.mesh.mesh_nodes`) and at the segment
-        midpoints; ``configuration`` is ``"hanging"``, ``"end_force"`` or
-        ``"both_fixed"``; ``tension`` is ``|N|``, the magnitude of the internal
-        force (equal to ``SE (|r_s| - 1 - Theta)`` for finite ``SE``).
+        Sampled at ``s`` and at the midpoints; ``configuration`` is
+        ``"hanging"``, ``"end_force"``, ``"both_fixed"`` or ``"spring"``;
+        ``method`` is ``"closed_form"`` (linear law) or ``"quadrature"``;
+        ``tension`` is ``|N|``, the magnitude of the internal force (equal
+        to ``SE (|r_s| - 1 - Theta)`` for the linear law with finite ``SE``).
 
     Raises
     ------
     NoEquilibrium
         Redistribution model below the existence threshold (``.threshold``
-        carries it).
+        carries it when known).
+    UnverifiedSolution
+        The solution failed its post-solve check (:mod:`.verify`).
     CaseError
         A geometry the model cannot take: chord ``>= l`` for ``SE = inf``
         (or a non-vertical chord equal to ``l`` for the redistribution wire),
         or ``g = 0`` with both ends fixed and a slack chord.
     """
+    nodes = _nodes(case, s)
     plan = _plan(case)
-    return _assemble(case, plan, _solve_planar(plan))
+    return _assemble(plan, _solve_planar(plan), nodes)
 
 
-def _both_fixed_threshold(plan: _Plan, branch: _RedistributionBranch | None = None) -> float:
-    """Bisection (in ``log SE``) on the existence of a positive-stretch root."""
-    l, w = plan.l, plan.w
-    D, H = plan.planar
-    vertical = D <= 1e-14 * l
-    if math.hypot(D, H) >= l * (1.0 - 1e-12):
-        # taut: on a vertical it is the hanging wire (Appendix A), otherwise the straight
-        # wire whose stretch tends to 1 for every SE
-        return 0.5 * w * l if vertical else 0.0
-    if not vertical:
-        branch = branch or _RedistributionBranch(l, w, D, H)
-
-    def exists(SE: float) -> bool:
-        if branch is not None:
-            return branch.force(1.0 / SE) is not None
-        trial = replace(plan, SE=SE, model="redistribution")
-        return _min_stretch(trial, _both_fixed_force(trial)) >= 0.0
-
+def _bisect_threshold(exists: Callable[[float], bool], w: float, l: float) -> float:
+    """Bisection (in ``log SE``) for the smallest ``SE`` where ``exists`` holds."""
     hi = w * l
     while not exists(hi):
         hi *= 2.0
@@ -496,6 +725,40 @@ def _both_fixed_threshold(plan: _Plan, branch: _RedistributionBranch | None = No
     return hi
 
 
+def _both_fixed_threshold(plan: _Plan, branch: _RedistributionBranch | None = None) -> float:
+    """Bisection on the existence of a positive-stretch root."""
+    l, w = plan.l, plan.w
+    D, H = plan.planar
+    vertical = D <= 1e-14 * l
+    if math.hypot(D, H) >= l * (1.0 - 1e-12):
+        # taut: on a vertical it is the hanging wire (Appendix A), otherwise the straight
+        # wire whose stretch tends to 1 for every SE
+        return 0.5 * w * l if vertical else 0.0
+    if not vertical:
+        branch = branch or _RedistributionBranch(l, w, D, H)
+
+    def exists(SE: float) -> bool:
+        if branch is not None:
+            return branch.force(1.0 / SE) is not None
+        trial = replace(plan, SE=SE, model="redistribution")
+        return _min_stretch(trial, _both_fixed_force(trial)) >= 0.0
+
+    return _bisect_threshold(exists, w, l)
+
+
+def _spring_threshold(plan: _Plan) -> float:
+    """Bisection on the existence of a positive-stretch spring root."""
+
+    def exists(SE: float) -> bool:
+        try:
+            _spring_force(replace(plan, SE=SE))
+        except NoEquilibrium:
+            return False
+        return True
+
+    return _bisect_threshold(exists, plan.w, plan.l)
+
+
 def threshold(case: Case) -> float:
     """Smallest stiffness ``SE`` with a smooth redistribution equilibrium for the case's geometry.
 
@@ -508,19 +771,22 @@ def threshold(case: Case) -> float:
     * both ends fixed: bisection on ``SE`` (relative accuracy 1e-6, the
       value returned is on the existing side) with the criterion "the
       physical root has positive stretch everywhere"; for supports on one
-      vertical at distance ``l`` it is the hanging value ``w l/2``.
+      vertical at distance ``l`` it is the hanging value ``w l/2``;
+    * spring end: the same bisection on the spring root's stretch.
 
     Returns 0.0 when there is no threshold: ``g = 0``, a non-vertical chord
     equal to ``l`` (the straight wire's stretch tends to 1 for every ``SE``,
     although :func:`solve_static` rejects that taut geometry), or a geometry
     whose equilibrium persists down to ``SE = 1e-12 w l``.
     """
-    plan = _plan(case)
+    plan = replace(_plan(case), model="redistribution", law=None)
     l, w = plan.l, plan.w
     if w == 0.0:
         return 0.0
     if plan.configuration == "hanging":
-        return 0.5 * w * l
+        return plan.W * (0.5 * w * l)
     if plan.configuration == "end_force":
-        return cf.redistribution_end_force_threshold(l, w, *plan.planar)
-    return _both_fixed_threshold(plan)
+        return plan.W * cf.redistribution_end_force_threshold(l, w, *plan.planar)
+    if plan.configuration == "spring":
+        return plan.W * _spring_threshold(plan)
+    return plan.W * _both_fixed_threshold(plan)
