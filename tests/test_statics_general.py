@@ -1,0 +1,139 @@
+"""The quadrature end-force family (statics/general.py) against closed forms and independent quadrature."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+from scipy.integrate import quad
+
+from catenaria.statics import closed_forms as cf
+from catenaria.statics import general
+
+# a rope-like table: soft at first, stiffening (strain, tension), in units of w l = 1
+STRAIN = np.array([0.0, 0.02, 0.05, 0.08])
+TENSION = np.array([0.0, 0.1, 0.6, 1.6])
+
+
+def table_response(strain=STRAIN, tension=TENSION) -> general.Response:
+    """Inverse of the piecewise-linear table, extrapolated with the last slope (written here, not imported)."""
+    slope = np.diff(tension) / np.diff(strain)
+
+    def stretch(T):
+        T = np.asarray(T, dtype=float)
+        inside = np.interp(T, tension, strain)
+        beyond = strain[-1] + (T - tension[-1]) / slope[-1]
+        return 1.0 + np.where(T > tension[-1], beyond, inside)
+
+    def compliance(T):
+        i = np.clip(np.searchsorted(tension, np.asarray(T, dtype=float), side="right") - 1, 0, slope.size - 1)
+        return 1.0 / slope[i]
+
+    return general.Response(stretch, compliance, tuple(tension[1:-1]) + (float(tension[-1]),))
+
+
+@pytest.mark.parametrize("SE", [0.1, 1.0, 10.0, 1e4])
+@pytest.mark.parametrize("F", [(0.01, 0.4), (1e-6, 0.5), (0.3, -0.2), (2.0, 3.0), (0.0, 0.3), (0.0, 0.0),
+                               (1e-9, 0.7), (5.0, 0.5), (-0.4, 1.2)])
+def test_linear_response_reproduces_the_closed_form_family(SE, F):
+    s = np.linspace(0.0, 1.0, 97)
+    ref = cf.end_force_shape(s, 1.0, 1.0, SE, *F)
+    got = general.shape(general.Response.linear(SE), s, 1.0, 1.0, *F)
+    np.testing.assert_allclose(got.x, ref.x, rtol=0, atol=1e-13)
+    np.testing.assert_allclose(got.z, ref.z, rtol=0, atol=1e-13)
+    np.testing.assert_allclose(got.stretch, ref.stretch, rtol=1e-15)
+    if F[0] != 0.0 and abs(F[0]) > 1e-7:
+        r_end, jac = general.end_position_and_jacobian(general.Response.linear(SE), 1.0, 1.0, *F)
+        r_ref, j_ref, _ = cf.end_position_and_jacobian(1.0, 1.0, SE, *F, "elastic")
+        np.testing.assert_allclose(r_end, r_ref, rtol=0, atol=1e-13)
+        np.testing.assert_allclose(jac, j_ref, rtol=1e-11, atol=1e-12 * np.abs(j_ref).max())
+
+
+def test_redistribution_response_and_force_norm_integral():
+    F, SE = (0.2, 0.7), 0.6
+    theta = cf.redistribution_theta(1.0, 1.0, SE, *F)
+    s = np.linspace(0.0, 1.0, 41)
+    ref = cf.redistribution_end_force(s, 1.0, 1.0, SE, *F)
+    got = general.shape(general.Response.linear(SE, theta), s, 1.0, 1.0, *F)
+    np.testing.assert_allclose(np.stack([got.x, got.z]), np.stack([ref.x, ref.z]), rtol=0, atol=1e-14)
+    assert general.force_norm_integral(1.0, 1.0, *F) == pytest.approx(cf.force_norm_integral(1.0, 1.0, *F),
+                                                                      rel=1e-14)
+
+
+def test_weightless_family_is_straight_along_the_force():
+    resp = table_response()
+    got = general.shape(resp, np.linspace(0.0, 2.0, 5), 2.0, 0.0, 0.3, 0.4)
+    stretch = float(resp.stretch(np.array(0.5)))
+    np.testing.assert_allclose(got.x, 0.6 * stretch * np.linspace(0.0, 2.0, 5), rtol=1e-14)
+    np.testing.assert_allclose(got.z, 0.8 * stretch * np.linspace(0.0, 2.0, 5), rtol=1e-14)
+
+
+def test_table_hanging_is_the_integral_of_the_strain():
+    """Hanging (F = 0): z(l) = -(1/w) int_0^{w l} stretch(T) dT, exact by the trapezoid rule on the table."""
+    resp = table_response()
+    for w in (0.5, 1.0, 3.0):  # w l = 3 is beyond the table (linear extrapolation)
+        T = np.unique(np.concatenate([TENSION[TENSION < w], [w]]))
+        exact = -np.trapezoid(resp.stretch(T), T) / w
+        got = general.end_position(resp, 1.0, w, 0.0, 0.0)
+        assert got[0] == 0.0
+        assert got[1] == pytest.approx(exact, rel=1e-14)
+
+
+@settings(max_examples=30, deadline=None)
+@given(Fx=st.floats(1e-3, 3.0), Fz=st.floats(-1.0, 3.0), w=st.floats(0.2, 3.0))
+def test_table_end_position_matches_adaptive_quadrature(Fx, Fz, w):
+    """An independent adaptive quadrature (QUADPACK, breakpoints at the vertex and the table kinks)."""
+    resp, l = table_response(), 1.0
+
+    def r_s(s: float, i: int) -> float:
+        N = np.array([Fx, Fz - w * (l - s)])
+        n = math.hypot(*N)
+        return float(resp.stretch(np.array(n))) * N[i] / n
+
+    pts = [l - Fz / w]
+    for T in TENSION:
+        if T > Fx:
+            a = math.sqrt(T * T - Fx * Fx)
+            pts += [l - (Fz - a) / w, l - (Fz + a) / w]
+    pts = sorted(p for p in pts if 0.0 < p < l) or None
+    ref = [quad(r_s, 0.0, l, args=(i,), points=pts, epsabs=1e-14, epsrel=1e-13, limit=400)[0] for i in (0, 1)]
+    got = general.end_position(resp, l, w, Fx, Fz)
+    np.testing.assert_allclose(got, ref, rtol=0, atol=1e-11)
+
+
+@pytest.mark.parametrize("F", [(0.05, 0.4), (0.3, 1.1), (1.0, -0.3)])
+def test_table_jacobian_is_the_derivative_of_the_end_position(F):
+    resp = table_response()
+    r_end, jac = general.end_position_and_jacobian(resp, 1.0, 1.0, *F)
+    np.testing.assert_allclose(r_end, general.end_position(resp, 1.0, 1.0, *F), rtol=0, atol=1e-15)
+    h = 1e-6
+    fd = np.empty((2, 2))
+    for j in range(2):
+        dF = np.zeros(2)
+        dF[j] = h
+        fd[:, j] = (general.end_position(resp, 1.0, 1.0, *(F + dF))
+                    - general.end_position(resp, 1.0, 1.0, *(F - dF))) / (2 * h)
+    np.testing.assert_allclose(jac, fd, rtol=1e-6, atol=1e-8)
+    assert jac[0, 1] == jac[1, 0] and np.all(np.linalg.eigvalsh(jac) > 0)  # symmetric positive definite
+
+
+def test_table_stiffer_than_the_load_is_the_linear_law():
+    """|N| below the first kink everywhere: the table is the linear law with its first slope."""
+    strain, tension = np.array([0.0, 0.1, 0.2]), np.array([0.0, 10.0, 30.0])
+    s = np.linspace(0.0, 1.0, 21)
+    got = general.shape(table_response(strain, tension), s, 1.0, 1.0, 0.3, 0.6)
+    ref = cf.end_force_shape(s, 1.0, 1.0, 100.0, 0.3, 0.6)
+    np.testing.assert_allclose(np.stack([got.x, got.z]), np.stack([ref.x, ref.z]), rtol=0, atol=1e-14)
+
+
+def test_breakpoints_resolve_the_vertex_and_the_kinks():
+    edges = general.breakpoints(1.0, 1.0, 1e-3, 0.5, kinks=(0.2,))
+    assert edges[0] == 0.0 and edges[-1] == 1.0 and np.all(np.diff(edges) > 0)
+    # |N| = 0.2 at A = +-sqrt(0.2^2 - Fx^2): s = 0.5 +- 0.19999...
+    a = math.sqrt(0.04 - 1e-6)
+    assert np.min(np.abs(edges - (0.5 + a))) < 1e-15 and np.min(np.abs(edges - (0.5 - a))) < 1e-15
+    # near the vertex s = 0.5 the subintervals are of the size Fx / w
+    assert np.min(np.abs(edges - 0.5)) < 1e-3
