@@ -542,6 +542,8 @@ def _spring_force(plan: _Plan) -> _Planar:
     model = plan.model
     if model == "redistribution" and math.isinf(SE):
         model = "elastic"  # the inextensible limit of both models
+    if w == 0.0:
+        return _weightless_spring(plan, model)
     if D <= 1e-14 * l:
         # Fx = 0: Fz + k (z(l; Fz) - H) is increasing (elastic); the spring's Fz lies within [..]
         def g(Fz: float) -> float:
@@ -572,6 +574,21 @@ def _spring_force(plan: _Plan) -> _Planar:
         raise CaseError("the spring-end root solve did not converge")  # pragma: no cover - convex
     theta = cf.redistribution_theta(l, w, SE, F[0], F[1]) if model == "redistribution" else 0.0
     return _check_stretch(plan, _Planar(F[0], F[1], theta))
+
+
+def _weightless_spring(plan: _Plan, model: str) -> _Planar:
+    """``g = 0``: the string lies straight towards the anchor, with ``|F| = k (|p| - l stretch(|F|))``."""
+    l, SE, k = plan.l, plan.SE, plan.k
+    D, H = plan.planar
+    reach = math.hypot(D, H)
+    if model != "elastic" or reach <= l:
+        raise CaseError(
+            "gravity.g = 0 with a spring end: the static shape is undetermined unless an elastic string "
+            f"is stretched (anchor at distance {reach * plan.L:.6g} > length {l * plan.L:.6g})"
+        )
+    law = plan.law or general.Response.linear(SE)
+    T = _bracket_root(lambda T: T - k * (reach - l * float(law.stretch(np.array(T)))), 0.0, k * reach)
+    return _Planar(T * D / reach, T * H / reach, 0.0)
 
 
 def _check_stretch(plan: _Plan, sol: _Planar) -> _Planar:
