@@ -137,3 +137,89 @@ def test_breakpoints_resolve_the_vertex_and_the_kinks():
     assert np.min(np.abs(edges - (0.5 + a))) < 1e-15 and np.min(np.abs(edges - (0.5 - a))) < 1e-15
     # near the vertex s = 0.5 the subintervals are of the size Fx / w
     assert np.min(np.abs(edges - 0.5)) < 1e-3
+
+
+# ------------------------------------------------------- whole cases (solve_static)
+from catenaria.case import load_case  # noqa: E402
+from catenaria.physics.laws import law_from_case  # noqa: E402
+from catenaria.statics import solve_static  # noqa: E402
+
+
+def law_case(stiffness, b=None, force=None, spring=None, a=(0.0, 0.0), mirrored=False, N=48, g=1.0):
+    """A case whose end b is fixed at ``b``, forced by ``force``, on ``spring = (anchor, k)`` or free."""
+    fixed = {"kind": "fixed", "position": list(a)}
+    if b is not None:
+        other = {"kind": "fixed", "position": list(b)}
+    elif force is not None:
+        other = {"kind": "force", "force": list(force)}
+    elif spring is not None:
+        other = {"kind": "spring", "position": list(spring[0]), "stiffness": spring[1]}
+    else:
+        other = {"kind": "free"}
+    ends = {"a": other, "b": fixed} if mirrored else {"a": fixed, "b": other}
+    return load_case({"string": {"stiffness": stiffness, "length": 1.3, "density": 0.7},
+                      "gravity": {"g": g}, "ends": ends, "mesh": {"segments": N}})
+
+
+CONFIGURATIONS = [
+    {}, {"force": (0.01, 0.4)}, {"force": (-0.3, 0.7)}, {"force": (0.0, 0.3)}, {"force": (0.2, -0.5)},
+    {"b": (0.6, 0.0)}, {"b": (0.7, 0.35)}, {"b": (0.3, -0.9)}, {"b": (1.6, -0.4)}, {"b": (0.0, 0.5)},
+    {"b": (0.0, -0.8)}, {"b": (1e-9, -0.8)}, {"b": (0.4, 0.3, -0.2), "a": (0.0, 0.0, 0.0)},
+    {"force": (0.1, -0.2, 0.3), "a": (0.0, 0.0, 0.0)}, {"b": (0.6, 0.1), "mirrored": True},
+    {"force": (0.2, 0.3), "mirrored": True}, {"spring": ((0.8, 0.1), 2.0)}, {"spring": ((0.5, -0.2), 1e4)},
+    {"spring": ((0.0, -0.9), 3.0)}, {"spring": ((0.4, 0.2, -0.6), 0.5), "a": (0.0, 0.0, 0.0)},
+    {"spring": ((0.8, 0.1), 2.0), "mirrored": True}, {"b": (1.6, 0.3), "g": 0.0},
+    {"spring": ((1.8, 0.3), 2.0), "g": 0.0},
+]
+
+
+@pytest.mark.parametrize("SE", [0.4, 3.0, 200.0])
+@pytest.mark.parametrize("config", CONFIGURATIONS)
+def test_linear_table_reproduces_the_closed_forms(SE, config):
+    """A one-segment table is the linear law: the quadrature solver gives the closed forms to 1e-10."""
+    ref = solve_static(law_case(SE, **config))
+    sol = solve_static(law_case({"table": [[0.0, 0.0], [0.5, 0.5 * SE]]}, **config))
+    assert ref.method == "closed_form" and sol.method == "quadrature"
+    assert sol.configuration == ref.configuration
+    scale = 1.0 + np.abs(ref.force_a).max() + np.abs(ref.force_b).max()
+    np.testing.assert_allclose(sol.position, ref.position, rtol=0, atol=1e-10)
+    np.testing.assert_allclose(sol.stretch, ref.stretch, rtol=0, atol=1e-10)
+    np.testing.assert_allclose(sol.segment_stretch, ref.segment_stretch, rtol=0, atol=1e-10)
+    np.testing.assert_allclose(sol.tension, ref.tension, rtol=0, atol=1e-10 * scale)
+    np.testing.assert_allclose(sol.force_a, ref.force_a, rtol=0, atol=1e-10 * scale)
+    np.testing.assert_allclose(sol.force_b, ref.force_b, rtol=0, atol=1e-10 * scale)
+
+
+ROPE = {"table": [[0.0, 0.0], [0.02, 0.1], [0.05, 0.6], [0.08, 1.6]]}
+
+
+@pytest.mark.parametrize("config", [c for c in CONFIGURATIONS if c.get("g", 1.0) > 0.0])
+def test_table_solution_satisfies_the_law_and_the_ends(config):
+    c = law_case(ROPE, **config)
+    sol = solve_static(c)
+    law = law_from_case(c)
+    w, l = c.weight_per_length, c.string.length
+    assert sol.method == "quadrature"
+    # the law: T_el(stretch) = |N| at every node
+    np.testing.assert_allclose(law.elastic_tension(sol.stretch), sol.tension, rtol=1e-12, atol=1e-14)
+    # the internal force is N(s) = F_b + w (l - s) e_z (direction from the end force)
+    F = sol.force_b
+    N = F[None, :] - np.outer(w * (l - sol.s), np.eye(sol.dimension)[-1])
+    np.testing.assert_allclose(np.linalg.norm(N, axis=1), sol.tension, rtol=1e-12, atol=1e-14)
+    weight = np.zeros(sol.dimension)
+    weight[-1] = w * l
+    np.testing.assert_allclose(sol.force_a + sol.force_b, weight, rtol=0, atol=1e-13)
+    a = np.asarray(config.get("a", (0.0, 0.0)))
+    near, far = (sol.position[-1], sol.position[0]) if config.get("mirrored") else (sol.position[0],
+                                                                                     sol.position[-1])
+    np.testing.assert_allclose(near, a, atol=1e-15)
+    if "b" in config:
+        np.testing.assert_allclose(far, config["b"], rtol=0, atol=1e-12)
+    if "spring" in config:
+        p, k = config["spring"]
+        force = sol.force_a if config.get("mirrored") else sol.force_b
+        np.testing.assert_allclose(force, -k * (far - np.asarray(p)), rtol=0, atol=1e-10 * (1 + 1e-3 * k))
+    # a soft rope sags more than the linear law with the table's largest slope
+    if "b" in config and np.linalg.norm(config["b"]) < 1.3 and config["b"][0] > 0.1:
+        stiff = solve_static(law_case(law.stiffness, **config))
+        assert sol.position[:, -1].min() < stiff.position[:, -1].min()

@@ -78,6 +78,9 @@ from scipy.optimize import brentq
 
 from ..case import Case
 from ..errors import CaseError, NoEquilibrium
+from ..physics.ends import configuration as ends_configuration
+from ..physics.ends import ends_from_case
+from ..physics.laws import StringLaw, TabulatedLaw, law_from_case
 from . import closed_forms as cf
 from . import general
 from .solution import StaticSolution
@@ -143,14 +146,9 @@ def _split_horizontal(v: np.ndarray) -> tuple[float, np.ndarray]:
     return norm, h / norm
 
 
-def _law(case: Case) -> tuple[float, object | None]:
-    """Nominal stiffness ``SE`` and the string law, None when it is linear (closed forms)."""
-    return float(case.string.stiffness), None
-
-
-def _response(law, W: float) -> general.Response:
-    """The statics law with tensions in units of ``W``."""
-    kinks = tuple(float(T) / W for T in getattr(law, "kink_tensions", ()))
+def _response(law: StringLaw, W: float) -> general.Response:
+    """The statics law with tensions in units of ``W`` (a table's interior tensions are its kinks)."""
+    kinks = tuple(float(T) / W for T in law.tension[1:-1]) if isinstance(law, TabulatedLaw) else ()
     return general.Response(
         stretch=lambda T: law.stretch_of_tension(np.asarray(T) * W),
         compliance=lambda T: law.compliance(np.asarray(T) * W) * W,
@@ -159,25 +157,25 @@ def _response(law, W: float) -> general.Response:
 
 
 def _plan(case: Case) -> _Plan:
-    a, b = case.ends.a, case.ends.b
-    mirrored = a.kind != "fixed"
-    fixed, other = (b, a) if mirrored else (a, b)
+    end_a, end_b = ends_from_case(case)
+    configuration = ends_configuration(end_a, end_b)
+    mirrored = end_a.kind != "fixed"
+    fixed, other = (end_b, end_a) if mirrored else (end_a, end_b)
     dim = case.dimension
     origin = np.asarray(fixed.position, dtype=float)
     e_z = np.zeros(dim)
     e_z[-1] = 1.0
     k = math.nan
-    if other.kind == "free":
-        configuration, vec = "hanging", np.zeros(dim)
-    elif other.kind == "force":
-        configuration, vec = "end_force", np.asarray(other.force_function.value(0.0), dtype=float)
-    elif other.kind == "spring":
-        configuration, vec = "spring", np.asarray(other.position, dtype=float) - origin
-        k = float(other.stiffness)
-    else:
-        configuration, vec = "both_fixed", np.asarray(other.position, dtype=float) - origin
+    if configuration == "hanging":
+        vec = np.zeros(dim)
+    elif configuration == "end_force":
+        vec = np.asarray(other.force.value(0.0), dtype=float)
+    else:  # both_fixed: the chord; spring: the anchor
+        vec = np.asarray(other.position, dtype=float) - origin
+        k = float(other.stiffness) if configuration == "spring" else math.nan
     horizontal, e_h = _split_horizontal(vec)
-    SE, law = _law(case)
+    law = law_from_case(case)
+    SE = float(law.stiffness)
     l, w = case.string.length, case.weight_per_length
     # force scale: the weight, else the applied force, the spring over l, or the stiffness
     F_norm = float(np.linalg.norm(vec)) if configuration == "end_force" else 0.0
@@ -198,7 +196,8 @@ def _plan(case: Case) -> _Plan:
         e_z=e_z,
         planar=(horizontal / P, float(vec[-1]) / P),
         mirrored=mirrored,
-        law=None if law is None else _response(law, W),
+        # the redistribution model's springs are linear (case validation)
+        law=None if law.is_linear else _response(law, W),
         k=k * L / W,
         L=L,
         W=W,
