@@ -114,8 +114,8 @@ def _median_call_us(fn, target_batch_s: float = 0.01, batches: int = 15) -> floa
 
 def time_kernels(case: Case) -> tuple[float, float]:
     """Median microseconds of one residual and one Jacobian-values call (initial state)."""
-    chain = Chain(case, (True, True))
-    r, v, _ = initial_positions(case)
+    chain = Chain.from_case(case)
+    r, v, _ = initial_positions(case, chain.mesh)
     y, yp = chain.consistent_state(0.0, r, v)
     res = np.empty_like(y)
     cj = 1.0e3
@@ -158,11 +158,11 @@ class ChainODE:
         U = u.reshape(self.n_free, 2 * d)
         r, v = self.r, self.v
         r[1:-1], v[1:-1] = U[:, :d], U[:, d:]
-        for node, sup in zip(ch.end_nodes, ch.supports):
-            p, pv, _ = sup.point(t)
+        for node, end in zip(ch.end_nodes, ch.ends):
+            p, pv, _ = end.point(t)
             r[node], v[node] = p, pv
         seg = ch.segments(r, v)
-        acc = (ch.internal_forces(seg) + ch.external_forces(t, v))[1:-1] * self.minv
+        acc = (ch.internal_forces(seg) + ch.external_forces(t, r, v))[1:-1] * self.minv
         out = np.empty_like(U)
         out[:, :d] = U[:, d:]
         out[:, d:] = acc
@@ -188,9 +188,9 @@ class _Timeout(Exception):
 
 
 def run_ivp(case: Case, t_end: float, cap: float) -> dict:
-    chain = Chain(case, (True, True))
+    chain = Chain.from_case(case)
     ode = ChainODE(chain)
-    r, v, _ = initial_positions(case)
+    r, v, _ = initial_positions(case, chain.mesh)
     y0, _ = chain.consistent_state(0.0, r, v)  # puts the end nodes on their supports
     B = chain.layout.blocks(y0)
     u0 = ode.state(B[:, chain.layout.r], B[:, chain.layout.v])

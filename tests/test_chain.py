@@ -49,7 +49,7 @@ def _random_state(chain, rng):
 @pytest.mark.parametrize("model,kind_b,dim,compression", CONFIGS)
 def test_jacobian_matches_finite_differences(model, kind_b, dim, compression):
     case = _case(model, kind_b, dim, compression)
-    chain = Chain(case, (True, kind_b == "fixed"))
+    chain = Chain.from_case(case)
     rng = np.random.default_rng(1)
     y = _random_state(chain, rng)
     yp = rng.normal(size=y.size)
@@ -75,7 +75,7 @@ def test_jacobian_matches_finite_differences(model, kind_b, dim, compression):
 def test_residual_couples_exactly_the_declared_pattern(model, kind_b, dim, compression):
     """Perturbing one unknown changes only residual rows the pattern declares, and the band is tight."""
     case = _case(model, kind_b, dim, compression, N=9)
-    chain = Chain(case, (True, kind_b == "fixed"))
+    chain = Chain.from_case(case)
     lay = chain.layout
     declared = np.zeros((lay.size, lay.size), bool)
     declared[chain._rows, chain._cols] = True
@@ -101,7 +101,7 @@ def test_residual_couples_exactly_the_declared_pattern(model, kind_b, dim, compr
 @pytest.mark.parametrize("model,kind_b,dim,compression", CONFIGS)
 def test_jacobian_writes_only_the_pattern(model, kind_b, dim, compression):
     case = _case(model, kind_b, dim, compression)
-    chain = Chain(case, (True, kind_b == "fixed"))
+    chain = Chain.from_case(case)
     J = chain.jacobian_blocks(0.3, _random_state(chain, np.random.default_rng(4)), 2.0)
     outside = np.ones(J.size, bool)
     outside[chain.layout.pattern_index()] = False
@@ -119,7 +119,7 @@ def test_bandwidth_formula():
 @pytest.mark.parametrize("model,kind_b,dim,compression", CONFIGS)
 def test_consistent_state_solves_the_residual(model, kind_b, dim, compression):
     case = _case(model, kind_b, dim, compression, N=8)
-    chain = Chain(case, (True, kind_b == "fixed"))
+    chain = Chain.from_case(case)
     rng = np.random.default_rng(3)
     y0 = _random_state(chain, rng)
     B = chain.layout.blocks(y0)

@@ -71,7 +71,7 @@ def fake_statics(monkeypatch):
     mod = types.ModuleType("catenaria.statics")
     mod.calls = []
 
-    def solve_static(case):
+    def solve_static(case, s=None):
         mod.calls.append(case)
         return analytic_hanging(case)
 

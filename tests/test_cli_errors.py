@@ -55,7 +55,7 @@ def _run(case_file: Path, out: Path, *sets: str, extra: tuple[str, ...] = ()) ->
 
 
 BAD_RUNS = [
-    pytest.param(["ends.b.kind=hinged"], ["ends.b.kind = 'hinged'", "'fixed', 'free' or 'force'"],
+    pytest.param(["ends.b.kind=hinged"], ["ends.b.kind = 'hinged'", "'fixed', 'free', 'force' or 'spring'"],
                  id="unknown-support-kind"),
     pytest.param(['ends.a.motion={type="table", times=[0, 2, 1], values=[[0, 0], [0.1, 0], [0.2, 0]]}'],
                  ["ends.a.motion", "times", "strictly increasing", "times[1] = 2.0 >= times[2] = 1.0"],

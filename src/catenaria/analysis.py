@@ -41,6 +41,8 @@ import numpy as np
 import xarray as xr
 from scipy import optimize, signal, stats
 
+from .discretisation.mesh import Mesh
+from .discretisation.static_solve import discrete_static
 from .errors import CaseError
 from .output import case_of, components, dimension_of, static_dataset
 from .statics.solution import StaticSolution
@@ -120,14 +122,14 @@ def static_limit(ds: xr.Dataset, static: str | StaticSolution = "discrete") -> S
         return static
     case = case_of(ds)
     t = float(ds["time"].values[-1]) if ds.sizes.get("time", 0) else 0.0
+    # the run's own nodes: a mesh rebuilt from the case could differ (curvature meshes)
+    mesh = Mesh.from_nodes(ds["s"].values, case.string.density)
     if static == "discrete":
-        from .discretisation.static_solve import discrete_static
-
-        return discrete_static(case, t=t)
+        return discrete_static(case, t=t, mesh=mesh)
     if static == "closed_form":
-        from .statics import solve_static
+        from .statics import solve_static  # looked up at call time (tests stand in for the statics)
 
-        return solve_static(case.at_time(t))
+        return solve_static(case.at_time(t), mesh.s)
     raise ValueError(f"static must be 'discrete', 'closed_form' or a StaticSolution, got {static!r}")
 
 

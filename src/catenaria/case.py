@@ -37,13 +37,43 @@ class _Section(BaseModel):
     model_config = ConfigDict(extra="forbid", validate_default=True)
 
 
+def _tension_table(v: dict[str, Any]) -> dict[str, list[list[float]]]:
+    """Validate ``{table = [[strain, tension], ...]}``: starts at (0, 0), both columns strictly increasing."""
+    if set(v) != {"table"}:
+        raise ValueError(f"a tabulated stiffness is {{table = [[strain, tension], ...]}}; got the keys {sorted(v)}")
+    rows = v["table"]
+    if not isinstance(rows, list) or len(rows) < 2:
+        raise ValueError("table: needs at least two [strain, tension] points, the first [0, 0]")
+    pts = []
+    for k, row in enumerate(rows):
+        if (not isinstance(row, list) or len(row) != 2
+                or not all(isinstance(x, (int, float)) and not isinstance(x, bool) and math.isfinite(x) for x in row)):
+            raise ValueError(f"table[{k}]: must be [strain, tension] with two finite numbers, got {str(row)[:80]}")
+        pts.append([float(row[0]), float(row[1])])
+    if pts[0] != [0.0, 0.0]:
+        raise ValueError(f"table[0]: the table must start at [0, 0] (no tension at rest), got {pts[0]}")
+    for k in range(1, len(pts)):
+        if not (pts[k][0] > pts[k - 1][0] and pts[k][1] > pts[k - 1][1]):
+            raise ValueError(
+                f"table[{k}] = {pts[k]}: strains and tensions must both increase strictly "
+                f"(previous point {pts[k - 1]})"
+            )
+    return {"table": pts}
+
+
 class StringSpec(_Section):
     """``[string]``: the string law and its material constants."""
 
     model: Literal["elastic", "redistribution"] = "elastic"
     length: PositiveFloat = Field(1.0, description="unstretched length l")
     density: PositiveFloat = Field(1.0, description="line density lam (mass per unstretched length)")
-    stiffness: float = Field(1.0, description="axial stiffness SE (EA); 'inf' = inextensible")
+    stiffness: Union[float, dict[str, list[list[float]]]] = Field(
+        1.0,
+        description=(
+            "axial stiffness SE (EA); 'inf' = inextensible; or a strain-tension table "
+            "{table = [[0, 0], [strain, tension], ...]} (elastic model: a nonlinear rope)"
+        ),
+    )
     compression: Literal["spring", "slack"] = Field(
         "spring",
         description=(
@@ -54,20 +84,28 @@ class StringSpec(_Section):
 
     @field_validator("stiffness", mode="before")
     @classmethod
-    def _stiffness(cls, v: Any) -> float:
+    def _stiffness(cls, v: Any) -> Any:
+        if isinstance(v, dict):
+            return _tension_table(v)
         if isinstance(v, str):
             if v.strip().lower() in {"inf", "+inf", "infinity"}:
                 return math.inf
-            raise ValueError(f"must be a positive number or 'inf', got the string {v!r}")
+            raise ValueError(f"must be a positive number, 'inf' or {{table = [[strain, tension], ...]}}, "
+                             f"got the string {v!r}")
         if isinstance(v, bool) or not isinstance(v, (int, float)):
-            raise ValueError(f"must be a positive number or 'inf', got {v!r}")
+            raise ValueError(f"must be a positive number, 'inf' or {{table = [[strain, tension], ...]}}, got {v!r}")
         if math.isnan(v) or v <= 0:
             raise ValueError(f"must be a positive number or 'inf', got {v!r}")
         return float(v)
 
     @property
+    def table(self) -> list[list[float]] | None:
+        """The strain-tension table of a tabulated law (None for the linear law)."""
+        return self.stiffness["table"] if isinstance(self.stiffness, dict) else None
+
+    @property
     def inextensible(self) -> bool:
-        return math.isinf(self.stiffness)
+        return self.table is None and math.isinf(self.stiffness)
 
     @property
     def mass(self) -> float:
@@ -93,13 +131,28 @@ class GravitySpec(_Section):
         return self.g / self.ramp_time
 
 
+#: the keys each end kind takes (besides 'kind'), and those it requires
+_END_KEYS = {
+    "fixed": ({"position", "motion", "release_time"}, {"position"}),
+    "spring": ({"position", "motion", "stiffness", "damping"}, {"position", "stiffness"}),
+    "force": ({"force"}, {"force"}),
+    "free": (set(), set()),
+}
+
+
 class EndSpec(_Section):
     """``[ends.a]`` / ``[ends.b]``: a support or a free/forced end."""
 
-    kind: Literal["fixed", "free", "force"] = "fixed"
-    position: Vector | None = Field(None, description="support position (fixed ends)")
+    kind: Literal["fixed", "free", "force", "spring"] = "fixed"
+    position: Vector | None = Field(None, description="support position (fixed ends), anchor position (spring ends)")
     motion: TimeFunction | None = Field(
-        None, description="time function: displacement of a fixed support from 'position'"
+        None, description="time function: displacement of a fixed support or a spring anchor from 'position'"
+    )
+    stiffness: PositiveFloat | None = Field(
+        None, description="spring ends: stiffness k (N/m) of the linear spring tying the end to its anchor"
+    )
+    damping: NonNegativeFloat | None = Field(
+        None, description="spring ends: dashpot coefficient c (N s/m) in parallel with the spring (default 0)"
     )
     release_time: FiniteFloat | None = Field(
         None, description="a fixed end becomes free at this time (its reaction vanishes)"
@@ -110,19 +163,20 @@ class EndSpec(_Section):
 
     @model_validator(mode="after")
     def _kind_fields(self) -> "EndSpec":
-        if self.kind == "fixed":
-            if self.position is None:
-                raise ValueError("kind = 'fixed' needs 'position' (a list of 2 or 3 numbers)")
-            if self.force is not None:
-                raise ValueError("'force' is only allowed with kind = 'force'")
-        else:
-            for key in ("position", "motion", "release_time"):
-                if getattr(self, key) is not None:
-                    raise ValueError(f"'{key}' is only allowed with kind = 'fixed', not '{self.kind}'")
-        if self.kind == "force" and self.force is None:
-            raise ValueError("kind = 'force' needs 'force' (a vector or a time function)")
-        if self.kind == "free" and self.force is not None:
-            raise ValueError("'force' is only allowed with kind = 'force'")
+        allowed, required = _END_KEYS[self.kind]
+        for key in sorted(required):
+            if getattr(self, key) is None:
+                what = "a list of 2 or 3 numbers" if key == "position" else (
+                    "a vector or a time function" if key == "force" else "a positive number")
+                raise ValueError(f"kind = '{self.kind}' needs '{key}' ({what})")
+        for key in ("position", "motion", "release_time", "force", "stiffness", "damping"):
+            if key not in allowed and getattr(self, key) is not None:
+                takes = sorted(k for k, (keys, _) in _END_KEYS.items() if key in keys)
+                raise ValueError(
+                    f"'{key}' is only allowed with kind = {' or '.join(repr(k) for k in takes)}, not '{self.kind}'"
+                )
+        if self.kind == "spring" and self.damping is None:
+            self.damping = 0.0
         if self.position is not None and len(self.position) not in (2, 3):
             raise ValueError(f"'position' must have 2 or 3 components, got {len(self.position)}")
         return self
@@ -268,6 +322,11 @@ class Case(BaseModel):
             raise ValueError(
                 f"at least one end must be fixed; got ends.a.kind = '{a.kind}', ends.b.kind = '{b.kind}'"
             )
+        if self.string.table is not None and self.string.model != "elastic":
+            raise ValueError(
+                "string.stiffness: a tension table is for the elastic model only; the redistribution "
+                "model's springs are linear (give a number)"
+            )
         if self.string.model == "redistribution":
             if self.string.compression != "spring":
                 raise ValueError(
@@ -311,7 +370,7 @@ class Case(BaseModel):
         for name in ("a", "b"):
             spec = getattr(self.ends, name)
             end = data["ends"][name]
-            if spec.kind == "fixed":
+            if spec.kind in ("fixed", "spring"):
                 if spec.release_time is not None and t >= spec.release_time:
                     data["ends"][name] = {"kind": "free"}
                     continue

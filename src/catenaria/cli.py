@@ -108,10 +108,9 @@ def cmd_compare(args: argparse.Namespace) -> int:
     with open_output(args.run) as ds:
         static = None
         if args.static == "discrete":
-            from .discretisation.static_solve import discrete_static
-            from .output import case_of
+            from .analysis import static_limit
 
-            static = discrete_static(case_of(ds), t=float(ds.time[-1]))
+            static = static_limit(ds, "discrete")
         r = compare_to_static(ds, static)
     names = ",".join(r["components"])
     print(

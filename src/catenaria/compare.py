@@ -53,10 +53,10 @@ def compare_to_static(ds: xr.Dataset, static: Any = None) -> dict[str, Any]:
         raise CaseError("compare: the run file holds no output time")
     names = components(dimension_of(ds))
     if static is None:
-        from .statics import solve_static
+        from .analysis import static_limit
 
         # the configuration the run settles in: releases, moved supports and final forces applied
-        static = solve_static(case_of(ds).at_time(float(ds["time"].values[-1])))
+        static = static_limit(ds, "closed_form")
 
     last = ds.isel(time=-1).load()
     s = np.asarray(ds["s"].values, dtype=float)

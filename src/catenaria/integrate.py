@@ -32,10 +32,11 @@ from tqdm.auto import tqdm
 
 from .case import Case
 from .discretisation.chain import Chain
-from .discretisation.mesh import mesh_nodes
+from .discretisation.mesh import Mesh
 from .errors import CaseError, EventStop, SolverFailure
 from .initial import initial_positions
-from .supports import Support
+from .physics.ends import ends_from_case
+from .physics.laws import law_from_case
 
 #: a segment whose stretch falls below this has collapsed (redistribution event)
 STRETCH_FLOOR = 1e-3
@@ -111,11 +112,10 @@ def check_runnable(case: Case, t0: float = 0.0) -> None:
 
 def _phase_boundaries(case: Case, t0: float, t_end: float) -> list[float]:
     times = {t_end}
-    for spec in (case.ends.a, case.ends.b):
-        sup = Support.from_spec(spec)
-        if sup.release_time is not None:
-            times.add(sup.release_time)
-        times.update(sup.breakpoints())
+    for end in ends_from_case(case):
+        if end.release_time() is not None:
+            times.add(end.release_time())
+        times.update(end.breakpoints())
     if case.gravity.ramp_time > 0:
         times.add(case.gravity.ramp_time)
     return sorted(t for t in times if t0 < t <= t_end)
@@ -125,7 +125,7 @@ def _forcing_quiet_after(case: Case) -> float:
     """Time after which nothing external changes (inf for periodic motions)."""
     last = case.gravity.ramp_time
     for spec in (case.ends.a, case.ends.b):
-        for f in (spec.motion, Support.from_spec(spec).force):
+        for f in (spec.motion, spec.force_function):
             if f is None:
                 continue
             if f.type == "sine":
@@ -209,7 +209,7 @@ class _Solver:
             return None
         lay = chain.layout
         both = all(chain.held)
-        sa, sb = chain.supports
+        sa, sb = chain.ends
 
         def eventsfn(t, y, yp, ev):
             r = lay.blocks(y)[:, lay.r]
@@ -242,7 +242,7 @@ def _sigterm_as_interrupt() -> Iterator[None]:
         signal.signal(signal.SIGTERM, previous)
 
 
-def _settle_scales(case: Case) -> tuple[float, float, float]:
+def _settle_scales(case: Case, mesh: Mesh) -> tuple[float, float, float]:
     """Reference speed and acceleration of the settling test, and the round-off floor of the latter.
 
     The net nodal force of an exact discrete equilibrium evaluated in floating
@@ -251,9 +251,10 @@ def _settle_scales(case: Case) -> tuple[float, float, float]:
     N = 400 for SE = 2). The acceleration test never asks for less than ten times that.
     """
     s = case.string
-    acc = case.gravity.g + s.stiffness / (s.density * s.length)
-    h = float(np.min(np.diff(mesh_nodes(case))))
-    floor = 10 * np.finfo(float).eps * s.stiffness / (s.density * h * h)
+    stiffness = law_from_case(case).stiffness
+    acc = case.gravity.g + stiffness / (s.density * s.length)
+    h = float(np.min(mesh.h))
+    floor = 10 * np.finfo(float).eps * stiffness / (s.density * h * h)
     return math.sqrt(acc * s.length), acc, floor
 
 
@@ -311,9 +312,9 @@ class SettleTracker:
     and nothing external changes any more.
     """
 
-    def __init__(self, case: Case) -> None:
+    def __init__(self, case: Case, mesh: Mesh) -> None:
         self.tol, self.dwell = case.run.settle_tolerance, case.run.settle_dwell
-        self.v_ref, self.a_ref, self.a_floor = _settle_scales(case)
+        self.v_ref, self.a_ref, self.a_floor = _settle_scales(case, mesh)
         self.quiet_after = _forcing_quiet_after(case)
         self.start: float | None = None
 
@@ -355,14 +356,14 @@ class _Run:
         # the release window is a property of the case (0 < release_time < t_end): a restart
         # after a release continues with that end free, it is not a release outside the run
         check_runnable(case)
+        self.mesh = Mesh.from_case(case)
         if restart is None:
-            self.r, self.v, self.notes = initial_positions(case)
+            self.r, self.v, self.notes = initial_positions(case, self.mesh)
         if self.t0 >= case.run.t_end:
             raise CaseError(f"run.t_end = {case.run.t_end}: must be later than the restart time {self.t0}")
-        self.supports = (Support.from_spec(case.ends.a), Support.from_spec(case.ends.b))
         self.stats = dict(solver_steps=0, solver_residual_calls=0, solver_jacobian_calls=0, solver_phases=0,
                           solver_projections=0, solver_wall_time=0.0, solver_last_step=0.0)
-        self.settle = SettleTracker(case)
+        self.settle = SettleTracker(case, self.mesh)
         self.chains: list[Chain] = []
         self.status, self.message, self.events = "complete", "", []
         self.t = self.t0
@@ -390,8 +391,7 @@ class _Run:
         from .output import RunWriter
 
         case = self.case
-        s_nodes = mesh_nodes(case)
-        self.writer = RunWriter(path, case, s_nodes, case.dimension, overwrite=overwrite)
+        self.writer = RunWriter(path, case, self.mesh.s, case.dimension, overwrite=overwrite)
         self.wall0 = _time.perf_counter()
         with self.writer, _sigterm_as_interrupt():
             if self.notes:
@@ -416,7 +416,7 @@ class _Run:
     def _phases(self) -> None:
         y = None
         for phase_end in _phase_boundaries(self.case, self.t0, self.case.run.t_end):
-            chain = Chain(self.case, (self.supports[0].held(self.t), self.supports[1].held(self.t)))
+            chain = Chain.from_case(self.case, self.mesh, self.t)
             if y is not None:  # carry the state over; the multipliers are recomputed
                 B, lay = chain.layout.blocks(y), chain.layout
                 self.r, self.v = B[:, lay.r].copy(), B[:, lay.v].copy()
@@ -524,13 +524,13 @@ def _event_message(case: Case, chain: Chain, t: float, y: np.ndarray, names: lis
             f"collapse (string.stiffness = {chain.stiffness:g}; static existence threshold SE = {thr})"
         )
         if all(chain.held):
-            sa, sb = chain.supports
+            sa, sb = chain.ends
             chord = float(np.linalg.norm(sb.point(t)[0] - sa.point(t)[0]))
             if chord > 0.98 * chain.length:
                 message += (f"; the supports have pulled the chord to {chord:.6g}, close to "
                             f"string.length = {chain.length:g}")
         return message
-    sa, sb = chain.supports
+    sa, sb = chain.ends
     chord = float(np.linalg.norm(sb.point(t)[0] - sa.point(t)[0]))
     return (
         f"t = {t:.6g}: the supports pull the chord to {chord:.6g}, within {CHORD_MARGIN:g} (relative) of "

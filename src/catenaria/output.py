@@ -128,13 +128,10 @@ def _history() -> str:
 
 
 def configuration_of(case: Case) -> str:
-    """The configuration family of a case: ``hanging``, ``both_fixed`` or ``end_force``."""
-    kinds = {case.ends.a.kind, case.ends.b.kind}
-    if kinds == {"fixed"}:
-        return "both_fixed"
-    if "force" in kinds:
-        return "end_force"
-    return "hanging"
+    """The configuration family of a case (:func:`catenaria.physics.ends.configuration`)."""
+    from .physics.ends import configuration, ends_from_case
+
+    return configuration(*ends_from_case(case))
 
 
 def _global_attrs(case: Case, *, kind: str, configuration: str, method: str) -> dict[str, Any]:

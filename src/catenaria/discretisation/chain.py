@@ -4,7 +4,7 @@ Discretisation (the paper's discrete chain, eq 1-9): ``N`` segments of rest
 length ``h = l / N`` between nodes ``i = 0..N``; node masses ``m_i = lam h``
 (half at the two end nodes); segment ``j`` joins nodes ``j`` and ``j+1``
 with length ``L_j``, unit vector ``e_j``, stretch ``lam_j = L_j / h`` and
-tension ``T_j`` from :class:`~catenaria.models.StringLaw`. This is a
+tension ``T_j`` from the string law. This is a
 consistent second-order scheme for eq 9: settled states differ from the
 closed forms by O(h^2), free and forced ends included.
 
@@ -13,29 +13,21 @@ Equations per node (``F_i = T_i e_i - T_{i-1} e_{i-1}``)::
     free node   r_i' - v_i - mu_i (e_{i-1} - e_i)          = 0
                 m_i v_i' - F_i + m_i g(t) e_z + c m_i v_i - P_i(t) = 0
     held node   r_i - p(t) = 0,    v_i - p'(t) = 0          (algebraic)
-    all nodes   D_i' - c m_i |v_i|^2 - SE tau h (d lam_i/dt)^2 = 0
+    all nodes   D_i' - c m_i |v_i|^2 - c_KV h (d lam_i/dt)^2 - (end dashpot) = 0
                 W_i' - (external power at node i)           = 0
 
-``P_i`` is the applied force at a forced end. ``D`` and ``W`` accumulate
+``P_i`` is the load of a loaded end (a force, a spring). ``D`` and ``W`` accumulate
 the dissipated energy and the work of the external agents (end forces,
 moving supports through their reactions, a gravity ramp ``g'(t) m z``), so
 that ``kinetic + elastic + gravitational + dissipated - work`` is constant.
 
-Redistribution model (GGL stabilised index-2 form; ``Theta`` enters the
-tension, ``T_j = SE (lam_j - 1 - Theta_j)``)::
+Pieces it is assembled from (the chain knows none of their details):
 
-    sigma_0 = 0,  sigma_i - sigma_{i-1} - L_{i-1} = 0,   sigma_N - l = 0   (mu_N row)
-    rho_0 = 0,    rho_i - rho_{i-1} - L'_{i-1} = 0,      rho_N = 0         (Theta_N row)
-    Theta_i - Theta_{i+1} = 0,  mu_i - mu_{i+1} = 0     (i < N)
-
-``sigma`` is the running sum of segment lengths (the position constraint
-``sum L = l`` becomes ``sigma_N = l``), ``rho`` the running sum of their
-rates (the velocity constraint ``d/dt sum L = 0``), and the multipliers are
-repeated per node with "equal to the neighbour" equations. Every equation
-then couples a node to its neighbours only: the Jacobian is
-block-tridiagonal with blocks of size ``2 dim + 6`` and a band solver costs
-O(N) per step. ``mu`` is the Gear-Gupta-Leimkuhler multiplier that keeps
-positions on the constraint; it vanishes on exact solutions.
+* :class:`~catenaria.discretisation.mesh.Mesh` -- nodes, rest lengths ``h``, masses;
+* a :class:`~catenaria.physics.laws.StringLaw` -- the tension and its derivatives;
+* two :class:`~catenaria.physics.ends.EndCondition` -- held points or end loads;
+* a constraint add-on (:mod:`.constraint`): the redistribution model's
+  length constraint (``sigma, rho, Theta, mu`` rows), or none.
 """
 
 from __future__ import annotations
@@ -44,11 +36,12 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..case import Case
-from ..models import StringLaw
-from ..supports import Support
+from ..case import Case, GravitySpec
+from ..physics.ends import EndCondition, ends_from_case
+from ..physics.laws import StringLaw, law_from_case
+from .constraint import UNCONSTRAINED, LengthConstraint, Unconstrained, length_gradient
 from .layout import StateLayout
-from .mesh import mesh_nodes
+from .mesh import Mesh
 
 
 @dataclass
@@ -65,49 +58,81 @@ class SegmentState:
     slope: np.ndarray  # (N,) dT/d(stretch)
     lag: np.ndarray  # (N,) tau_t max(T_elastic, 0) / L: transverse damping coefficient
     taut: np.ndarray  # (N,) bool, T_elastic > 0
+    viscous: np.ndarray  # (N,) dT/d(stretch rate): the Kelvin-Voigt coefficient
+    theta_coefficient: np.ndarray  # (N,) dT/dTheta
 
 
 class Chain:
     """Residual and Jacobian of the discrete chain for one phase of a run.
 
-    A *phase* is a stretch of time with a fixed set of held ends (a release
-    starts a new phase with a new :class:`Chain`).
+    A *phase* is a stretch of time with fixed end conditions (a release
+    starts a new phase with a new chain).
 
     Parameters
     ----------
-    case : Case
-        The validated case.
-    held : tuple of bool
-        Whether end a and end b are prescribed points in this phase.
+    mesh : Mesh
+        Nodes, rest lengths and masses.
+    law : StringLaw
+        Segment tension law.
+    ends : pair of EndCondition
+        The conditions in force at end a (node 0) and end b (node N) in this phase.
+    gravity : GravitySpec
+        ``g(t)`` along ``-z`` and its rate.
+    dim : int
+        2 (x, z) or 3 (x, y, z).
+    drag : float
+        Viscous drag rate ``c`` (force ``-c m v`` per node).
+    transverse : float
+        Transverse relaxation time ``tau_t``.
+    constraint : LengthConstraint, optional
+        The redistribution model's length constraint (none: elastic string).
     """
 
-    def __init__(self, case: Case, held: tuple[bool, bool]) -> None:
-        s = case.string
-        self.case = case
-        self.dim = case.dimension
-        self.redistribution = s.model == "redistribution"
-        self.layout = StateLayout(case.mesh.segments, self.dim, self.redistribution)
-        self.N = case.mesh.segments
-        self.length = s.length
-        self.s = mesh_nodes(case)
-        self.h = np.diff(self.s)  # rest lengths of the segments
-        self.stiffness = s.stiffness
-        self.tau = case.damping.internal
-        self.tau_t = case.damping.transverse
-        self.drag = case.damping.drag
-        self.law = StringLaw(s.stiffness, self.tau, s.compression == "slack", self.redistribution)
-        m = np.zeros(self.N + 1)
-        m[:-1] += 0.5 * s.density * self.h
-        m[1:] += 0.5 * s.density * self.h
-        self.mass = m
-        self.gravity = case.gravity
-        self.supports = (Support.from_spec(case.ends.a), Support.from_spec(case.ends.b))
-        self.held = held
+    def __init__(self, mesh: Mesh, law: StringLaw, ends: tuple[EndCondition, EndCondition],
+                 gravity: GravitySpec, *, dim: int, drag: float = 0.0, transverse: float = 0.0,
+                 constraint: Unconstrained = UNCONSTRAINED) -> None:
+        self.mesh, self.law, self.gravity = mesh, law, gravity
+        self.ends = tuple(ends)
+        self.held = tuple(bool(e.held) for e in self.ends)
+        self.constraint = constraint
+        self.redistribution = constraint.active
+        self.dim = dim
+        self.N = mesh.segments
+        self.layout = StateLayout(self.N, dim, constraint.active)
+        self.s, self.h, self.mass = mesh.s, mesh.h, mesh.mass
+        self.stiffness = law.stiffness
+        self.tau_t = transverse
+        self.drag = drag
         self.end_nodes = (0, self.N)
+        free = np.ones(self.N + 1)
+        for node, held in zip(self.end_nodes, self.held):
+            if held:
+                free[node] = 0.0
+        self.free_nodes = free
         self._rows, self._cols = self.layout.pattern()
         self._index = self.layout.pattern_index()
         self.n_residual_calls = 0
         self.n_jacobian_calls = 0
+
+    @classmethod
+    def from_case(cls, case: Case, mesh: Mesh | None = None, t: float = 0.0) -> "Chain":
+        """The chain of a case in the phase that contains ``t`` (ends released by ``t`` are free)."""
+        mesh = Mesh.from_case(case) if mesh is None else mesh
+        constraint = LengthConstraint(case.string.length) if case.string.model == "redistribution" \
+            else UNCONSTRAINED
+        d = case.damping
+        return cls(mesh, law_from_case(case), tuple(e.active(t) for e in ends_from_case(case)),
+                   case.gravity, dim=case.dimension, drag=d.drag, transverse=d.transverse,
+                   constraint=constraint)
+
+    @property
+    def length(self) -> float:
+        """The length the constraint holds (the rest length ``l`` for the elastic string)."""
+        return self.constraint.length if self.redistribution else self.mesh.length
+
+    @length.setter
+    def length(self, value: float) -> None:
+        self.constraint.length = value
 
     # ------------------------------------------------------------ kinematics
     def segments(self, r: np.ndarray, v: np.ndarray, theta: np.ndarray | float = 0.0) -> SegmentState:
@@ -117,11 +142,10 @@ class Chain:
         e = d / L[:, None]
         du = v[1:] - v[:-1]
         rate = np.einsum("ij,ij->i", e, du)
-        T, slope = self.law.tension(L / self.h, rate / self.h, theta)
-        elastic = T - self.stiffness * self.tau * rate / self.h
-        taut = elastic > 0.0
-        lag = self.tau_t * np.where(taut, elastic, 0.0) / L
-        return SegmentState(d, L, e, du, rate, du - rate[:, None] * e, T, slope, lag, taut)
+        law = self.law.evaluate(L / self.h, rate / self.h, theta)
+        lag = self.tau_t * np.where(law.taut, law.elastic, 0.0) / L
+        return SegmentState(d, L, e, du, rate, du - rate[:, None] * e, law.tension, law.slope, lag,
+                            law.taut, law.rate_coefficient, law.theta_coefficient)
 
     def internal_forces(self, seg: SegmentState) -> np.ndarray:
         """Net segment force on every node, ``f_i - f_{i-1}``.
@@ -136,13 +160,17 @@ class Chain:
         F[1:] -= f
         return F
 
-    def external_forces(self, t: float, v: np.ndarray) -> np.ndarray:
-        """Gravity, drag and applied end forces on every node (no reactions)."""
+    def end_loads(self, t: float, r: np.ndarray, v: np.ndarray) -> list:
+        """``(node, EndLoad)`` of the ends that are not held."""
+        return [(node, end.load(t, r[node], v[node]))
+                for node, end in zip(self.end_nodes, self.ends) if not end.held]
+
+    def external_forces(self, t: float, r: np.ndarray, v: np.ndarray, loads: list | None = None) -> np.ndarray:
+        """Gravity, drag and end loads on every node (no reactions)."""
         ext = -self.drag * self.mass[:, None] * v
         ext[:, -1] -= self.mass * self.gravity.value(t)
-        for node, sup in zip(self.end_nodes, self.supports):
-            if sup.kind == "force":
-                ext[node] += sup.applied_force(t, self.dim)
+        for node, load in self.end_loads(t, r, v) if loads is None else loads:
+            ext[node] += load.force
         return ext
 
     def unpack(self, y: np.ndarray):
@@ -158,56 +186,36 @@ class Chain:
     def residual(self, t: float, y: np.ndarray, yp: np.ndarray, res: np.ndarray) -> None:
         """Fill ``res`` with ``F(t, y, y')`` (IDA's ``resfn``)."""
         self.n_residual_calls += 1
-        lay, dim = self.layout, self.dim
+        lay = self.layout
         B, Bp = lay.blocks(y), lay.blocks(yp)
         R = lay.blocks(res)
         r, v, theta, mu = self.unpack(y)
         seg = self.segments(r, v, theta)
         F = self.internal_forces(seg)
-        ext = self.external_forces(t, v)
+        loads = self.end_loads(t, r, v)
+        ext = self.external_forces(t, r, v, loads)
         m = self.mass[:, None]
         R[:, lay.r] = Bp[:, lay.r] - v
-        if self.redistribution:
-            R[:, lay.r] -= mu[:, None] * self._constraint_gradient(seg.e)
+        self.constraint.position_rows(R, lay, seg, mu)
         R[:, lay.v] = m * Bp[:, lay.v] - F - ext
-        # dissipation: drag on every node, Kelvin-Voigt on segment i at node i
+        # dissipation: drag on every node, Kelvin-Voigt and transverse lag of segment i at node i
         diss = self.drag * self.mass * np.einsum("ij,ij->i", v, v)
-        diss[:-1] += self.stiffness * self.tau * seg.rate**2 / self.h + seg.lag * np.einsum(
-            "ij,ij->i", seg.perp, seg.perp)
-        R[:, lay.D] = Bp[:, lay.D] - diss
+        diss[:-1] += seg.viscous * seg.rate**2 / self.h + seg.lag * np.einsum("ij,ij->i", seg.perp, seg.perp)
         power = self.gravity.rate(t) * self.mass * r[:, -1]
-        for node, sup, held in zip(self.end_nodes, self.supports, self.held):
-            if held:
-                p, pv, pa = sup.point(t)
+        for node, load in loads:
+            power[node] += load.power
+            diss[node] += load.dissipation
+        for node, end in zip(self.end_nodes, self.ends):
+            if end.held:
+                p, pv, pa = end.point(t)
                 R[node, lay.r] = r[node] - p
                 R[node, lay.v] = v[node] - pv
                 reaction = self.mass[node] * pa - F[node] - ext[node]
                 # booked on the node left of the end segment, so W rows only look right (band)
                 power[min(node, self.N - 1)] += reaction @ v[node]
-            elif sup.kind == "force":
-                power[node] += sup.applied_force(t, dim) @ v[node]
+        R[:, lay.D] = Bp[:, lay.D] - diss
         R[:, lay.W] = Bp[:, lay.W] - power
-        if self.redistribution:
-            self._constraint_residual(B, seg, R)
-
-    def _constraint_gradient(self, e: np.ndarray) -> np.ndarray:
-        """``d(sum L)/d r_i = e_{i-1} - e_i`` for every node."""
-        G = np.zeros((self.N + 1, self.dim))
-        G[1:] += e
-        G[:-1] -= e
-        return G
-
-    def _constraint_residual(self, B: np.ndarray, seg: SegmentState, R: np.ndarray) -> None:
-        lay = self.layout
-        sig, rho, th, mu = B[:, lay.sigma], B[:, lay.rho], B[:, lay.theta], B[:, lay.mu]
-        R[0, lay.sigma] = sig[0]
-        R[1:, lay.sigma] = sig[1:] - sig[:-1] - seg.length
-        R[0, lay.rho] = rho[0]
-        R[1:, lay.rho] = rho[1:] - rho[:-1] - seg.rate
-        R[:-1, lay.theta] = th[:-1] - th[1:]
-        R[-1, lay.theta] = rho[-1]
-        R[:-1, lay.mu] = mu[:-1] - mu[1:]
-        R[-1, lay.mu] = sig[-1] - self.length
+        self.constraint.residual(self, B, seg, R)
 
     # -------------------------------------------------------------- Jacobian
     def jacobian_blocks(self, t: float, y: np.ndarray, cj: float) -> np.ndarray:
@@ -220,19 +228,20 @@ class Chain:
         J = np.zeros((N + 1, 3, p, p))
         r, v, theta, mu = self.unpack(y)
         seg = self.segments(r, v, theta)
-        se, tau, h = self.stiffness, self.tau, self.h
+        h = self.h
         e, L = seg.e, seg.length
         eye = np.eye(dim)
         ee = e[:, :, None] * e[:, None, :]
         Pm = eye - ee
         Pdu = seg.perp
+        visc = seg.viscous
         # df_j/dd_j and df_j/d(du_j) with f_j = T_j e_j
         K = (
             (seg.slope / h)[:, None, None] * ee
-            + (se * tau / (h * L))[:, None, None] * e[:, :, None] * Pdu[:, None, :]
+            + (visc / (h * L))[:, None, None] * e[:, :, None] * Pdu[:, None, :]
             + (seg.tension / L)[:, None, None] * Pm
         )
-        C = (se * tau / h)[:, None, None] * ee
+        C = (visc / h)[:, None, None] * ee
         # transverse relaxation f_t = a (I - e e^T) du, a = tau_t T^+ / L
         a = seg.lag
         da_dL = (self.tau_t * np.where(seg.taut, seg.slope / h, 0.0) - a) / L  # d a / d L
@@ -257,7 +266,7 @@ class Chain:
         # dissipation rows
         J[:, 1, lay.D, lay.D] = cj
         J[:, 1, lay.D, vs] -= 2 * self.drag * m[:, None] * v
-        kv = 2 * se * tau * seg.rate / h  # d(SE tau rate^2 / h)/d rate
+        kv = 2 * visc * seg.rate / h  # d(c_KV rate^2 / h)/d rate
         J[:-1, 1, lay.D, vs] += kv[:, None] * e
         J[:-1, 2, lay.D, vs] -= kv[:, None] * e
         J[:-1, 2, lay.D, rs] -= (kv / L)[:, None] * Pdu
@@ -273,61 +282,30 @@ class Chain:
         J[:, 1, lay.W, lay.W] = cj
         J[:, 1, lay.W, rs.start + dim - 1] -= self.gravity.rate(t) * m
         g_theta = self.theta_gradient(seg) if self.redistribution else None
-        if self.redistribution:
-            self._constraint_jacobian(J, seg, g_theta, Pm, L, Pdu, mu)
+        self.constraint.jacobian(self, J, seg, g_theta, Pm, Pdu, mu)
+        loads = self.end_loads(t, r, v)
+        for node, load in loads:
+            J[node, 1, vs, rs] -= load.force_dr * eye
+            J[node, 1, vs, vs] -= load.force_dv * eye
+            J[node, 1, lay.W, vs] -= load.power_dv
+            J[node, 1, lay.W, rs] -= load.power_dr
+            J[node, 1, lay.D, vs] -= load.dissipation_dv
         if any(self.held):  # the reactions need the net forces once
-            F_ext = self.internal_forces(seg) + self.external_forces(t, v)
-        for node, sup, held in zip(self.end_nodes, self.supports, self.held):
-            if held:
-                self._held_node_jacobian(J, t, node, v, seg, K, C, F_ext[node], g_theta)
-            elif sup.kind == "force":
-                J[node, 1, lay.W, vs] -= sup.applied_force(t, dim)
+            F_ext = self.internal_forces(seg) + self.external_forces(t, r, v, loads)
+        for node, end in zip(self.end_nodes, self.ends):
+            if end.held:
+                self._held_node_jacobian(J, t, node, end, v, K, C, F_ext[node], g_theta)
         return J
 
-    def _constraint_jacobian(self, J, seg, g, Pm, L, Pdu, mu) -> None:
-        lay, se = self.layout, self.stiffness
-        rs, vs = lay.r, lay.v
-        e = seg.e
-        # Theta in the tension: d(-F_i)/dTheta_i = +g_i, d(-F_i)/dTheta_{i-1} = -g_{i-1},
-        # g_j = -df_j/dTheta_j = SE (e_j + tau_t [taut] (I - e e^T) du_j / L_j)
-        J[:-1, 1, vs, lay.theta] += g
-        J[1:, 0, vs, lay.theta] -= g
-        # the dissipation a |P du|^2 depends on Theta through a
-        J[:-1, 1, lay.D, lay.theta] += se * self.tau_t * seg.taut * np.einsum("ij,ij->i", Pdu, Pdu) / L
-        # GGL term -mu_i (e_{i-1} - e_i) in the position rows
-        Q = Pm / L[:, None, None]
-        J[:-1, 1, rs, rs] -= mu[:-1, None, None] * Q
-        J[1:, 1, rs, rs] -= mu[1:, None, None] * Q
-        J[:-1, 2, rs, rs] += mu[:-1, None, None] * Q
-        J[1:, 0, rs, rs] += mu[1:, None, None] * Q
-        G = self._constraint_gradient(e)
-        J[:, 1, rs, lay.mu] -= G
-        # running sums
-        J[0, 1, lay.sigma, lay.sigma] = 1.0
-        J[1:, 1, lay.sigma, lay.sigma] = 1.0
-        J[1:, 0, lay.sigma, lay.sigma] = -1.0
-        J[1:, 1, lay.sigma, rs] = -e
-        J[1:, 0, lay.sigma, rs] = e
-        J[0, 1, lay.rho, lay.rho] = 1.0
-        J[1:, 1, lay.rho, lay.rho] = 1.0
-        J[1:, 0, lay.rho, lay.rho] = -1.0
-        J[1:, 1, lay.rho, rs] = -Pdu / L[:, None]
-        J[1:, 0, lay.rho, rs] = Pdu / L[:, None]
-        J[1:, 1, lay.rho, vs] = -e
-        J[1:, 0, lay.rho, vs] = e
-        # neighbour equalities and the two constraint rows at node N
-        J[:-1, 1, lay.theta, lay.theta] = 1.0
-        J[:-1, 2, lay.theta, lay.theta] = -1.0
-        J[-1, 1, lay.theta, lay.rho] = 1.0
-        J[:-1, 1, lay.mu, lay.mu] = 1.0
-        J[:-1, 2, lay.mu, lay.mu] = -1.0
-        J[-1, 1, lay.mu, lay.sigma] = 1.0
-
     def theta_gradient(self, seg: SegmentState) -> np.ndarray:
-        """``-df_j / dTheta_j`` for every segment (redistribution model)."""
-        return self.stiffness * (seg.e + (self.tau_t * seg.taut / seg.length)[:, None] * seg.perp)
+        """``-df_j / dTheta_j`` for every segment (redistribution model).
 
-    def _held_node_jacobian(self, J, t, node, v, seg, K, C, net_force, g_theta) -> None:
+        ``f_j = T_j e_j + tau_t T_el^+ de_j/dt`` and ``dT/dTheta`` comes from the law.
+        """
+        k = -seg.theta_coefficient
+        return k[:, None] * (seg.e + (self.tau_t * seg.taut / seg.length)[:, None] * seg.perp)
+
+    def _held_node_jacobian(self, J, t, node, end, v, K, C, net_force, g_theta) -> None:
         """Rows of a prescribed node: algebraic position/velocity, reaction power."""
         lay, dim, N = self.layout, self.dim, self.N
         rs, vs = lay.r, lay.v
@@ -338,8 +316,7 @@ class Chain:
         # W' - R.v with R = m p'' - F - ext: d(R.v) = R dv + v^T dR
         vn = v[node]
         m = self.mass[node]
-        sup = self.supports[0 if node == 0 else 1]
-        _, _, pa = sup.point(t)
+        _, _, pa = end.point(t)
         reaction = m * pa - net_force
         # dR/dy blocks equal the velocity-row blocks without the cj m term
         # the reaction power is booked on W of node min(node, N-1): its blocks relative to
@@ -369,11 +346,9 @@ class Chain:
                 jr[1, lay.theta] -= g_theta[node] @ vn
             if node > 0:
                 jr[0, lay.theta] += g_theta[node - 1] @ vn
-        for k in range(3):
-            if 0 <= k + shift <= 2:
-                J[row, k + shift, lay.W, :] += jr[k]
-            else:
-                assert not np.any(jr[k]), "held end N has no right neighbour"
+        # node N has no right neighbour: its block k = 2 is structurally zero
+        for k in range(3 - shift):
+            J[row, k + shift, lay.W, :] += jr[k]
 
     def jacobian_values(self, t: float, y: np.ndarray, cj: float) -> np.ndarray:
         """Jacobian entries in :meth:`StateLayout.pattern` order, inside the matrix."""
@@ -391,65 +366,38 @@ class Chain:
     def accelerations(self, t: float, r: np.ndarray, v: np.ndarray, theta: float) -> np.ndarray:
         """Node accelerations for given positions, velocities and ``Theta``."""
         seg = self.segments(r, v, theta)
-        a = (self.internal_forces(seg) + self.external_forces(t, v)) / self.mass[:, None]
-        for node, sup, held in zip(self.end_nodes, self.supports, self.held):
-            if held:
-                a[node] = sup.point(t)[2]
+        a = (self.internal_forces(seg) + self.external_forces(t, r, v)) / self.mass[:, None]
+        for node, end in zip(self.end_nodes, self.ends):
+            if end.held:
+                a[node] = end.point(t)[2]
         return a
 
     def consistent_theta(self, t: float, r: np.ndarray, v: np.ndarray) -> float:
-        """``Theta`` from the acceleration-level constraint ``d^2/dt^2 sum L = 0``.
-
-        The second derivative is piecewise affine in ``Theta`` (affine but for
-        segments whose tension changes sign, which switches their transverse
-        relaxation on or off): a secant from ``Theta = 0, 1``, then Newton
-        steps on the branch, exact in a few iterations.
-        """
-
-        def lddot(theta: float) -> float:
-            seg = self.segments(r, v, theta)
-            da = np.diff(self.accelerations(t, r, v, theta), axis=0)
-            return float(np.sum(np.einsum("ij,ij->i", seg.e, da) + np.einsum("ij,ij->i", seg.perp, seg.perp) / seg.length))
-
-        f0, f1 = lddot(0.0), lddot(1.0)
-        theta = -f0 / (f1 - f0)
-        for _ in range(30):
-            f = lddot(theta)
-            delta = 1e-7 * (1.0 + abs(theta))
-            step = f * delta / (lddot(theta + delta) - f)
-            theta -= step
-            if abs(step) <= 1e-14 * (1.0 + abs(theta)):
-                break
-        return theta
+        """``Theta`` from the acceleration-level constraint (0 without a constraint)."""
+        return self.constraint.consistent_theta(self, t, r, v)
 
     def consistent_state(self, t: float, r: np.ndarray, v: np.ndarray, D: float = 0.0, W: float = 0.0):
         """Consistent ``(y, y')`` from positions and velocities.
 
-        Held nodes are put on their supports; for the redistribution model
-        the velocities are projected onto the velocity constraint and the
-        multipliers come from the acceleration-level constraint; ``y'`` solves the residual exactly for
-        the differential unknowns.
+        Held nodes are put on their supports; with a constraint the
+        velocities are projected onto the velocity constraint and the
+        multipliers come from the acceleration-level constraint; ``y'``
+        solves the residual exactly for the differential unknowns.
         """
         r = np.array(r, float)
         v = np.array(v, float)
-        for node, sup, held in zip(self.end_nodes, self.supports, self.held):
-            if held:
-                p, pv, _ = sup.point(t)
+        for node, end in zip(self.end_nodes, self.ends):
+            if end.held:
+                p, pv, _ = end.point(t)
                 r[node], v[node] = p, pv
-        if self.redistribution:
-            v = self._project_velocity(t, r, v)
-        theta = self.consistent_theta(t, r, v) if self.redistribution else 0.0
+        v = self.constraint.project_velocity(self, t, r, v)
+        theta = self.constraint.consistent_theta(self, t, r, v)
         Dn = np.zeros(self.N + 1)
         Wn = np.zeros(self.N + 1)
         Dn[0], Wn[0] = D, W
         lay = self.layout
-        if self.redistribution:
-            seg = self.segments(r, v, theta)
-            sigma = np.concatenate([[0.0], np.cumsum(seg.length)])
-            rho = np.concatenate([[0.0], np.cumsum(seg.rate)])
-            y = lay.pack(r, v, Dn, Wn, sigma, rho, theta, 0.0)
-        else:
-            y = lay.pack(r, v, Dn, Wn)
+        extras = self.constraint.extras(self.segments(r, v, theta))
+        y = lay.pack(r, v, Dn, Wn, theta=theta, mu=0.0, **extras)
         yp = np.zeros_like(y)
         Bp = lay.blocks(yp)
         Bp[:, lay.r] = v
@@ -476,33 +424,8 @@ class Chain:
         """
         lay = self.layout
         B = lay.blocks(y)
-        r, v = B[:, lay.r].copy(), B[:, lay.v].copy()
-        free = np.ones(self.N + 1, bool)
-        for node, held in zip(self.end_nodes, self.held):
-            free[node] = not held
-        for _ in range(8):
-            seg = self.segments(r, v)
-            defect = float(np.sum(seg.length)) - self.length
-            if abs(defect) <= 1e-15 * self.length:
-                break
-            G = self._constraint_gradient(seg.e)
-            Gf = G * (free / self.mass)[:, None]
-            r -= (defect / float(np.sum(G * Gf))) * Gf
-        return self.consistent_state(t, r, v, float(np.sum(B[:, lay.D])), float(np.sum(B[:, lay.W])))
-
-    def _project_velocity(self, t: float, r: np.ndarray, v: np.ndarray) -> np.ndarray:
-        """Mass-weighted least change of the free nodes' velocities that gives ``d/dt sum L = 0``."""
-        seg = self.segments(r, v)
-        G = self._constraint_gradient(seg.e)
-        free = np.ones(self.N + 1, bool)
-        for node, held in zip(self.end_nodes, self.held):
-            free[node] = not held
-        Gf = G * (free / self.mass)[:, None]
-        denom = float(np.sum(G * Gf))
-        violation = float(np.sum(seg.rate))
-        if denom == 0.0 or violation == 0.0:
-            return v
-        return v - (violation / denom) * Gf
+        r = self.constraint.project_positions(self, B[:, lay.r])
+        return self.consistent_state(t, r, B[:, lay.v], float(np.sum(B[:, lay.D])), float(np.sum(B[:, lay.W])))
 
     # ----------------------------------------------------------- diagnostics
     def diagnostics(self, t: float, y: np.ndarray) -> dict:
@@ -511,24 +434,27 @@ class Chain:
         B = lay.blocks(y)
         r, v, theta, _ = self.unpack(y)
         seg = self.segments(r, v, theta)
+        loads = self.end_loads(t, r, v)
         F = self.internal_forces(seg)
-        ext = self.external_forces(t, v)
+        ext = self.external_forces(t, r, v, loads)
         seg_stretch = seg.length / self.h
         # effective tension without the damping share (the static quantity)
-        seg_tension, _ = self.law.tension(seg_stretch, np.zeros_like(seg_stretch), theta)
+        seg_tension = self.law.evaluate(seg_stretch, np.zeros_like(seg_stretch), theta).elastic
+        by_node = dict(loads)
         forces = []
-        for node, sup, held in zip(self.end_nodes, self.supports, self.held):
-            if held:
-                forces.append(self.mass[node] * sup.point(t)[2] - F[node] - ext[node])
+        for node, end in zip(self.end_nodes, self.ends):
+            if end.held:
+                forces.append(self.mass[node] * end.point(t)[2] - F[node] - ext[node])
             else:
-                forces.append(sup.applied_force(t, self.dim))
+                forces.append(by_node[node].force)
         g = self.gravity.value(t)
         th = float(B[0, lay.theta]) if self.redistribution else 0.0
         # held nodes are written where their supports are (IDA solves r = p(t) only to round-off)
         position, velocity = r.copy(), v.copy()
-        for node, sup, held in zip(self.end_nodes, self.supports, self.held):
-            if held:
-                position[node], velocity[node] = sup.point(t)[:2]
+        for node, end in zip(self.end_nodes, self.ends):
+            if end.held:
+                position[node], velocity[node] = end.point(t)[:2]
+        elastic = float(np.sum(self.h * self.law.energy_density(seg_stretch)))
         return {
             "position": position,
             "velocity": velocity,
@@ -540,7 +466,7 @@ class Chain:
             "length_error": self.length_defect(y),
             "gravity": g,
             "kinetic": float(0.5 * np.sum(self.mass * np.einsum("ij,ij->i", v, v))),
-            "elastic": float(np.sum(self.h * self.law.elastic_energy_density(seg_stretch))),
+            "elastic": elastic + sum(load.energy for _, load in loads),
             "gravitational": float(g * np.sum(self.mass * r[:, -1])),
             "dissipated": float(np.sum(B[:, lay.D])),
             "work": float(np.sum(B[:, lay.W])),
@@ -551,11 +477,10 @@ class Chain:
     def static_residual(self, t: float, y: np.ndarray) -> float:
         """Largest net force per unit mass on a node that is free to move."""
         r, v, theta, _ = self.unpack(y)
-        seg = self.segments(r, np.zeros_like(v), theta)
-        acc = (self.internal_forces(seg) + self.external_forces(t, np.zeros_like(v))) / self.mass[:, None]
-        for node, held in zip(self.end_nodes, self.held):
-            if held:
-                acc[node] = 0.0
+        zero = np.zeros_like(v)
+        seg = self.segments(r, zero, theta)
+        acc = (self.internal_forces(seg) + self.external_forces(t, r, zero)) / self.mass[:, None]
+        acc *= self.free_nodes[:, None]
         return float(np.max(np.linalg.norm(acc, axis=1)))
 
 

@@ -1,59 +1,82 @@
-"""The mesh in the unstretched arc length ``s``: uniform, or refined where the string bends.
+"""The mesh in the unstretched arc length ``s``: nodes, rest lengths and node masses.
 
-``mesh.spacing = "curvature"`` places the nodes by equidistributing the
-density ``rho(s) = (1 + (l |dtheta/ds|)^2)^(1/3)`` of the static shape the
-run settles in (``theta`` the tangent angle of the closed form, sampled
-finely): node spacing shrinks like ``kappa^(-2/3)`` in tight bends, so a
-bend of radius 0.01 l (the paper's end force Fx = 0.01) gets tens of
-segments instead of two. The map from a uniform parameter is smooth, so the
-chain stays second order in ``1/N``.
+A :class:`Mesh` is built once per run (:meth:`Mesh.from_case`) and handed
+to the chain, the statics sampling, the initial shapes and the writer;
+analysis rebuilds it from the ``s`` coordinate of a file
+(:meth:`Mesh.from_nodes`), so a run and its static limit always share
+their nodes.
+
+The node placement (uniform, or refined where the static shape bends) is
+:func:`catenaria.statics.sampling.node_coordinates`.
 """
 
 from __future__ import annotations
 
-from functools import lru_cache
+from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 
 from ..case import Case
-from ..errors import CaseError, CatenariaError
-
-#: samples of the static shape used to build a curvature mesh
-SAMPLES = 4000
-
-
-def mesh_nodes(case: Case) -> np.ndarray:
-    """Unstretched arc length of the ``N + 1`` nodes of the case's mesh."""
-    N, l = case.mesh.segments, case.string.length
-    if case.mesh.spacing == "uniform":
-        return np.linspace(0.0, l, N + 1)
-    # keyed by the TOML text: cases are not hashable, and TOML keeps an infinite stiffness
-    return _curvature_nodes(case.at_time(case.run.t_end).to_toml())
+from ..errors import CaseError
+from ..statics import solve_static
+from ..statics.sampling import node_coordinates
 
 
-@lru_cache(maxsize=32)
-def _curvature_nodes(case_toml: str) -> np.ndarray:
-    from ..case import case_from_dict, tomllib
-    from ..statics import solve_static
+@dataclass(frozen=True, eq=False)
+class Mesh:
+    """Nodes of the discrete chain and the masses they carry.
 
-    case = case_from_dict(tomllib.loads(case_toml))
-    N, l = case.mesh.segments, case.string.length
-    fine = case.updated({"mesh.spacing": "uniform", "mesh.segments": SAMPLES})
-    try:
-        shape = solve_static(fine)
-    except CatenariaError as err:
-        raise CaseError(
-            f"mesh.spacing = 'curvature' refines the mesh on the static shape of the case, which "
-            f"failed ({err}); use mesh.spacing = 'uniform'"
-        ) from None
-    d = np.diff(shape.position, axis=0)
-    t = d / np.linalg.norm(d, axis=1)[:, None]
-    # turning angle between consecutive fine segments, per unit s
-    turn = np.arccos(np.clip(np.einsum("ij,ij->i", t[1:], t[:-1]), -1.0, 1.0)) / (l / SAMPLES)
-    kappa = np.concatenate([[turn[0]], 0.5 * (turn[1:] + turn[:-1]), [turn[-1]]])
-    rho = (1.0 + (l * kappa) ** 2) ** (1.0 / 3.0)
-    cum = np.concatenate([[0.0], np.cumsum(rho * np.diff(shape.s))])
-    s = np.interp(np.linspace(0.0, cum[-1], N + 1), cum, shape.s)
-    s[0], s[-1] = 0.0, l
-    s.setflags(write=False)
-    return s
+    Parameters
+    ----------
+    s : ndarray, shape (N+1,)
+        Unstretched arc length of the nodes, from 0 to ``l``, increasing.
+    density : float
+        Line density ``lam`` (mass per unstretched length).
+    """
+
+    s: np.ndarray
+    density: float
+
+    def __post_init__(self) -> None:
+        s = np.array(self.s, dtype=float)
+        if s.ndim != 1 or s.size < 3 or s[0] != 0.0 or np.any(np.diff(s) <= 0.0):
+            raise CaseError("mesh: the nodes must start at s = 0 and increase strictly (at least 2 segments)")
+        s.setflags(write=False)
+        object.__setattr__(self, "s", s)
+
+    @classmethod
+    def from_case(cls, case: Case) -> "Mesh":
+        """The mesh of a case: uniform, or refined on its static shape (``mesh.spacing``)."""
+        return cls(node_coordinates(case, solve_static), case.string.density)
+
+    @classmethod
+    def from_nodes(cls, s: np.ndarray, density: float) -> "Mesh":
+        """The mesh of given node coordinates (e.g. the ``s`` coordinate of an output file)."""
+        return cls(np.asarray(s, float), density)
+
+    @property
+    def segments(self) -> int:
+        return self.s.size - 1
+
+    @property
+    def length(self) -> float:
+        return float(self.s[-1])
+
+    @cached_property
+    def h(self) -> np.ndarray:
+        """Rest lengths of the segments."""
+        return np.diff(self.s)
+
+    @cached_property
+    def mass(self) -> np.ndarray:
+        """Node masses ``lam (h_{i-1} + h_i) / 2`` (half a segment at the ends)."""
+        m = np.zeros(self.s.size)
+        m[:-1] += 0.5 * self.density * self.h
+        m[1:] += 0.5 * self.density * self.h
+        return m
+
+    @property
+    def fractions(self) -> np.ndarray:
+        """``s / l`` of the nodes."""
+        return self.s / self.length

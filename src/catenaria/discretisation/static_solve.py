@@ -17,16 +17,21 @@ from scipy.sparse.linalg import spsolve
 
 from ..case import Case
 from ..errors import CatenariaError, NoEquilibrium
+from ..physics.ends import configuration, ends_from_case
+from ..physics.laws import law_from_case
+from ..statics import solve_static
 from ..statics.solution import StaticSolution
 from .chain import Chain
-from .mesh import mesh_nodes
+from .constraint import length_gradient
+from .mesh import Mesh
+from .shapes import parabola, straight
 
 
 #: imbalance accepted when Newton stalls at round-off
 ROUNDOFF_LIMIT = 1e-8
 
 
-def _initial_guess(case: Case) -> tuple[np.ndarray, float]:
+def _initial_guess(case: Case, mesh: Mesh) -> tuple[np.ndarray, float]:
     """Closed-form solution when there is one, else a pre-tensioned parabola or line.
 
     A stress-free guess has no transverse stiffness (singular Newton
@@ -35,33 +40,30 @@ def _initial_guess(case: Case) -> tuple[np.ndarray, float]:
     (redistribution).
     """
     try:
-        from ..statics import solve_static
-
-        sol = solve_static(case)
+        sol = solve_static(case, mesh.s)
         return sol.position.copy(), float(sol.theta)
-    except (ImportError, CatenariaError, NotImplementedError):
-        from ..initial import parabola, straight
-
+    except (CatenariaError, NotImplementedError):
         l, N, dim = case.string.length, case.mesh.segments, case.dimension
-        strain = 0.5 * case.weight_per_length * l / case.string.stiffness + 1e-3
+        strain = 0.5 * case.weight_per_length * l / law_from_case(case).stiffness + 1e-3
         redis = case.string.model == "redistribution"
         length = l if redis else l * (1 + strain)
-        a, b = case.ends.a, case.ends.b
-        if a.kind == "fixed" and b.kind == "fixed":
-            pa, pb = np.asarray(a.position, float), np.asarray(b.position, float)
-            frac = mesh_nodes(case) / l
+        a, b = ends_from_case(case)
+        if a.anchored and b.anchored:
+            pa, pb = a.point(0.0)[0], b.point(0.0)[0]
+            frac = mesh.fractions
             r = parabola(pa, pb, length, frac) if np.linalg.norm(pb - pa) < length else straight(pa, pb, frac)
         else:
             down = np.zeros(dim)
             down[-1] = -length
-            top = np.asarray((a if a.kind == "fixed" else b).position, float)
-            r = straight(top, top + down, mesh_nodes(case) / l)
-            if a.kind != "fixed":
+            top = (a if a.anchored else b).point(0.0)[0]
+            r = straight(top, top + down, mesh.fractions)
+            if not a.anchored:
                 r = r[::-1]
         return r, (-strain if redis else 0.0)
 
 
-def discrete_static(case: Case, t: float = 0.0, tol: float = 1e-11, max_iter: int = 60) -> StaticSolution:
+def discrete_static(case: Case, t: float = 0.0, tol: float = 1e-11, max_iter: int = 60,
+                    mesh: Mesh | None = None) -> StaticSolution:
     """Equilibrium of the discrete chain of ``case`` (loads and supports at time ``t``).
 
     Parameters
@@ -74,6 +76,9 @@ def discrete_static(case: Case, t: float = 0.0, tol: float = 1e-11, max_iter: in
     tol : float
         Convergence tolerance on the largest nodal force imbalance per unit
         weight of a node (and on the length error relative to ``l``).
+    mesh : Mesh, optional
+        The chain's nodes (a run's mesh, or ``Mesh.from_nodes`` of a file's
+        ``s``); default: the mesh of ``case`` (built before freezing it at ``t``).
 
     Returns
     -------
@@ -86,11 +91,12 @@ def discrete_static(case: Case, t: float = 0.0, tol: float = 1e-11, max_iter: in
         Newton did not converge (e.g. below the existence threshold).
     """
     # the configuration at time t (moved supports, releases, forces, gravity), then statics at 0
+    mesh = Mesh.from_case(case) if mesh is None else mesh
     case = case.at_time(t)
     t = 0.0
-    chain = Chain(case, held=(case.ends.a.kind == "fixed", case.ends.b.kind == "fixed"))
+    chain = Chain.from_case(case, mesh)
     lay, dim, N = chain.layout, chain.dim, chain.N
-    r, theta = _initial_guess(case)
+    r, theta = _initial_guess(case, mesh)
     free = [i for i in range(N + 1) if not (i in chain.end_nodes and chain.held[chain.end_nodes.index(i)])]
     free = np.array(free)
     p = lay.per_node
@@ -112,7 +118,7 @@ def discrete_static(case: Case, t: float = 0.0, tol: float = 1e-11, max_iter: in
         A = J[v_idx][:, r_idx]
         if chain.redistribution:
             seg = chain.segments(r, np.zeros_like(r), theta)
-            G = chain._constraint_gradient(seg.e)[free].ravel()
+            G = length_gradient(seg.e)[free].ravel()
             dtheta = np.asarray(J[v_idx][:, theta_cols].sum(axis=1)).ravel()
             A = sp.bmat([[A, dtheta[:, None]], [G[None, :], None]], format="csc")
             F = np.concatenate([F, [np.sum(seg.length) - chain.length]])
@@ -159,8 +165,6 @@ def discrete_static(case: Case, t: float = 0.0, tol: float = 1e-11, max_iter: in
     seg_stretch = diag["segment_stretch"]
     if np.any(seg_stretch <= 0):
         raise NoEquilibrium("discrete static solve: a segment has non-positive stretch")
-    held_conf = "both_fixed" if all(chain.held) else (
-        "end_force" if any(s.kind == "force" for s in chain.supports) else "hanging")
     return StaticSolution(
         s=chain.s.copy(),
         position=r,
@@ -172,7 +176,7 @@ def discrete_static(case: Case, t: float = 0.0, tol: float = 1e-11, max_iter: in
         mu=float("nan"),
         force_a=np.asarray(diag["force_a"]),
         force_b=np.asarray(diag["force_b"]),
-        configuration=held_conf,
+        configuration=configuration(*chain.ends),
         method="discrete",
     )
 

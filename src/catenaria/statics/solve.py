@@ -58,6 +58,7 @@ from scipy.optimize import brentq
 from ..case import Case
 from ..errors import CaseError, NoEquilibrium
 from . import closed_forms as cf
+from .sampling import node_coordinates
 from .solution import StaticSolution
 
 __all__ = ["solve_static", "threshold", "StaticSolution"]
@@ -390,11 +391,9 @@ def _to_space(plan: _Plan, x: np.ndarray, z: np.ndarray) -> np.ndarray:
     return plan.origin + np.outer(x, plan.e_h) + np.outer(z, plan.e_z)
 
 
-def _assemble(case: Case, plan: _Plan, sol: _Planar) -> StaticSolution:
+def _assemble(case: Case, plan: _Plan, sol: _Planar, s: np.ndarray | None) -> StaticSolution:
     l, w, SE = plan.l, plan.w, plan.SE
-    from ..discretisation.mesh import mesh_nodes
-
-    s = mesh_nodes(case)
+    s = node_coordinates(case, solve_static) if s is None else np.asarray(s, float)
     # a mirrored plan is parametrised from the other end: evaluate at l - s, then reverse
     s_plan = (l - s)[::-1] if plan.mirrored else s
     nodes = cf.end_force_shape(s_plan, l, w, SE, sol.Fx, sol.Fz, sol.theta)
@@ -428,7 +427,7 @@ def _assemble(case: Case, plan: _Plan, sol: _Planar) -> StaticSolution:
 
 
 # ------------------------------------------------------------------ public
-def solve_static(case: Case) -> StaticSolution:
+def solve_static(case: Case, s: np.ndarray | None = None) -> StaticSolution:
     """Static equilibrium of a case from the paper's closed forms.
 
     Parameters
@@ -436,11 +435,15 @@ def solve_static(case: Case) -> StaticSolution:
     case : Case
         A validated case (:func:`catenaria.case.load_case`). One end must be
         fixed; the other fixed, free or forced (``force_function.value(0)``).
+    s : ndarray, optional
+        Unstretched arc length of the nodes to sample on (a run's
+        ``Mesh.s``); default: the case's own mesh
+        (:func:`~catenaria.statics.sampling.node_coordinates`).
 
     Returns
     -------
     StaticSolution
-        Sampled at the mesh nodes (:func:`catenaria.discretisation.mesh.mesh_nodes`) and at the segment
+        Sampled at the nodes ``s`` and at the segment
         midpoints; ``configuration`` is ``"hanging"``, ``"end_force"`` or
         ``"both_fixed"``; ``tension`` is ``|N|``, the magnitude of the internal
         force (equal to ``SE (|r_s| - 1 - Theta)`` for finite ``SE``).
@@ -456,7 +459,7 @@ def solve_static(case: Case) -> StaticSolution:
         or ``g = 0`` with both ends fixed and a slack chord.
     """
     plan = _plan(case)
-    return _assemble(case, plan, _solve_planar(plan))
+    return _assemble(case, plan, _solve_planar(plan), s)
 
 
 def _both_fixed_threshold(plan: _Plan, branch: _RedistributionBranch | None = None) -> float:

@@ -1,0 +1,248 @@
+"""Tension laws of the string: segment tension as a function of stretch, stretch rate and ``Theta``.
+
+A law answers everything the chain and the statics need to know about the
+material, so that neither knows which law it runs:
+
+* :meth:`StringLaw.evaluate` -- tension and its derivatives in stretch,
+  stretch rate and the multiplier ``Theta`` (the chain's residual and
+  Jacobian);
+* :meth:`StringLaw.energy_density` -- stored energy per unit rest length;
+* :meth:`StringLaw.stretch_of_tension` and :meth:`StringLaw.compliance` --
+  the statics (``|r_s| = stretch(|N|)`` along the end-force family).
+
+Two laws:
+
+* :class:`LinearLaw` -- the paper's ``T = SE (lam - 1)`` (eq 9); with the
+  redistribution model's uniform multiplier the springs and the massless
+  wire together carry ``SE (lam - 1 - Theta)`` (eq 63-67);
+* :class:`TabulatedLaw` -- a strain-tension table (mooring ropes, as
+  MoorDyn and OrcaFlex accept), piecewise linear, extrapolated with its last
+  slope.
+
+Damping. Kelvin-Voigt internal damping adds ``c d(lam)/dt`` with
+``c = tau * stiffness`` (``stiffness`` the law's nominal axial stiffness).
+
+Compression. A fully flexible string cannot carry compression (the paper:
+compressed states are unstable). ``slack = False`` is the paper's spring
+chain (a segment shorter than its rest length pushes back, with the first
+slope); ``slack = True`` is tension-only, as mooring codes do: a slack
+segment (``lam - 1 - Theta <= 0``) transmits **no force at all**, neither
+elastic nor viscous, so a fully slack line falls freely.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+
+@dataclass
+class LawState:
+    """A law evaluated on every segment (arrays over segments).
+
+    Attributes
+    ----------
+    tension : ndarray
+        Total tension ``T`` (elastic, ``Theta`` and damping shares).
+    elastic : ndarray
+        ``T`` without the damping share (the static tension).
+    slope : ndarray
+        ``dT / d lam``.
+    rate_coefficient : ndarray
+        ``dT / d(d lam/dt)`` (the viscous coefficient; 0 on slack segments).
+    theta_coefficient : ndarray
+        ``dT / dTheta``.
+    taut : ndarray of bool
+        ``elastic > 0``.
+    """
+
+    tension: np.ndarray
+    elastic: np.ndarray
+    slope: np.ndarray
+    rate_coefficient: np.ndarray
+    theta_coefficient: np.ndarray
+    taut: np.ndarray
+
+
+class StringLaw:
+    """Interface of a tension law (vectorised over numpy arrays of stretch ``lam = |r_s|``).
+
+    Subclasses define :meth:`_elastic` (tension and slope of the springs as
+    functions of the strain ``lam - 1``), :meth:`energy_density`,
+    :meth:`stretch_of_tension` and :attr:`stiffness`.
+    """
+
+    #: nominal axial stiffness EA (sets the viscous coefficient and the solver's scales)
+    stiffness: float
+    #: Kelvin-Voigt time constant tau
+    internal: float
+    #: tension-only (no force at all in a slack segment)
+    slack: bool
+    #: whether T = stiffness (lam - 1) (the paper's closed forms apply)
+    is_linear: bool = False
+
+    def _elastic(self, strain: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        raise NotImplementedError
+
+    def evaluate(self, stretch: np.ndarray, stretch_rate: np.ndarray,
+                 theta: np.ndarray | float = 0.0) -> LawState:
+        """Tension and its derivatives for segments of given stretch, stretch rate and ``Theta``.
+
+        ``Theta`` (redistribution model) is the wire's share: it lowers the
+        springs' tension by ``stiffness * Theta``.
+        """
+        strain = stretch - 1.0
+        spring, slope = self._elastic(strain)
+        elastic = spring - self.stiffness * theta
+        theta_coef = np.full_like(stretch, -self.stiffness)
+        viscous = np.full_like(stretch, self.stiffness * self.internal)
+        taut = elastic > 0.0
+        if self.slack:
+            elastic = np.where(taut, elastic, 0.0)
+            slope = np.where(taut, slope, 0.0)
+            viscous = np.where(taut, viscous, 0.0)
+            theta_coef = np.where(taut, theta_coef, 0.0)
+        return LawState(elastic + viscous * stretch_rate, elastic, slope, viscous, theta_coef, taut)
+
+    def elastic_tension(self, stretch: np.ndarray) -> np.ndarray:
+        """Static tension ``T_el(lam)`` (0 in a slack segment of a tension-only law)."""
+        T, _ = self._elastic(np.asarray(stretch, float) - 1.0)
+        return np.maximum(T, 0.0) if self.slack else T
+
+    def elastic_slope(self, stretch: np.ndarray) -> np.ndarray:
+        """``dT_el / d lam``."""
+        T, k = self._elastic(np.asarray(stretch, float) - 1.0)
+        return np.where(T > 0.0, k, 0.0) if self.slack else k
+
+    def energy_density(self, stretch: np.ndarray) -> np.ndarray:
+        """Stored energy per unit rest length, ``integral_1^lam T_el``.
+
+        The redistribution wire's share (``-stiffness Theta``) stores
+        nothing: it is a constraint force.
+        """
+        raise NotImplementedError
+
+    def stretch_of_tension(self, tension: np.ndarray) -> np.ndarray:
+        """The inverse of :meth:`elastic_tension` on the taut branch (statics)."""
+        raise NotImplementedError
+
+    def compliance(self, tension: np.ndarray) -> np.ndarray:
+        """``d lam / dT`` at a tension (``1 / slope``)."""
+        raise NotImplementedError
+
+
+@dataclass(frozen=True)
+class LinearLaw(StringLaw):
+    """``T = SE (lam - 1)``: the paper's string.
+
+    Parameters
+    ----------
+    stiffness : float
+        ``SE`` (EA).
+    internal : float
+        Kelvin-Voigt time constant ``tau``.
+    slack : bool
+        Tension-only.
+    """
+
+    stiffness: float
+    internal: float = 0.0
+    slack: bool = False
+    is_linear: bool = field(default=True, init=False)
+
+    def _elastic(self, strain):
+        return self.stiffness * strain, np.full_like(strain, self.stiffness)
+
+    def energy_density(self, stretch):
+        strain = np.asarray(stretch, float) - 1.0
+        if self.slack:
+            strain = np.maximum(strain, 0.0)
+        return 0.5 * self.stiffness * strain * strain
+
+    def stretch_of_tension(self, tension):
+        return 1.0 + np.asarray(tension, float) / self.stiffness
+
+    def compliance(self, tension):
+        return np.full_like(np.asarray(tension, float), 1.0 / self.stiffness)
+
+
+@dataclass(frozen=True, eq=False)
+class TabulatedLaw(StringLaw):
+    """A piecewise-linear strain-tension table.
+
+    Parameters
+    ----------
+    strain, tension : array_like
+        Table points ``(lam - 1, T)``, starting at ``(0, 0)``, both strictly
+        increasing. Beyond the last point the last slope continues; below
+        zero strain a spring chain (``slack = False``) pushes back with the
+        first slope.
+    internal : float
+        Kelvin-Voigt time constant (viscous coefficient ``internal * stiffness``).
+    slack : bool
+        Tension-only.
+    """
+
+    strain: np.ndarray
+    tension: np.ndarray
+    internal: float = 0.0
+    slack: bool = False
+
+    def __post_init__(self) -> None:
+        e = np.asarray(self.strain, float)
+        T = np.asarray(self.tension, float)
+        if e.ndim != 1 or e.shape != T.shape or e.size < 2:
+            raise ValueError("a tension table needs at least two (strain, tension) points")
+        if e[0] != 0.0 or T[0] != 0.0:
+            raise ValueError(f"a tension table must start at (0, 0), got ({e[0]}, {T[0]})")
+        if np.any(np.diff(e) <= 0) or np.any(np.diff(T) <= 0):
+            raise ValueError("the strains and the tensions of a tension table must both increase strictly")
+        slopes = np.diff(T) / np.diff(e)
+        energy = np.concatenate([[0.0], np.cumsum(0.5 * (T[1:] + T[:-1]) * np.diff(e))])
+        for name, value in (("strain", e), ("tension", T), ("_slopes", slopes), ("_energy", energy)):
+            value.setflags(write=False)
+            object.__setattr__(self, name, value)
+
+    @property
+    def stiffness(self) -> float:  # type: ignore[override]
+        """The table's largest slope (its stiffest part)."""
+        return float(np.max(self._slopes))
+
+    def _segment(self, strain: np.ndarray) -> np.ndarray:
+        return np.clip(np.searchsorted(self.strain, strain, side="right") - 1, 0, self._slopes.size - 1)
+
+    def _elastic(self, strain):
+        k = self._segment(strain)
+        slope = self._slopes[k]
+        return self.tension[k] + slope * (strain - self.strain[k]), slope
+
+    def energy_density(self, stretch):
+        strain = np.asarray(stretch, float) - 1.0
+        k = self._segment(strain)
+        de = strain - self.strain[k]
+        E = self._energy[k] + self.tension[k] * de + 0.5 * self._slopes[k] * de * de
+        return np.where(strain < 0.0, 0.0, E) if self.slack else E
+
+    def _tension_segment(self, tension: np.ndarray) -> np.ndarray:
+        return np.clip(np.searchsorted(self.tension, tension, side="right") - 1, 0, self._slopes.size - 1)
+
+    def stretch_of_tension(self, tension):
+        T = np.asarray(tension, float)
+        k = self._tension_segment(T)
+        return 1.0 + self.strain[k] + (T - self.tension[k]) / self._slopes[k]
+
+    def compliance(self, tension):
+        return 1.0 / self._slopes[self._tension_segment(np.asarray(tension, float))]
+
+
+def law_from_case(case) -> StringLaw:
+    """The tension law of a validated case (``string.stiffness`` a number or ``{table = ...}``)."""
+    s = case.string
+    tau = case.damping.internal
+    slack = s.compression == "slack"
+    table = s.table
+    if table is not None:
+        pts = np.asarray(table, float)
+        return TabulatedLaw(pts[:, 0], pts[:, 1], tau, slack)
+    return LinearLaw(s.stiffness, tau, slack)
