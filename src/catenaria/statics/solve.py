@@ -83,6 +83,7 @@ from ..physics.ends import ends_from_case
 from ..physics.laws import StringLaw, TabulatedLaw, law_from_case
 from . import closed_forms as cf
 from . import general
+from .sampling import node_coordinates
 from .solution import StaticSolution
 from .verify import verify
 
@@ -673,7 +674,7 @@ def _assemble(plan: _Plan, sol: _Planar, s: np.ndarray) -> StaticSolution:
 def _nodes(case: Case, s: np.ndarray | None) -> np.ndarray:
     l = case.string.length
     if s is None:
-        return np.linspace(0.0, l, case.mesh.segments + 1)
+        return node_coordinates(case, solve_static)
     s = np.array(s, dtype=float)
     if s.ndim != 1 or s.size < 2 or s[0] != 0.0 or s[-1] != l or np.any(np.diff(s) <= 0.0):
         raise ValueError(f"s must increase from 0 to string.length = {l!r}, got {s!r}")
@@ -692,7 +693,8 @@ def solve_static(case: Case, s: np.ndarray | None = None) -> StaticSolution:
         or on a spring.
     s : array_like, optional
         Unstretched arc lengths to sample at, increasing from 0 to ``l``
-        (the run's mesh nodes); default ``linspace(0, l, N + 1)``.
+        (a run's ``Mesh.s``); default: the case's own mesh
+        (:func:`~catenaria.statics.sampling.node_coordinates`).
 
     Returns
     -------
