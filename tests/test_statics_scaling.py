@@ -19,12 +19,17 @@ from catenaria.statics import solve_static, threshold
 from catenaria.statics.verify import RTOL, verify
 
 
+ROPE = [[0.0, 0.0], [0.02, 0.1], [0.05, 0.6], [0.08, 1.6]]  # (strain, tension / (w l))
+
+
 def scaled_case(kind: str, model: str, SE: float, geometry: tuple[float, ...], lam: float, mu: float,
-                dim: int = 2, N: int = 16):
+                dim: int = 2, N: int = 16, k: float = 3.0):
     """A case with unit length and weight, its lengths multiplied by ``lam`` and its forces by ``mu``.
 
     ``kind``: "hanging", "end_force" (geometry = force / (w l)), "both_fixed"
-    (geometry = chord / l).
+    (geometry = chord / l), "spring" (geometry = anchor / l, stiffness ``k`` w).
+    ``model = "table"``: the elastic string with the table :data:`ROPE`
+    (``SE`` multiplies its tensions).
     """
     def vec(v, scale):
         v = [scale * x for x in v]
@@ -37,9 +42,13 @@ def scaled_case(kind: str, model: str, SE: float, geometry: tuple[float, ...], l
         b = {"kind": "force", "force": vec(geometry, mu)}
     else:
         b = {"kind": "fixed", "position": [p + q for p, q in zip(a["position"], vec(geometry, lam))]}
+        if kind == "spring":
+            b.update(kind="spring", stiffness=k * mu / lam)
+    stiffness = {"table": [[e, T * SE * mu] for e, T in ROPE]} if model == "table" else SE * mu
     return load_case({
         # w l = density g l = mu: density = mu / lam with g = 1
-        "string": {"model": model, "stiffness": SE * mu, "length": lam, "density": mu / lam},
+        "string": {"model": "elastic" if model == "table" else model, "stiffness": stiffness, "length": lam,
+                   "density": mu / lam},
         "gravity": {"g": 1.0},
         "ends": {"a": a, "b": b},
         "mesh": {"segments": N},
@@ -63,9 +72,9 @@ def assert_same_after_scaling(ref, sol, lam: float, mu: float, rtol: float = 1e-
 SCALE = st.floats(-6.0, 8.0)  # decimal logarithm of the scale factors
 
 
-@settings(max_examples=40, deadline=None)
-@given(kind=st.sampled_from(["hanging", "end_force", "both_fixed"]),
-       model=st.sampled_from(["elastic", "redistribution"]),
+@settings(max_examples=60, deadline=None)
+@given(kind=st.sampled_from(["hanging", "end_force", "both_fixed", "spring"]),
+       model=st.sampled_from(["elastic", "redistribution", "table"]),
        se_log=st.floats(-0.3, 2.0), r=st.floats(0.05, 0.9), angle=st.floats(-1.4, 1.4),
        lam_log=SCALE, mu_log=SCALE, dim=st.sampled_from([2, 3]))
 def test_a_case_and_its_scaled_copy_give_the_same_solution(kind, model, se_log, r, angle, lam_log, mu_log, dim):
