@@ -223,3 +223,28 @@ def test_table_solution_satisfies_the_law_and_the_ends(config):
     if "b" in config and np.linalg.norm(config["b"]) < 1.3 and config["b"][0] > 0.1:
         stiff = solve_static(law_case(law.stiffness, **config))
         assert sol.position[:, -1].min() < stiff.position[:, -1].min()
+
+
+def test_solve_static_samples_on_the_given_nodes():
+    c = law_case(ROPE, b=(0.7, 0.35))
+    s = 1.3 * np.sort(np.concatenate([[0.0, 1.0], np.random.default_rng(3).uniform(0.0, 1.0, 30)]))
+    sol = solve_static(c, s)
+    np.testing.assert_array_equal(sol.s, s)
+    dense = solve_static(c, np.linspace(0.0, 1.3, 1301))
+    # the same shape: the dense solution interpolated at s (quadratic interpolation error, 1e-6 scale)
+    for j in range(2):
+        np.testing.assert_allclose(np.interp(s, dense.s, dense.position[:, j]), sol.position[:, j], atol=1e-6)
+    np.testing.assert_allclose(sol.position[-1], [0.7, 0.35], atol=1e-12)
+    for bad in ([0.0, 0.5], [0.1, 1.3], [0.0, 0.8, 0.4, 1.3], [[0.0, 1.3]]):
+        with pytest.raises(ValueError, match="s must increase"):
+            solve_static(c, bad)
+
+
+def test_statics_does_not_import_the_discretisation():
+    import subprocess
+    import sys
+
+    code = ("import sys, catenaria.statics, catenaria.statics.general, catenaria.statics.verify; "
+            "print([m for m in sys.modules if m.startswith('catenaria.discretisation')])")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
+    assert out.strip() == "[]"

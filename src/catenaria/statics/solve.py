@@ -77,7 +77,7 @@ import numpy as np
 from scipy.optimize import brentq
 
 from ..case import Case
-from ..errors import CaseError, NoEquilibrium
+from ..errors import CaseError, NoEquilibrium, UnverifiedSolution
 from ..physics.ends import configuration as ends_configuration
 from ..physics.ends import ends_from_case
 from ..physics.laws import StringLaw, TabulatedLaw, law_from_case
@@ -482,7 +482,7 @@ def _both_fixed_force(plan: _Plan, branch: _RedistributionBranch | None = None) 
         return _Planar(F[0], F[1], cf.redistribution_theta(l, w, SE, F[0], F[1]), w / F[0])
     F = _newton(l, w, SE, "elastic", target, _initial_force(l, w, SE, D, H))
     if F is None:  # pragma: no cover - convex problem
-        raise CaseError("the both-ends-fixed root solve did not converge")
+        raise UnverifiedSolution("the both-ends-fixed root solve did not converge")
     return _Planar(F[0], F[1], 0.0, w / F[0])
 
 
@@ -496,7 +496,7 @@ def _general_both_fixed(plan: _Plan, D: float, H: float) -> _Planar:
     linear = _both_fixed_force(replace(plan, law=None, model="elastic"))
     F = _general_newton(plan, np.array([D, H]), np.array([linear.Fx, linear.Fz]))
     if F is None:  # pragma: no cover - convex problem
-        raise CaseError("the both-ends-fixed root solve of the tabulated law did not converge")
+        raise UnverifiedSolution("the both-ends-fixed root solve of the tabulated law did not converge")
     return _Planar(F[0], F[1], 0.0, w / F[0])
 
 
@@ -571,7 +571,7 @@ def _spring_force(plan: _Plan) -> _Planar:
     if F is not None and model == "redistribution":
         F = solve(_family(plan, "redistribution"), F)
     if F is None:
-        raise CaseError("the spring-end root solve did not converge")  # pragma: no cover - convex
+        raise UnverifiedSolution("the spring-end root solve did not converge")  # pragma: no cover - convex
     theta = cf.redistribution_theta(l, w, SE, F[0], F[1]) if model == "redistribution" else 0.0
     return _check_stretch(plan, _Planar(F[0], F[1], theta))
 
