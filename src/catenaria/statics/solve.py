@@ -533,8 +533,8 @@ def _spring_force(plan: _Plan) -> _Planar:
     ``dG/dF = 1 + k J`` with the symmetric ``J = dr(l)/dF`` of the family;
     for the elastic string (any increasing law) it is positive definite
     and the root is unique. The redistribution wire starts from the elastic
-    string's root with the same ``SE``; its root must have positive stretch
-    (else :class:`~catenaria.errors.NoEquilibrium`).
+    string's root with the same ``SE``; the caller checks that its stretch
+    is positive.
     """
     l, w, SE, k = plan.l, plan.w, plan.SE, plan.k
     D, H = plan.planar
@@ -545,13 +545,13 @@ def _spring_force(plan: _Plan) -> _Planar:
     if w == 0.0:
         return _weightless_spring(plan, model)
     if D <= 1e-14 * l:
-        # Fx = 0: Fz + k (z(l; Fz) - H) is increasing (elastic); the spring's Fz lies within [..]
+        # Fx = 0: Fz + k (z(l; Fz) - H) is increasing in Fz (elastic: z(l) is)
         def g(Fz: float) -> float:
             return Fz + k * (_end_height(plan, Fz, model) - H)
 
         Fz = _bracket_root(g, -w * l, w * l)
         theta = cf.redistribution_theta(l, w, SE, 0.0, Fz) if model == "redistribution" else 0.0
-        return _check_stretch(plan, _Planar(0.0, Fz, theta))
+        return _Planar(0.0, Fz, theta)
 
     def solve(family: Callable, F0: np.ndarray) -> np.ndarray | None:
         def evaluate(F: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -573,7 +573,7 @@ def _spring_force(plan: _Plan) -> _Planar:
     if F is None:
         raise UnverifiedSolution("the spring-end root solve did not converge")  # pragma: no cover - convex
     theta = cf.redistribution_theta(l, w, SE, F[0], F[1]) if model == "redistribution" else 0.0
-    return _check_stretch(plan, _Planar(F[0], F[1], theta))
+    return _Planar(F[0], F[1], theta)
 
 
 def _weightless_spring(plan: _Plan, model: str) -> _Planar:
@@ -591,17 +591,6 @@ def _weightless_spring(plan: _Plan, model: str) -> _Planar:
     return _Planar(T * D / reach, T * H / reach, 0.0)
 
 
-def _check_stretch(plan: _Plan, sol: _Planar) -> _Planar:
-    """A redistribution root with negative stretch somewhere is no equilibrium."""
-    if plan.model == "redistribution" and not math.isinf(plan.SE) and _min_stretch(plan, sol) < 0.0:
-        raise NoEquilibrium(
-            f"no smooth static equilibrium of the redistribution wire ({plan.configuration}): "
-            f"string.stiffness = {plan.SE * plan.W:.6g} is too low for this spring and anchor "
-            "(the stretch would be negative where the tension is least)"
-        )
-    return sol
-
-
 # ------------------------------------------------------------- assembling
 def _min_stretch(plan: _Plan, sol: _Planar) -> float:
     return cf.min_stretch(plan.l, plan.w, plan.SE, sol.Fx, sol.Fz, sol.theta)
@@ -615,7 +604,10 @@ def _solve_planar(plan: _Plan) -> _Planar:
     if plan.configuration in ("hanging", "end_force"):
         return _given_force(plan)
     if plan.configuration == "spring":
-        return _spring_force(plan)
+        sol = _spring_force(plan)
+        if plan.model == "redistribution" and _min_stretch(plan, sol) < 0.0:
+            raise _below_threshold(plan, _spring_threshold(plan))
+        return sol
     sol = _both_fixed_force(plan)
     if plan.model == "redistribution" and _min_stretch(plan, sol) < 0.0:  # vertical supports
         raise _below_threshold(plan, _both_fixed_threshold(plan))
@@ -768,11 +760,8 @@ def _spring_threshold(plan: _Plan) -> float:
     """Bisection on the existence of a positive-stretch spring root."""
 
     def exists(SE: float) -> bool:
-        try:
-            _spring_force(replace(plan, SE=SE))
-        except NoEquilibrium:
-            return False
-        return True
+        trial = replace(plan, SE=SE, model="redistribution")
+        return _min_stretch(trial, _spring_force(trial)) >= 0.0
 
     return _bisect_threshold(exists, plan.w, plan.l)
 
