@@ -12,7 +12,7 @@ from hypothesis import strategies as st
 
 from catenaria.case import load_case
 from catenaria.cli import main
-from catenaria.errors import NoEquilibrium, UnverifiedSolution
+from catenaria.errors import CaseError, NoEquilibrium, UnverifiedSolution
 from catenaria.statics import closed_forms as cf
 from catenaria.statics import solve as solve_module
 from catenaria.statics import solve_static, threshold
@@ -193,3 +193,58 @@ def test_verify_rejects_each_defect(defect, message):
                nodes, target=target, spring=k)
     if defect == "spring":  # and the exact anchor passes
         verify("spring", model, 1.0, 1.0, 2.0, None, F, theta, s, nodes, target=end + np.array(F) / k, spring=k)
+
+
+# ------------------------------------------------------ extreme but valid numbers
+def test_overflowing_weight_is_a_case_error():
+    c = load_case({"string": {"length": 1e200, "density": 1e200}, "mesh": {"segments": 4}})
+    with pytest.raises(CaseError, match=r"string.density \* gravity.g \* string.length"):
+        solve_static(c)
+
+
+@pytest.mark.parametrize("table", [False, True])
+def test_nearly_coincident_supports(table):
+    """A chord of 1e-14 l: the vertical, folded string (its vertex may fall on a quadrature node)."""
+    stiffness = {"table": [[0.0, 0.0], [1.0, 1.0]]} if table else 1.0
+    c = load_case({"string": {"stiffness": stiffness}, "mesh": {"segments": 64},
+                   "ends": {"a": {"kind": "fixed", "position": [0.0, 0.0]},
+                            "b": {"kind": "fixed", "position": [1e-14 * math.cos(1.0), 1e-14 * math.sin(1.0)]}}})
+    sol = solve_static(c)
+    assert np.all(np.isfinite(sol.position))
+    np.testing.assert_allclose(sol.position[32], [0.0, -0.5 - 0.125], atol=1e-12)  # the fold, eq 23 at s = l/2
+
+
+@settings(max_examples=80, deadline=None)
+@given(model=st.sampled_from(["elastic", "redistribution"]), l_log=st.floats(-300, 300),
+       se_log=st.floats(-300, 300), w_log=st.floats(-300, 300), kind=st.sampled_from(["fixed", "force", "free",
+                                                                                       "spring"]),
+       b=st.tuples(st.floats(-1e30, 1e30), st.floats(-1e30, 1e30)), k_log=st.floats(-300, 300),
+       table=st.booleans())
+def test_extreme_numbers_give_a_clear_error_or_a_verified_result(model, l_log, se_log, w_log, kind, b, k_log,
+                                                                 table):
+    end = {"kind": kind}
+    if kind in ("fixed", "spring"):
+        end["position"] = list(b)
+    if kind == "spring":
+        end["stiffness"] = 10.0 ** k_log
+    if kind == "force":
+        end["force"] = list(b)
+    SE = 10.0 ** se_log
+    stiffness = {"table": [[0.0, 0.0], [0.1, 0.1 * SE], [0.3, 0.5 * SE]]} if table and model == "elastic" else SE
+    try:
+        c = load_case({"string": {"model": model, "length": 10.0 ** l_log, "stiffness": stiffness,
+                                  "density": 10.0 ** w_log}, "ends": {"a": {"kind": "fixed", "position": [0, 0]},
+                                                                      "b": end}, "mesh": {"segments": 8}})
+    except CaseError:
+        return
+    for f in (solve_static, threshold):
+        try:
+            result = f(c)
+        except (CaseError, NoEquilibrium, UnverifiedSolution) as err:
+            assert err.exit_code in (2, 3) and "\n" not in str(err)
+            continue
+        if f is solve_static:
+            assert all(np.all(np.isfinite(v)) for v in (result.position, result.stretch, result.tension,
+                                                        result.force_a, result.force_b))
+        else:
+            assert math.isfinite(result) and result >= 0.0

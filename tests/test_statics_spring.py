@@ -130,3 +130,11 @@ def test_spring_threshold_brackets_existence():
     # a stiff spring has the threshold of the fixed end
     stiff = threshold(spring_case("redistribution", 1.0, (0.5, 0.0), 1e7))
     assert stiff == pytest.approx(threshold(fixed_case("redistribution", 1.0, (0.5, 0.0))), rel=1e-5)
+
+
+def test_redistribution_spring_far_below_its_threshold():
+    c = spring_case("redistribution", 1e-6, (0.3, 0.0), 1e3)
+    with pytest.raises(NoEquilibrium, match="below the existence threshold") as err:
+        solve_static(c)
+    assert err.value.threshold == pytest.approx(threshold(c), rel=1e-12)
+    assert solve_static(c.updated({"string.stiffness": err.value.threshold})).stretch.min() >= 0.0

@@ -120,8 +120,10 @@ def _tangent_terms(resp: Response, l: float, w: float, Fx: float, Fz: float, s: 
     if w == 0.0 and Fx == 0.0 and Fz == 0.0:  # no load at all: straight down (the w -> 0+ limit)
         tx, tz = np.zeros_like(s), -np.ones_like(s)
     else:
+        # |N| = 0 only at the vertex of a vertical string (Fx = 0), a point of measure zero that
+        # rounding of A can put on a quadrature node: no direction there
         with np.errstate(invalid="ignore", divide="ignore"):
-            tx, tz = Fx / n, A / n
+            tx, tz = np.where(n > 0.0, Fx / n, 0.0), np.where(n > 0.0, A / n, 0.0)
     return n, tx, tz
 
 

@@ -71,13 +71,14 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable
+from contextlib import contextmanager
 from dataclasses import dataclass, replace
 
 import numpy as np
 from scipy.optimize import brentq
 
 from ..case import Case
-from ..errors import CaseError, NoEquilibrium, UnverifiedSolution
+from ..errors import CaseError, CatenariaError, NoEquilibrium, UnverifiedSolution
 from ..physics.ends import configuration as ends_configuration
 from ..physics.ends import ends_from_case
 from ..physics.laws import StringLaw, TabulatedLaw, law_from_case
@@ -186,6 +187,11 @@ def _plan(case: Case) -> _Plan:
     L = l
     # forces are scaled by W, positions (chord, anchor) by L
     P = W if configuration == "end_force" else L
+    if not math.isfinite(w * l):
+        raise CaseError(
+            f"string.density * gravity.g * string.length = {w * l} overflows: the weight w l of the string "
+            "must be a finite number of newtons"
+        )
     return _Plan(
         configuration=configuration,
         model=case.string.model,
@@ -527,14 +533,15 @@ def _weightless(plan: _Plan, chord: float) -> _Planar:
 
 
 # ------------------------------------------------------------- spring end
-def _spring_force(plan: _Plan) -> _Planar:
+def _spring_force(plan: _Plan) -> _Planar | None:
     """End b on a spring ``k`` to the anchor ``p``: the root of ``G(F) = F + k (r(l; F) - p)``.
 
     ``dG/dF = 1 + k J`` with the symmetric ``J = dr(l)/dF`` of the family;
     for the elastic string (any increasing law) it is positive definite
     and the root is unique. The redistribution wire starts from the elastic
-    string's root with the same ``SE``; the caller checks that its stretch
-    is positive.
+    string's root with the same ``SE``; None if its Newton iteration fails
+    (no root nearby: the caller compares ``SE`` with the threshold), and
+    the caller checks that the stretch of the root is positive.
     """
     l, w, SE, k = plan.l, plan.w, plan.SE, plan.k
     D, H = plan.planar
@@ -568,10 +575,12 @@ def _spring_force(plan: _Plan) -> _Planar:
     # start: the spring force with the end where the string would hang (F = 0), Fx = k D > 0
     F0 = -k * (np.array([0.0, _end_height(plan, 0.0, "elastic")]) - p)
     F = solve(_family(plan, "elastic"), F0)
-    if F is not None and model == "redistribution":
-        F = solve(_family(plan, "redistribution"), F)
     if F is None:
         raise UnverifiedSolution("the spring-end root solve did not converge")  # pragma: no cover - convex
+    if model == "redistribution":
+        F = solve(_family(plan, "redistribution"), F)
+        if F is None:
+            return None
     theta = cf.redistribution_theta(l, w, SE, F[0], F[1]) if model == "redistribution" else 0.0
     return _Planar(F[0], F[1], theta)
 
@@ -605,8 +614,12 @@ def _solve_planar(plan: _Plan) -> _Planar:
         return _given_force(plan)
     if plan.configuration == "spring":
         sol = _spring_force(plan)
-        if plan.model == "redistribution" and _min_stretch(plan, sol) < 0.0:
-            raise _below_threshold(plan, _spring_threshold(plan))
+        if sol is None or plan.model == "redistribution" and _min_stretch(plan, sol) < 0.0:
+            thr = _spring_threshold(plan)
+            if plan.SE < thr or sol is not None:
+                raise _below_threshold(plan, thr)
+            raise UnverifiedSolution("the spring-end root solve of the redistribution wire did not converge "
+                                     f"(string.stiffness = {plan.SE * plan.W:.6g}, threshold {thr * plan.W:.6g})")
         return sol
     sol = _both_fixed_force(plan)
     if plan.model == "redistribution" and _min_stretch(plan, sol) < 0.0:  # vertical supports
@@ -645,6 +658,11 @@ def _assemble(plan: _Plan, sol: _Planar, s: np.ndarray) -> StaticSolution:
     else:
         force_a, force_b = force_near, force_far
     position, stretch, tension, seg_stretch, seg_tension = arrays
+    if not all(np.all(np.isfinite(arr)) for arr in (*arrays, force_a, force_b)):
+        raise UnverifiedSolution(
+            f"the static solution ({plan.configuration}) overflows in the case's units (positions up to "
+            f"{L:.3g} m times the stretch, forces up to {W:.3g} N times the nondimensional force)"
+        )
     return StaticSolution(
         s=s,
         position=position,
@@ -661,6 +679,22 @@ def _assemble(plan: _Plan, sol: _Planar, s: np.ndarray) -> StaticSolution:
         extra={"model": plan.model, "min_stretch": float(_min_stretch(plan, sol)) if plan.law is None
                else float(np.min(nodes.stretch)), "planar_force": (float(W * sol.Fx), float(W * sol.Fz))},
     )
+
+
+@contextmanager
+def _numerical_guard(configuration: str):
+    """Turn a floating-point breakdown inside the solve into :class:`UnverifiedSolution` (exit 3)."""
+    try:
+        with np.errstate(all="ignore"):
+            yield
+    except CatenariaError:
+        raise
+    except (ArithmeticError, ValueError, RuntimeError, np.linalg.LinAlgError) as err:
+        # overflow, a NaN met by brentq, a bracket never found, a singular Jacobian
+        raise UnverifiedSolution(
+            f"the static solve ({configuration}) broke down in floating point ({type(err).__name__}: "
+            f"{str(err)[:80]}); no verified solution"
+        ) from None
 
 
 def _nodes(case: Case, s: np.ndarray | None) -> np.ndarray:
@@ -711,7 +745,8 @@ def solve_static(case: Case, s: np.ndarray | None = None) -> StaticSolution:
     """
     nodes = _nodes(case, s)
     plan = _plan(case)
-    return _assemble(plan, _solve_planar(plan), nodes)
+    with _numerical_guard(plan.configuration):
+        return _assemble(plan, _solve_planar(plan), nodes)
 
 
 def _bisect_threshold(exists: Callable[[float], bool], w: float, l: float) -> float:
@@ -761,7 +796,8 @@ def _spring_threshold(plan: _Plan) -> float:
 
     def exists(SE: float) -> bool:
         trial = replace(plan, SE=SE, model="redistribution")
-        return _min_stretch(trial, _spring_force(trial)) >= 0.0
+        sol = _spring_force(trial)
+        return sol is not None and _min_stretch(trial, sol) >= 0.0
 
     return _bisect_threshold(exists, plan.w, plan.l)
 
@@ -790,10 +826,15 @@ def threshold(case: Case) -> float:
     l, w = plan.l, plan.w
     if w == 0.0:
         return 0.0
-    if plan.configuration == "hanging":
-        return plan.W * (0.5 * w * l)
-    if plan.configuration == "end_force":
-        return plan.W * cf.redistribution_end_force_threshold(l, w, *plan.planar)
-    if plan.configuration == "spring":
-        return plan.W * _spring_threshold(plan)
-    return plan.W * _both_fixed_threshold(plan)
+    with _numerical_guard(plan.configuration):
+        if plan.configuration == "hanging":
+            thr = 0.5 * w * l
+        elif plan.configuration == "end_force":
+            thr = cf.redistribution_end_force_threshold(l, w, *plan.planar)
+        elif plan.configuration == "spring":
+            thr = _spring_threshold(plan)
+        else:
+            thr = _both_fixed_threshold(plan)
+    if not math.isfinite(plan.W * thr):
+        raise UnverifiedSolution(f"the threshold ({plan.configuration}) overflows: {thr:.3g} w l")
+    return plan.W * thr
