@@ -14,7 +14,17 @@ CONFIGS = [
     ("redistribution", "fixed", 2, "spring"),
     ("redistribution", "force", 3, "spring"),
     ("redistribution", "free", 2, "spring"),
+    # the end conditions and laws of the redesign: a spring end (moving anchor, dashpot),
+    # a tabulated tension law (kinks at the table points), with and without slack
+    ("elastic", "spring", 2, "spring"),
+    ("elastic", "spring", 3, "slack"),
+    ("redistribution", "spring", 2, "spring"),
+    ("elastic", "fixed", 2, "table"),
+    ("elastic", "spring", 3, "table-slack"),
 ]
+
+#: a stiffening rope: strain-tension points (slopes 1.5, 2.5, 4)
+TABLE = [[0.0, 0.0], [0.1, 0.15], [0.3, 0.65], [1.0, 3.45]]
 
 
 def _case(model, kind_b, dim, compression, N=6):
@@ -24,8 +34,15 @@ def _case(model, kind_b, dim, compression, N=6):
         end_b["position"] = [0.5] + [0.0] * (dim - 1)
     if kind_b == "force":
         end_b["force"] = {"type": "sine", "amplitude": [0.01] + [0.02] * (dim - 2) + [0.4], "frequency": 0.2}
+    if kind_b == "spring":
+        end_b.update(position=[0.5] + [0.0] * (dim - 1), stiffness=3.0, damping=0.4,
+                     motion={"type": "sine", "amplitude": [0.05] * dim, "frequency": 0.4})
+    stiffness = 2.0
+    if compression.startswith("table"):
+        stiffness = {"table": TABLE}
+        compression = "slack" if compression.endswith("slack") else "spring"
     return load_case({
-        "string": {"model": model, "stiffness": 2.0, "compression": compression},
+        "string": {"model": model, "stiffness": stiffness, "compression": compression},
         "mesh": {"segments": N},
         "gravity": {"g": 1.0, "ramp_time": 5.0},
         "damping": {"drag": 0.7, "internal": 0.3, "transverse": 0.1},
