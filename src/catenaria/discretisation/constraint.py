@@ -23,12 +23,7 @@ calls the same hooks and they do nothing.
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING
-
 import numpy as np
-
-if TYPE_CHECKING:  # pragma: no cover
-    from .chain import Chain, SegmentState
 
 
 def length_gradient(e: np.ndarray) -> np.ndarray:
@@ -40,7 +35,11 @@ def length_gradient(e: np.ndarray) -> np.ndarray:
 
 
 class Unconstrained:
-    """No constraint (the elastic string): every hook is a no-op."""
+    """No constraint (the elastic string): every hook is a no-op.
+
+    The hooks receive the :class:`~catenaria.discretisation.chain.Chain`
+    (``chain``) for its mesh, layout and kinematics.
+    """
 
     active = False
     #: held to by :meth:`Chain.length_defect` (nothing to hold)
@@ -52,16 +51,16 @@ class Unconstrained:
     def position_rows(self, R, lay, seg, mu) -> None:
         pass
 
-    def residual(self, chain: "Chain", B, seg, R) -> None:
+    def residual(self, chain, B, seg, R) -> None:
         pass
 
-    def jacobian(self, chain: "Chain", J, seg, g, Pm, Pdu, mu) -> None:
+    def jacobian(self, chain, J, seg, g, Pm, Pdu, mu) -> None:
         pass
 
-    def project_velocity(self, chain: "Chain", t, r, v) -> np.ndarray:
+    def project_velocity(self, chain, t, r, v) -> np.ndarray:
         return v
 
-    def consistent_theta(self, chain: "Chain", t, r, v) -> float:
+    def consistent_theta(self, chain, t, r, v) -> float:
         return 0.0
 
     def extras(self, seg) -> dict:
