@@ -159,6 +159,7 @@ def _response(law: StringLaw, W: float) -> general.Response:
 
 
 def _plan(case: Case) -> _Plan:
+    """Reduce a case to its nondimensional planar end-force problem (see the module docstring)."""
     end_a, end_b = ends_from_case(case)
     configuration = ends_configuration(end_a, end_b)
     mirrored = end_a.kind != "fixed"
@@ -179,6 +180,11 @@ def _plan(case: Case) -> _Plan:
     law = law_from_case(case)
     SE = float(law.stiffness)
     l, w = case.string.length, case.weight_per_length
+    if not math.isfinite(w * l):
+        raise CaseError(
+            f"string.density * gravity.g * string.length = {w * l} overflows: the weight w l of the string "
+            "must be a finite number of newtons"
+        )
     # force scale: the weight, else the applied force, the spring over l, or the stiffness
     F_norm = float(np.linalg.norm(vec)) if configuration == "end_force" else 0.0
     for W in (w * l, F_norm, k * l, SE, 1.0):
@@ -187,11 +193,6 @@ def _plan(case: Case) -> _Plan:
     L = l
     # forces are scaled by W, positions (chord, anchor) by L
     P = W if configuration == "end_force" else L
-    if not math.isfinite(w * l):
-        raise CaseError(
-            f"string.density * gravity.g * string.length = {w * l} overflows: the weight w l of the string "
-            "must be a finite number of newtons"
-        )
     return _Plan(
         configuration=configuration,
         model=case.string.model,
