@@ -61,7 +61,8 @@ Hence:
   only where the minimum stretch reaches zero: that is the existence
   threshold. Below it the root of the transcendental equations has
   negative stretch somewhere and :class:`~catenaria.errors.NoEquilibrium`
-  is raised. A spring end starts from the elastic string's root.
+  is raised. A spring end follows the same continuation (Jacobian
+  ``1 + k J``).
 
 Fixed supports and anchors are taken at their ``position`` (a prescribed
 ``motion`` and a ``release_time`` belong to runs, not to statics).
@@ -345,41 +346,56 @@ def _general_newton(plan: _Plan, target: np.ndarray, F0: np.ndarray) -> np.ndarr
 
 
 class _RedistributionBranch:
-    """The physical branch ``F(t)``, ``t = 1/SE``, of a redistribution wire between two supports.
+    """The physical branch ``F(t)``, ``t = 1/SE``, of a redistribution wire between two supports or on a spring.
 
-    Starts at the inextensible catenary (``t = 0``) and is followed by
+    Starts at the inextensible string (``t = 0``) and is followed by
     continuation (tangent predictor, Newton corrector) while the stretch
-    stays positive everywhere; in that region the Jacobian is positive
-    definite, so the branch has no fold and the first ``t`` where the
-    minimum stretch becomes negative ends it (the existence threshold is
-    ``SE = 1/t`` there). Solved points are kept so that repeated queries
-    (the threshold bisection) restart from the nearest solved ``t`` below.
+    stays positive everywhere; in that region the Jacobian (``J``, or
+    ``1 + k J`` with a spring) is positive definite, so the branch has no
+    fold and the first ``t`` where the minimum stretch becomes negative ends
+    it (the existence threshold is ``SE = 1/t`` there). Solved points are
+    kept so that repeated queries (the threshold bisection) restart from the
+    nearest solved ``t`` below.
     """
 
-    def __init__(self, l: float, w: float, D: float, H: float) -> None:
-        self.l, self.w = l, w
-        self.target = np.array([D, H])
-        F0 = np.array(cf.inextensible_end_force_between(l, w, D, H))
-        F0 = _newton(l, w, math.inf, "redistribution", self.target, F0)
+    def __init__(self, plan: _Plan) -> None:
+        self.plan = replace(plan, model="redistribution", law=None)
+        l, w = plan.l, plan.w
+        self.target = np.array(plan.planar)
+        if plan.configuration == "spring":
+            # the inextensible string on the spring, from the spring force of the hanging end (0, -l)
+            F0 = self._solve(math.inf, -plan.k * (np.array([0.0, -l]) - self.target), 100)
+        else:
+            F0 = _newton(l, w, math.inf, "redistribution", self.target,
+                         np.array(cf.inextensible_end_force_between(l, w, *self.target)))
         if F0 is None:  # pragma: no cover - the inextensible problem is convex
-            raise CaseError("could not solve the inextensible catenary between the supports")
+            raise UnverifiedSolution(f"could not solve the inextensible string ({plan.configuration})")
         self._known: list[tuple[float, np.ndarray]] = [(0.0, F0)]
         self._end = math.inf  # smallest t known to lie beyond the branch's end
 
+    def _solve(self, SE: float, guess: np.ndarray, max_iter: int) -> np.ndarray | None:
+        plan = self.plan
+        if plan.configuration == "spring":
+            return _spring_newton(replace(plan, SE=SE), guess, max_iter)
+        return _newton(plan.l, plan.w, SE, "redistribution", self.target, guess, max_iter=max_iter)
+
     def _tangent(self, t: float, F: np.ndarray) -> np.ndarray:
-        """``dF/dt`` along the branch: ``-J^{-1} dR/dt``, ``dR/dt = int N ds - (I/l) grad I``."""
-        l, w = self.l, self.w
+        """``dF/dt`` along the branch: ``-J^{-1} dR/dt``, ``dR/dt = int N ds - (I/l) grad I`` (times ``k``)."""
+        l, w = self.plan.l, self.plan.w
         SE = math.inf if t == 0.0 else 1.0 / t
         _, jac, _ = cf.end_position_and_jacobian(l, w, SE, F[0], F[1], "redistribution")
         X, Z = cf.unit_tangent_integral(np.array([l]), l, w, F[0], F[1])
         i_over_l = cf.force_norm_integral(l, w, F[0], F[1]) / l
         drdt = np.array([F[0] * l, (F[1] - w * l) * l + 0.5 * w * l * l]) - i_over_l * np.array([X[0], Z[0]])
+        if self.plan.configuration == "spring":
+            k = self.plan.k
+            return -np.linalg.solve(np.eye(2) + k * jac, k * drdt)
         return -np.linalg.solve(jac, drdt)
 
     def _physical(self, t: float, F: np.ndarray) -> bool:
-        SE = 1.0 / t
-        theta = cf.redistribution_theta(self.l, self.w, SE, F[0], F[1])
-        return cf.min_stretch(self.l, self.w, SE, F[0], F[1], theta) >= 0.0
+        l, w, SE = self.plan.l, self.plan.w, 1.0 / t
+        theta = cf.redistribution_theta(l, w, SE, F[0], F[1])
+        return cf.min_stretch(l, w, SE, F[0], F[1], theta) >= 0.0
 
     def force(self, t: float) -> np.ndarray | None:
         """``F`` at ``t = 1/SE`` (``t > 0``), or None if ``t`` lies beyond the end of the branch."""
@@ -393,7 +409,7 @@ class _RedistributionBranch:
                 guess = F + (t1 - t0) * self._tangent(t0, F)
             except np.linalg.LinAlgError:
                 guess = F
-            F1 = _newton(self.l, self.w, 1.0 / t1, "redistribution", self.target, guess, max_iter=12)
+            F1 = self._solve(1.0 / t1, guess, 12)
             if F1 is None:
                 dt = 0.25 * (t1 - t0)
                 if dt < 1e-10 * t:  # pragma: no cover - J is positive definite on the branch
@@ -482,7 +498,7 @@ def _both_fixed_force(plan: _Plan, branch: _RedistributionBranch | None = None) 
         return _Planar(Fx, Fz, theta, math.inf)
     target = np.array([D, H])
     if model == "redistribution" and not inextensible:
-        branch = branch or _RedistributionBranch(l, w, D, H)
+        branch = branch or _RedistributionBranch(plan)
         F = branch.force(1.0 / SE)
         if F is None:
             raise _below_threshold(plan, _both_fixed_threshold(plan, branch))
@@ -539,10 +555,10 @@ def _spring_force(plan: _Plan) -> _Planar | None:
 
     ``dG/dF = 1 + k J`` with the symmetric ``J = dr(l)/dF`` of the family;
     for the elastic string (any increasing law) it is positive definite
-    and the root is unique. The redistribution wire starts from the elastic
-    string's root with the same ``SE``; None if its Newton iteration fails
-    (no root nearby: the caller compares ``SE`` with the threshold), and
-    the caller checks that the stretch of the root is positive.
+    and the root is unique. The redistribution wire follows its branch from
+    the inextensible string (:class:`_RedistributionBranch`); None beyond
+    the branch's end (below the threshold). On a vertical the root is
+    found by bracketing and the caller checks its stretch.
     """
     l, w, SE, k = plan.l, plan.w, plan.SE, plan.k
     D, H = plan.planar
@@ -561,29 +577,36 @@ def _spring_force(plan: _Plan) -> _Planar | None:
         theta = cf.redistribution_theta(l, w, SE, 0.0, Fz) if model == "redistribution" else 0.0
         return _Planar(0.0, Fz, theta)
 
-    def solve(family: Callable, F0: np.ndarray) -> np.ndarray | None:
-        def evaluate(F: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-            r_end, jac = family(F)
-            return F + k * (r_end - p), np.eye(2) + k * jac
-
-        def floor(F: np.ndarray) -> float:
-            load = float(np.linalg.norm(F)) + w * l
-            top = float(plan.law.stretch(np.array(load))) if plan.law is not None else 1.0 + load / SE
-            return _ROOT_RTOL * max(load, k * max(l, float(np.linalg.norm(p)), l * top))
-
-        return _damped_newton(evaluate, F0, floor)
-
-    # start: the spring force with the end where the string would hang (F = 0), Fx = k D > 0
-    F0 = -k * (np.array([0.0, _end_height(plan, 0.0, "elastic")]) - p)
-    F = solve(_family(plan, "elastic"), F0)
-    if F is None:
-        raise UnverifiedSolution("the spring-end root solve did not converge")  # pragma: no cover - convex
     if model == "redistribution":
-        F = solve(_family(plan, "redistribution"), F)
+        F = _RedistributionBranch(plan).force(1.0 / SE)
         if F is None:
             return None
-    theta = cf.redistribution_theta(l, w, SE, F[0], F[1]) if model == "redistribution" else 0.0
-    return _Planar(F[0], F[1], theta)
+        return _Planar(F[0], F[1], cf.redistribution_theta(l, w, SE, F[0], F[1]))
+    # start: the spring force with the end where the string would hang (F = 0), Fx = k D > 0
+    F0 = -k * (np.array([0.0, _end_height(plan, 0.0, "elastic")]) - p)
+    F = _spring_newton(replace(plan, model="elastic"), F0)
+    if F is None:
+        raise UnverifiedSolution("the spring-end root solve did not converge")  # pragma: no cover - convex
+    return _Planar(F[0], F[1], 0.0)
+
+
+def _spring_newton(plan: _Plan, F0: np.ndarray, max_iter: int = 100) -> np.ndarray | None:
+    """Damped Newton on ``G(F) = F + k (r(l; F) - p) = 0``, ``dG/dF = 1 + k J``; None if it fails."""
+    l, w, SE, k = plan.l, plan.w, plan.SE, plan.k
+    p = np.array(plan.planar)
+    family = _family(plan)
+
+    def evaluate(F: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        r_end, jac = family(F)
+        return F + k * (r_end - p), np.eye(2) + k * jac
+
+    def floor(F: np.ndarray) -> float:
+        # rounding floor: k times the terms summed in the end position (as large as l stretch)
+        load = float(np.linalg.norm(F)) + w * l
+        top = float(plan.law.stretch(np.array(load))) if plan.law is not None else 1.0 + load / SE
+        return _ROOT_RTOL * max(load, k * max(l, float(np.linalg.norm(p)), l * top))
+
+    return _damped_newton(evaluate, F0, floor, max_iter)
 
 
 def _weightless_spring(plan: _Plan, model: str) -> _Planar:
@@ -616,11 +639,7 @@ def _solve_planar(plan: _Plan) -> _Planar:
     if plan.configuration == "spring":
         sol = _spring_force(plan)
         if sol is None or plan.model == "redistribution" and _min_stretch(plan, sol) < 0.0:
-            thr = _spring_threshold(plan)
-            if plan.SE < thr or sol is not None:
-                raise _below_threshold(plan, thr)
-            raise UnverifiedSolution("the spring-end root solve of the redistribution wire did not converge "
-                                     f"(string.stiffness = {plan.SE * plan.W:.6g}, threshold {thr * plan.W:.6g})")
+            raise _below_threshold(plan, _spring_threshold(plan))
         return sol
     sol = _both_fixed_force(plan)
     if plan.model == "redistribution" and _min_stretch(plan, sol) < 0.0:  # vertical supports
@@ -781,7 +800,7 @@ def _both_fixed_threshold(plan: _Plan, branch: _RedistributionBranch | None = No
         # wire whose stretch tends to 1 for every SE
         return 0.5 * w * l if vertical else 0.0
     if not vertical:
-        branch = branch or _RedistributionBranch(l, w, D, H)
+        branch = branch or _RedistributionBranch(plan)
 
     def exists(SE: float) -> bool:
         if branch is not None:
@@ -793,9 +812,12 @@ def _both_fixed_threshold(plan: _Plan, branch: _RedistributionBranch | None = No
 
 
 def _spring_threshold(plan: _Plan) -> float:
-    """Bisection on the existence of a positive-stretch spring root."""
+    """Bisection on the existence of a positive-stretch spring root (on the branch unless vertical)."""
+    branch = None if plan.planar[0] <= 1e-14 * plan.l or plan.w == 0.0 else _RedistributionBranch(plan)
 
     def exists(SE: float) -> bool:
+        if branch is not None:
+            return branch.force(1.0 / SE) is not None
         trial = replace(plan, SE=SE, model="redistribution")
         sol = _spring_force(trial)
         return sol is not None and _min_stretch(trial, sol) >= 0.0
