@@ -79,7 +79,8 @@ class Response:
         return cls(lambda T: 1.0 + theta + np.asarray(T) / SE, lambda T: np.full(np.shape(T), 1.0 / SE))
 
 
-def breakpoints(l: float, w: float, Fx: float, Fz: float, kinks: Sequence[float] = ()) -> np.ndarray:
+def breakpoints(l: float, w: float, Fx: float, Fz: float, kinks: Sequence[float] = (),
+                u_step: float = U_STEP) -> np.ndarray:
     """Sorted subinterval ends in ``[0, l]`` for the integrands of the family (see the module doc)."""
     pts = [np.array([0.0, l])]
     if w > 0.0:
@@ -87,7 +88,7 @@ def breakpoints(l: float, w: float, Fx: float, Fz: float, kinks: Sequence[float]
         f = abs(Fx)
         if f > 0.0:
             u0, u1 = math.asinh(A0 / f), math.asinh(Fz / f)
-            n = max(1, math.ceil((u1 - u0) / U_STEP))
+            n = max(1, math.ceil((u1 - u0) / u_step))
             u = np.linspace(u0, u1, n + 1)[1:-1]
             pts.append(l - (Fz - f * np.sinh(u)) / w)
         else:
@@ -136,9 +137,9 @@ def _r_s(resp: Response, l: float, w: float, Fx: float, Fz: float) -> Callable[[
     return fun
 
 
-def end_position(resp: Response, l: float, w: float, Fx: float, Fz: float) -> np.ndarray:
-    """``r(l; F)``, shape ``(2,)``."""
-    edges = breakpoints(l, w, Fx, Fz, resp.kinks)
+def end_position(resp: Response, l: float, w: float, Fx: float, Fz: float, u_step: float = U_STEP) -> np.ndarray:
+    """``r(l; F)``, shape ``(2,)`` (``u_step``: a finer subdivision, to check the quadrature)."""
+    edges = breakpoints(l, w, Fx, Fz, resp.kinks, u_step)
     return integrate(_r_s(resp, l, w, Fx, Fz), edges).sum(axis=0)
 
 

@@ -9,7 +9,8 @@ not by the closed forms or the root solve that produced the force:
 * every value finite, the stretch positive (redistribution wire) or ``>= 1``
   (elastic string);
 * the sampled shape is the integral of ``r_s``: ``|r(s_i) - int_0^{s_i} r_s|``
-  at every node, in particular the first node at end a (``s = 0``);
+  at every node, in particular the first node at end a (``s = 0``), and
+  the quadrature agrees with one on subintervals a third as long;
 * the far end: at the second support (both fixed), or the spring equation
   ``F = -k (r(l) - p)`` (spring end); the end force itself for a forced
   end is the applied one by construction;
@@ -108,6 +109,10 @@ def verify(
     if not err <= tol:
         raise _fail(configuration, "the shape (against the integral of r_s)", err, tol)
     end = np.array([quad.x[-1], quad.z[-1]])
+    # the quadrature itself, on subintervals a third as long
+    err = float(np.linalg.norm(end - general.end_position(resp, l, w, Fx, Fz, general.U_STEP / 3.0)))
+    if not err <= tol:
+        raise _fail(configuration, "the end position (against a finer quadrature)", err, tol)
     if configuration == "both_fixed":
         err = float(np.linalg.norm(end - np.asarray(target)))
         if not err <= tol:
