@@ -67,7 +67,8 @@ def part3() -> None:
         f_ref = 1.0 + np.abs(ref.force_b).max()
         for lam, mu in itertools.product(scales, scales):
             sol = solve_static(scaled_case(kind, model, 0.8, geometry[kind], lam, mu, dim))
-            err = max(float(np.abs(sol.position / lam - ref.position).max()) / max(1.0, np.abs(ref.position).max()),
+            size = max(1.0, np.abs(ref.position).max())
+            err = max(float(np.abs(sol.position / lam - ref.position).max()) / size,
                       float(np.abs(sol.force_b / mu - ref.force_b).max()) / f_ref,
                       float(np.abs(sol.tension / mu - ref.tension).max()) / f_ref)
             worst, count = max(worst, err), count + 1
