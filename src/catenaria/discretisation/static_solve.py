@@ -16,7 +16,7 @@ import scipy.sparse as sp
 from scipy.sparse.linalg import spsolve
 
 from ..case import Case
-from ..errors import CatenariaError, NoEquilibrium
+from ..errors import CatenariaError, NoEquilibrium, UnverifiedSolution
 from ..physics.ends import configuration, ends_from_case
 from ..physics.laws import law_from_case
 from ..statics import solve_static
@@ -60,6 +60,36 @@ def _initial_guess(case: Case, mesh: Mesh) -> tuple[np.ndarray, float]:
             if not a.anchored:
                 r = r[::-1]
         return r, (-strain if redis else 0.0)
+
+
+def _verify(chain: Chain, t: float, y: np.ndarray, r: np.ndarray, diag: dict, tol: float, scale: float) -> None:
+    """Post-solve check, independent of the Newton iteration that found ``r``.
+
+    Every value finite; the held ends at their supports; zero net force on
+    every free node (the equilibrium equations, spring and applied end loads
+    included) to ``tol`` per unit weight of a node; the length ``sum L = l``
+    of the redistribution wire. Raises :class:`UnverifiedSolution` naming
+    the check that failed.
+    """
+    l = chain.mesh.length
+    values = [r, diag["segment_tension"], diag["force_a"], diag["force_b"], [diag["theta"]]]
+    if not all(np.all(np.isfinite(v)) for v in values):
+        raise UnverifiedSolution("discrete static solve: the solution has non-finite values")
+    for node, end in zip(chain.end_nodes, chain.ends):
+        if end.held:
+            off = float(np.max(np.abs(r[node] - end.point(t)[0])))
+            if off > 1e-12 * l:
+                raise UnverifiedSolution(f"discrete static solve: the end node {node} is {off:.3g} from its support")
+    rest = np.zeros_like(r)
+    net = chain.internal_forces(chain.segments(r, rest, diag["theta"])) + chain.external_forces(t, r, rest)
+    imbalance = float(np.max(np.abs(net * chain.free_nodes[:, None]))) / scale
+    if not imbalance <= tol:
+        raise UnverifiedSolution(
+            f"discrete static solve: net force {imbalance:.3g} (per unit weight of a node) left on a free node, "
+            f"tolerance {tol:.3g}")
+    if chain.redistribution and not abs(chain.length_defect(y)) <= max(tol, 1e-12) * l:
+        raise UnverifiedSolution(
+            f"discrete static solve: the wire length is off by {chain.length_defect(y):.3g} (string.length = {l:g})")
 
 
 def discrete_static(case: Case, t: float = 0.0, tol: float = 1e-11, max_iter: int = 60,
@@ -165,6 +195,7 @@ def discrete_static(case: Case, t: float = 0.0, tol: float = 1e-11, max_iter: in
     seg_stretch = diag["segment_stretch"]
     if np.any(seg_stretch <= 0):
         raise NoEquilibrium("discrete static solve: a segment has non-positive stretch")
+    _verify(chain, t, y, r, diag, max(tol, ROUNDOFF_LIMIT) if stalled else tol, scale)
     return StaticSolution(
         s=chain.s.copy(),
         position=r,
