@@ -70,7 +70,7 @@ def _da(values: Any, dims: Sequence[str] | str = (), coords: Any = None, *, unit
     return xr.DataArray(values, dims=dims, coords=coords, attrs={"units": units, "long_name": long_name, **attrs})
 
 
-def _require_run(ds: xr.Dataset, what: str) -> None:
+def require_run(ds: xr.Dataset, what: str) -> None:
     if ds.attrs.get("kind") != "run":
         raise CaseError(f"{what} needs a run file (kind = 'run'); this one has kind = {ds.attrs.get('kind')!r}")
     if ds.sizes.get("time", 0) == 0:
@@ -168,7 +168,7 @@ def distance_to_static(ds: xr.Dataset, static: str | StaticSolution = "discrete"
         whose values (for the same reference) are this dataset's last time.
         Attribute ``static_method`` says which reference was used.
     """
-    _require_run(ds, "distance_to_static")
+    require_run(ds, "distance_to_static")
     sol = static_limit(ds, static)
     names = components(dimension_of(ds))
     if sol.position.shape[1] != len(names):
@@ -484,7 +484,7 @@ def oscillation_frequency(ds: xr.Dataset, variable: str | None = None, s: float 
         The variables of :func:`fit_damped_sinusoid`, over the dimension ``s``
         of the chosen nodes; attribute ``variable``.
     """
-    _require_run(ds, "oscillation_frequency")
+    require_run(ds, "oscillation_frequency")
     times = _window(ds["time"], start, end)["time"].values
     if variable is None:
         spreads = {c: float(ds[c].sel(time=times).std("time").max()) for c in components(dimension_of(ds))}
@@ -523,7 +523,7 @@ def energy_budget(ds: xr.Dataset) -> xr.Dataset:
         error could hide in, independent of the arbitrary zero of G.
         Attribute ``max_relative_balance_error``.
     """
-    _require_run(ds, "energy_budget")
+    require_run(ds, "energy_budget")
     out = xr.Dataset({k: ds[k] for k in ENERGY_TERMS})
     total = ds["kinetic"] + ds["elastic"] + ds["gravitational"] + ds["dissipated"] - ds["work"]
     out["total"] = total.assign_attrs(units="J", long_name="total energy K + E + G + D - W")
@@ -547,7 +547,7 @@ def end_forces(ds: xr.Dataset) -> xr.Dataset:
         ``force_a_<c>``, ``force_b_<c>`` (N, as on file) and
         ``force_a_magnitude``, ``force_b_magnitude`` (N).
     """
-    _require_run(ds, "end_forces")
+    require_run(ds, "end_forces")
     names = components(dimension_of(ds))
     out = xr.Dataset()
     for end in ("a", "b"):
@@ -569,7 +569,7 @@ def peak_tension(ds: xr.Dataset) -> xr.DataArray:
         0-d, units of ``tension``, with scalar coordinates ``s`` and ``time``
         of the peak.
     """
-    _require_run(ds, "peak_tension")
+    require_run(ds, "peak_tension")
     ten = ds["tension"]
     idx = ten.fillna(-np.inf).argmax(dim=["time", "s"])
     return ten.isel(idx).load().assign_attrs(long_name="peak nodal tension")
@@ -606,7 +606,7 @@ def relaxation_metrics(ds: xr.Dataset, *, tolerance: float | None = None,
     """
     from .errors import CatenariaError
 
-    _require_run(ds, "relaxation_metrics")
+    require_run(ds, "relaxation_metrics")
     case = case_of(ds)
     tol = DEFAULT_SETTLE_RTOL * case.string.length if tolerance is None else float(tolerance)
     tu = _time_units(ds)

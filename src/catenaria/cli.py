@@ -43,8 +43,9 @@ def _vec(values: Any) -> str:
 
 def _load(args: argparse.Namespace):
     from .case import load_case
+    from .paths import input_file
 
-    return load_case(args.case, overrides=list(args.set or []))
+    return load_case(input_file(args.case, "case file"), overrides=list(args.set or []))
 
 
 # ---------------------------------------------------------------------- commands
@@ -81,14 +82,13 @@ def cmd_threshold(args: argparse.Namespace) -> int:
 def cmd_run(args: argparse.Namespace) -> int:
     """``catenaria run``: integrate in time, streaming to netCDF."""
     from .output import check_writable
+    from .paths import input_file
 
     case = _load(args)
     out = check_writable(args.output, args.overwrite)
     restart = None
     if args.restart is not None:
-        restart = Path(args.restart)
-        if not restart.is_file():
-            raise CaseError(f"--restart {str(restart)!r}: file does not exist")
+        restart = input_file(args.restart, "--restart")
     from .integrate import simulate
 
     result = simulate(case, out, overwrite=args.overwrite, progress=not args.quiet, restart=restart)
@@ -105,14 +105,8 @@ def cmd_compare(args: argparse.Namespace) -> int:
     from .compare import compare_to_static
     from .output import open_output
 
-    with open_output(args.run) as ds:
-        static = None
-        if args.static == "discrete":
-            from .discretisation.static_solve import discrete_static
-            from .output import case_of
-
-            static = discrete_static(case_of(ds), t=float(ds.time[-1]))
-        r = compare_to_static(ds, static)
+    with open_output(args.run, "run", what="run file") as ds:
+        r = compare_to_static(ds, args.static)
     names = ",".join(r["components"])
     print(
         f"{args.run}: t = {r['time']:.6g} (status {r['status'] or '?'}) vs static limit "

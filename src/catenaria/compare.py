@@ -1,8 +1,13 @@
-"""Compare the final state of a run with its static limit.
+"""Compare the final state of a run with its static limit: a view of :mod:`catenaria.analysis`.
 
-The static limit is :func:`catenaria.statics.solve_static` applied to the
-run's own case (read back from the file's ``case`` attribute), on the same
-mesh.
+The numbers are the last output time of
+:func:`catenaria.analysis.distance_to_static` (the one implementation of
+the distance to static), plus the run's and the static end forces and Theta
+for printing. The reference is :func:`catenaria.analysis.static_limit`'s;
+``catenaria compare`` defaults to the closed form (the paper's solution:
+what a user checks a run against), ``catenaria report`` to the discrete
+chain's equilibrium (whether the run has settled); both commands take
+``--static`` to choose, and their help says why the defaults differ.
 """
 
 from __future__ import annotations
@@ -12,11 +17,14 @@ from typing import Any
 import numpy as np
 import xarray as xr
 
-from .errors import CaseError
-from .output import case_of, components, dimension_of
+from .errors import NoEquilibrium
+from .output import components, dimension_of, require_finite
+
+#: The reference ``catenaria compare`` uses unless told otherwise (see the module docstring).
+DEFAULT_STATIC = "closed_form"
 
 
-def compare_to_static(ds: xr.Dataset, static: Any = None) -> dict[str, Any]:
+def compare_to_static(ds: xr.Dataset, static: Any = DEFAULT_STATIC) -> dict[str, Any]:
     """Differences between the last output time of a run and its static equilibrium.
 
     Parameters
@@ -24,85 +32,62 @@ def compare_to_static(ds: xr.Dataset, static: Any = None) -> dict[str, Any]:
     ds : xarray.Dataset
         A catenaria run file (``kind = "run"``), e.g. from
         :func:`catenaria.output.open_output`.
-    static : StaticSolution, optional
-        The equilibrium to compare with; by default
-        ``solve_static(case)`` for the case recorded in ``ds``.
+    static : {"closed_form", "discrete"}, StaticSolution or None
+        The equilibrium to compare with (see
+        :func:`catenaria.analysis.static_limit`); by default the closed form
+        ``solve_static`` of the case recorded in ``ds`` at its last time.
 
     Returns
     -------
     dict
-        ``time`` (last output time), ``status``, ``max_distance`` and
-        ``rms_distance`` (node distance run vs static), ``max_stretch_difference``,
-        ``max_tension_difference``, ``force_a_difference`` and
-        ``force_b_difference`` (run - static, arrays of dim components),
-        ``force_a_difference_norm``, ``force_b_difference_norm``,
-        ``theta_difference`` (run - static), ``theta_run``, ``theta_static``,
+        ``time`` (last output time), ``status``, the last-time values of
+        every variable of :func:`~catenaria.analysis.distance_to_static`
+        (``max_distance``, ``rms_distance``, ``max_stretch_difference``,
+        ``max_tension_difference``, ``force_a_difference_norm``,
+        ``force_b_difference_norm``, ``theta_difference``), the arrays
+        ``force_a_difference`` and ``force_b_difference`` (run - static, one
+        entry per component), ``theta_run``, ``theta_static``,
         ``configuration`` and ``method`` of the static solution, and
         ``components`` (the component names).
 
     Raises
     ------
     CaseError
-        ``ds`` is not a run file or holds no output time.
+        ``ds`` is not a run file, holds no output time, or its last record
+        holds non-finite values.
     NoEquilibrium
-        The case has no smooth static equilibrium (from ``solve_static``).
+        The case has no smooth static equilibrium, or the static solution
+        is not finite.
     """
-    if ds.attrs.get("kind") != "run":
-        raise CaseError(f"compare needs a run file (kind = 'run'); this file has kind = {ds.attrs.get('kind')!r}")
-    if ds.sizes.get("time", 0) == 0:
-        raise CaseError("compare: the run file holds no output time")
-    names = components(dimension_of(ds))
+    from . import analysis as an
+
+    an.require_run(ds, "compare")
     if static is None:
-        from .statics import solve_static
-
-        # the configuration the run settles in: releases, moved supports and final forces applied
-        static = solve_static(case_of(ds).at_time(float(ds["time"].values[-1])))
-
-    last = ds.isel(time=-1).load()
-    s = np.asarray(ds["s"].values, dtype=float)
-    position = np.column_stack([last[c].values for c in names])
-    stretch = np.asarray(last["stretch"].values, dtype=float)
-    tension = np.asarray(last["tension"].values, dtype=float)
-
-    s_static = np.asarray(static.s, dtype=float)
-    pos_static = np.asarray(static.position, dtype=float)
-    str_static = np.asarray(static.stretch, dtype=float)
-    ten_static = np.asarray(static.tension, dtype=float)
-    if pos_static.shape[1] != len(names):
-        raise CaseError(
-            f"compare: the static solution has {pos_static.shape[1]} components, the run {len(names)}"
-        )
-    if s_static.shape != s.shape or not np.allclose(s_static, s, rtol=0, atol=1e-12 * max(1.0, s[-1])):
-        # a different mesh: interpolate the static solution onto the run's nodes
-        pos_static = np.column_stack([np.interp(s, s_static, pos_static[:, k]) for k in range(len(names))])
-        str_static = np.interp(s, s_static, str_static)
-        ten_static = np.interp(s, s_static, ten_static)
-
-    distance = np.linalg.norm(position - pos_static, axis=1)
-    force_a = np.array([float(last[f"force_a_{c}"]) for c in names])
-    force_b = np.array([float(last[f"force_b_{c}"]) for c in names])
-    dfa = force_a - np.asarray(static.force_a, dtype=float)
-    dfb = force_b - np.asarray(static.force_b, dtype=float)
-    theta_run = float(last["theta"])
-    theta_static = float(static.theta)
-    return {
+        static = DEFAULT_STATIC
+    last = ds.isel(time=-1)
+    require_finite(last, ds.encoding.get("source", "run"), "run file")
+    sol = an.static_limit(ds, static)
+    dist = an.distance_to_static(ds.isel(time=[-1]), sol).isel(time=-1)
+    names = components(dimension_of(ds))
+    out: dict[str, Any] = {
         "time": float(last["time"]),
         "status": str(ds.attrs.get("status", "")),
         "components": names,
-        "max_distance": float(np.max(distance)),
-        "rms_distance": float(np.sqrt(np.mean(distance**2))),
-        "max_stretch_difference": float(np.max(np.abs(stretch - str_static))),
-        "max_tension_difference": float(np.max(np.abs(tension - ten_static))),
-        "force_a_difference": dfa,
-        "force_b_difference": dfb,
-        "force_a_difference_norm": float(np.linalg.norm(dfa)),
-        "force_b_difference_norm": float(np.linalg.norm(dfb)),
-        "theta_run": theta_run,
-        "theta_static": theta_static,
-        "theta_difference": theta_run - theta_static,
-        "configuration": str(getattr(static, "configuration", "")),
-        "method": str(getattr(static, "method", "")),
+        "theta_run": float(last["theta"]),
+        "theta_static": float(sol.theta),
+        "configuration": str(sol.configuration),
+        "method": str(sol.method),
     }
+    for key in dist.data_vars:
+        if key != "distance":
+            out[key] = float(dist[key])
+    for end in ("a", "b"):
+        run_force = np.array([float(last[f"force_{end}_{c}"]) for c in names])
+        out[f"force_{end}_difference"] = run_force - np.asarray(getattr(sol, f"force_{end}"), float).reshape(-1)
+    bad = [k for k, v in out.items() if isinstance(v, float) and not np.isfinite(v)]
+    if bad:
+        raise NoEquilibrium(f"compare: the static limit ({sol.method}) gives non-finite {', '.join(bad)}")
+    return out
 
 
-__all__ = ["compare_to_static"]
+__all__ = ["DEFAULT_STATIC", "compare_to_static"]

@@ -48,3 +48,12 @@ class EventStop(CatenariaError):
     """A run was stopped by a physical event (stretch -> 0, chord > l, ...)."""
 
     exit_code = 3
+
+
+class OutputError(CatenariaError):
+    """An output file could not be written (disk full, file-size limit, ...).
+
+    The file keeps everything flushed before the failure.
+    """
+
+    exit_code = 4

@@ -124,21 +124,9 @@ def initial_positions(case: Case, t0: float = 0.0) -> tuple[np.ndarray, np.ndarr
     if shape == "file":
         from .output import read_last_state
 
-        state = read_last_state(case.initial.file)
+        state = read_last_state(case.initial.file, case, what="initial.file")
         r = np.asarray(state["position"], float)
-        if r.shape != (nodes, dim):
-            raise CaseError(
-                f"initial.file = {case.initial.file!r}: its last state has {r.shape[0]} nodes in "
-                f"{r.shape[1]} dimensions, this case needs {nodes} nodes in {dim} (mesh.segments = {N}); rejected"
-            )
         v = np.asarray(state["velocity"], float)
-        if redis:
-            err = _polyline_length(r) - l
-            if abs(err) > 1e-9 * l:
-                raise CaseError(
-                    f"initial.file = {case.initial.file!r}: its length {_polyline_length(r):.12g} differs from "
-                    f"string.length = {l:.12g} by {err:.3g}; rejected (a restart must keep the wire length)"
-                )
         return r, v, notes
     if shape == "static":
         from .discretisation.static_solve import discrete_static

@@ -340,18 +340,12 @@ class _Run:
         self.case = case
         self.t0, self.D, self.W = 0.0, 0.0, 0.0
         if restart is not None:
-            state = read_last_state(restart)
+            state = read_last_state(restart, case, what="--restart")
             self.t0 = float(state["time"])
             self.r = np.asarray(state["position"], float)
             self.v = np.asarray(state["velocity"], float)
             self.D, self.W = float(state["dissipated"]), float(state["work"])
             self.notes = [f"restarted from {restart} at t = {self.t0:.12g}"]
-            if self.r.shape != (case.mesh.segments + 1, case.dimension):
-                raise CaseError(
-                    f"--restart {restart}: its state has {self.r.shape[0]} nodes in {self.r.shape[1]} "
-                    f"dimensions; the case needs mesh.segments + 1 = {case.mesh.segments + 1} nodes in "
-                    f"{case.dimension}"
-                )
         # the release window is a property of the case (0 < release_time < t_end): a restart
         # after a release continues with that end free, it is not a release outside the run
         check_runnable(case)

@@ -1,6 +1,7 @@
 """CF-conforming netCDF output: static files and streamed run files.
 
-Two kinds of file share one layout (see ``docs/architecture.md``):
+Two kinds of file share one layout, defined once in :mod:`catenaria.schema`
+(see also ``docs/architecture.md``):
 
 * **static** files hold one equilibrium (:func:`write_static`), built with
   xarray (:func:`static_dataset`);
@@ -11,6 +12,8 @@ Two kinds of file share one layout (see ``docs/architecture.md``):
 Every variable and coordinate carries ``units`` and ``long_name``; the global
 attribute ``case`` holds the full resolved case as TOML text, so every file
 says exactly how it was made and can be rerun (:func:`read_last_state`).
+Every reader goes through :func:`open_output`, which checks the file against
+the schema (:func:`validate`) and says what is missing or damaged.
 
 Safety rules
 ------------
@@ -20,7 +23,14 @@ Safety rules
   (``.NAME.partial``) and moved into place with :func:`os.replace` when
   closed, whatever the run status, so an interrupted or failed run still
   leaves the final path readable with everything up to the last completed
-  output time.
+  output time. A run killed outright (``kill -9``) leaves the ``.partial``,
+  readable up to its last flush: records are buffered and written as one
+  slab per variable followed at once by a flush, so the file on disk is
+  consistent between flushes.
+* Before each flush the writer checks that the records fit (free disk
+  space and the process's file-size limit, ``ulimit -f``); if they do not,
+  it stops with :class:`OutputError` and the file keeps everything flushed
+  before.
 """
 
 from __future__ import annotations
@@ -29,6 +39,8 @@ import contextvars
 import datetime as _dt
 import math
 import os
+import resource
+import shutil
 import signal
 import threading
 import time as _time
@@ -44,52 +56,13 @@ import netCDF4
 import numpy as np
 import xarray as xr
 
+from . import schema
 from .case import Case
-from .errors import CaseError
+from .configuration import configuration
+from .errors import CaseError, OutputError
+from .paths import PARTIAL_SUFFIX, check_writable, input_file, partial_path
+from .schema import CONVENTIONS, STATUSES
 from .statics.solution import StaticSolution
-
-CONVENTIONS = "CF-1.10"
-
-#: Allowed values of the ``status`` global attribute of run files.
-STATUSES = ("running", "complete", "settled", "interrupted", "failed", "event")
-
-#: ``units`` and ``long_name`` of every variable and coordinate of the layout.
-VARIABLE_ATTRS: dict[str, dict[str, str]] = {
-    "s": {"units": "m", "long_name": "unstretched arc length at the nodes"},
-    "s_mid": {"units": "m", "long_name": "unstretched arc length at the segment midpoints"},
-    "time": {"units": "s", "long_name": "time", "standard_name": "time"},
-    "x": {"units": "m", "long_name": "node position, x component (horizontal)"},
-    "y": {"units": "m", "long_name": "node position, y component (horizontal)"},
-    "z": {"units": "m", "long_name": "node position, z component (vertical, up)"},
-    "vx": {"units": "m s-1", "long_name": "node velocity, x component"},
-    "vy": {"units": "m s-1", "long_name": "node velocity, y component"},
-    "vz": {"units": "m s-1", "long_name": "node velocity, z component"},
-    "stretch": {"units": "1", "long_name": "stretch |r_s| at the nodes"},
-    "tension": {"units": "N", "long_name": "effective tension SE (|r_s| - 1 - Theta) at the nodes"},
-    "segment_stretch": {"units": "1", "long_name": "segment stretch (segment length / rest length)"},
-    "segment_tension": {"units": "N", "long_name": "segment tension"},
-    "theta": {"units": "1", "long_name": "uniform multiplier Theta (0 for the elastic string)"},
-    "mu": {"units": "m-1", "long_name": "catenary parameter mu (both-ends-fixed family; NaN otherwise)"},
-    "kinetic": {"units": "J", "long_name": "kinetic energy"},
-    "elastic": {"units": "J", "long_name": "elastic (strain) energy"},
-    "gravitational": {"units": "J", "long_name": "gravitational potential energy"},
-    "dissipated": {"units": "J", "long_name": "energy dissipated by damping since the start"},
-    "work": {"units": "J", "long_name": "work done on the string by supports and end forces since the start"},
-    "length_error": {"units": "m", "long_name": "total length error sum(L) - l"},
-    "gravity": {"units": "m s-2", "long_name": "gravitational acceleration g(t)"},
-}
-for _end, _where in (("a", "s = 0"), ("b", "s = l")):
-    for _c in ("x", "y", "z"):
-        VARIABLE_ATTRS[f"force_{_end}_{_c}"] = {
-            "units": "N",
-            "long_name": f"force on the string at end {_end} ({_where}), {_c} component",
-        }
-del _end, _where, _c
-
-_SCALAR_KEYS = ("theta", "length_error", "gravity", "kinetic", "elastic",
-                "gravitational", "dissipated", "work")
-_NODE_KEYS = ("stretch", "tension")
-_SEGMENT_KEYS = ("segment_stretch", "segment_tension")
 
 _command_line: contextvars.ContextVar[str | None] = contextvars.ContextVar(
     "catenaria_command_line", default=None
@@ -127,16 +100,6 @@ def _history() -> str:
     return f"{stamp}: {command}"
 
 
-def configuration_of(case: Case) -> str:
-    """The configuration family of a case: ``hanging``, ``both_fixed`` or ``end_force``."""
-    kinds = {case.ends.a.kind, case.ends.b.kind}
-    if kinds == {"fixed"}:
-        return "both_fixed"
-    if "force" in kinds:
-        return "end_force"
-    return "hanging"
-
-
 def _global_attrs(case: Case, *, kind: str, configuration: str, method: str) -> dict[str, Any]:
     from . import __version__
 
@@ -153,52 +116,11 @@ def _global_attrs(case: Case, *, kind: str, configuration: str, method: str) -> 
     }
 
 
-def partial_path(path: str | os.PathLike[str]) -> Path:
-    """The temporary name a file is written under before it is moved to ``path``."""
-    path = Path(path)
-    return path.with_name(f".{path.name}.partial")
-
-
-def check_writable(path: str | os.PathLike[str], overwrite: bool = False) -> Path:
-    """Check, before any work, that an output may be written to ``path``.
-
-    Parameters
-    ----------
-    path : path-like
-        The output file.
-    overwrite : bool
-        Whether an existing file may be replaced.
-
-    Returns
-    -------
-    Path
-        ``path`` as a :class:`~pathlib.Path`.
-
-    Raises
-    ------
-    CaseError
-        ``path`` exists and ``overwrite`` is false, is a directory, or its
-        directory does not exist.
-    """
-    path = Path(path)
-    if path.is_dir():
-        raise CaseError(f"output {str(path)!r} is a directory; give a file name such as OUT.nc")
-    if path.exists() and not overwrite:
-        raise CaseError(
-            f"output file {str(path)!r} already exists; refusing to overwrite it "
-            "(pass --overwrite / overwrite=True to replace it)"
-        )
-    parent = path.parent if str(path.parent) else Path(".")
-    if not parent.is_dir():
-        raise CaseError(f"output {str(path)!r}: directory {str(parent)!r} does not exist")
-    return path
-
-
 def _finalize(tmp: Path, path: Path) -> None:
     try:
         os.replace(tmp, path)
     except OSError as err:
-        raise CaseError(
+        raise OutputError(
             f"could not move {str(tmp)!r} to {str(path)!r} ({err.strerror}); the data is in {str(tmp)!r}"
         ) from None
 
@@ -221,6 +143,12 @@ def _attr_value(name: str, value: Any) -> Any:
     raise TypeError(f"attribute {name!r}: cannot store a value of type {type(value).__name__}")
 
 
+def _record_value(var: schema.Variable, value: Any, dimension: int) -> np.ndarray:
+    """The part of a state value (a run record or a StaticSolution attribute) that ``var`` stores."""
+    arr = np.asarray(value, dtype=float)
+    return arr[..., var.index(dimension)] if var.component is not None else arr
+
+
 # ---------------------------------------------------------------------- statics
 def static_dataset(solution: StaticSolution, case: Case) -> xr.Dataset:
     """A static equilibrium as a CF-conforming :class:`xarray.Dataset`.
@@ -235,42 +163,29 @@ def static_dataset(solution: StaticSolution, case: Case) -> xr.Dataset:
     Returns
     -------
     xarray.Dataset
-        Coordinates ``s`` and ``s_mid``; variables ``x``, (``y``,) ``z``,
-        ``stretch``, ``tension``, ``segment_stretch``, ``segment_tension``,
-        scalars ``theta``, ``mu``, ``force_a_*``, ``force_b_*``; global
-        attributes with ``kind = "static"``.
+        The static variables of :mod:`catenaria.schema` (coordinates ``s``
+        and ``s_mid``; ``x``, (``y``,) ``z``, ``stretch``, ``tension``,
+        ``segment_stretch``, ``segment_tension``, scalars ``theta``, ``mu``,
+        ``force_a_*``, ``force_b_*``); global attributes with
+        ``kind = "static"``.
     """
-    s = np.asarray(solution.s, dtype=float)
-    n_nodes = s.shape[0]
+    n_nodes = np.asarray(solution.s).shape[0]
     position = np.asarray(solution.position, dtype=float)
     dim = position.shape[1] if position.ndim == 2 else -1
-    names = components(dim)
-    if position.shape != (n_nodes, dim):
-        raise ValueError(f"position has shape {position.shape}, expected ({n_nodes}, 2 or 3)")
-
-    def attrs(name: str) -> dict[str, str]:
-        return dict(VARIABLE_ATTRS[name])
-
+    components(dim)  # 2 or 3
+    sizes = {"s": n_nodes, "s_mid": n_nodes - 1}
     data_vars: dict[str, Any] = {}
-    for k, c in enumerate(names):
-        data_vars[c] = ("s", position[:, k], attrs(c))
-    for key in _NODE_KEYS:
-        data_vars[key] = ("s", np.asarray(getattr(solution, key), dtype=float), attrs(key))
-    for key in _SEGMENT_KEYS:
-        data_vars[key] = ("s_mid", np.asarray(getattr(solution, key), dtype=float), attrs(key))
-    data_vars["theta"] = ((), float(solution.theta), attrs("theta"))
-    data_vars["mu"] = ((), float(solution.mu), attrs("mu"))
-    for end in ("a", "b"):
-        force = np.asarray(getattr(solution, f"force_{end}"), dtype=float).reshape(-1)
-        if force.shape != (dim,):
-            raise ValueError(f"force_{end} has shape {force.shape}, expected ({dim},)")
-        for k, c in enumerate(names):
-            data_vars[f"force_{end}_{c}"] = ((), float(force[k]), attrs(f"force_{end}_{c}"))
-
-    coords = {
-        "s": ("s", s, attrs("s")),
-        "s_mid": ("s_mid", np.asarray(solution.s_mid, dtype=float), attrs("s_mid")),
-    }
+    coords: dict[str, Any] = {}
+    for var in schema.variables("static", dim):
+        raw = np.asarray(getattr(solution, var.key), dtype=float)
+        expected = tuple(sizes[d] for d in var.dims) + ((dim,) if var.component is not None else ())
+        if var.component is not None and not var.dims:
+            raw = raw.reshape(-1)  # an end force, whatever its array shape
+        if raw.shape != expected:
+            raise ValueError(f"{var.key} has shape {raw.shape}, expected {expected}")
+        value = _record_value(var, raw, dim)
+        entry = (var.dims, value if var.dims else float(value), var.attrs())
+        (coords if var.coordinate else data_vars)[var.name] = entry
     ds = xr.Dataset(data_vars, coords=coords)
     ds.attrs = _global_attrs(
         case, kind="static", configuration=solution.configuration, method=solution.method
@@ -314,14 +229,27 @@ def write_static(
     tmp = partial_path(path)
     try:
         ds.to_netcdf(tmp, engine="netcdf4", encoding=encoding)
-    except OSError as err:
+    except (OSError, RuntimeError) as err:  # netCDF4 reports HDF5 write failures as RuntimeError
         tmp.unlink(missing_ok=True)
-        raise CaseError(f"cannot write output {str(path)!r}: {err}") from None
+        raise OutputError(f"cannot write output {str(path)!r}: {err}") from None
     except BaseException:
         tmp.unlink(missing_ok=True)
         raise
     _finalize(tmp, path)
     return path
+
+
+def _room(directory: Path, current_size: int) -> float:
+    """Bytes that may still be added to a file of ``current_size`` in ``directory``.
+
+    The smaller of the free disk space (for an unprivileged user) and what
+    the file-size limit of the process (``ulimit -f``) leaves.
+    """
+    room = float(shutil.disk_usage(directory).free)
+    soft, _ = resource.getrlimit(resource.RLIMIT_FSIZE)
+    if soft != resource.RLIM_INFINITY:
+        room = min(room, float(soft - current_size))
+    return room
 
 
 # ---------------------------------------------------------------------- runs
@@ -371,6 +299,7 @@ class RunWriter:
     dimension: nothing is accumulated in Python, so memory does not grow
     with run length. The file is written as ``.NAME.partial`` next to the
     destination and moved into place by :meth:`close` whatever the status.
+    The variables are those of :mod:`catenaria.schema` for run files.
 
     Parameters
     ----------
@@ -401,6 +330,9 @@ class RunWriter:
     ...     w.set_status("complete")
     """
 
+    #: bytes kept free beyond the estimate of a flush (HDF5 metadata, attributes, B-tree growth)
+    ROOM_MARGIN = 2**20
+
     def __init__(
         self,
         path: str | os.PathLike[str],
@@ -427,27 +359,39 @@ class RunWriter:
         self._count = 0
         self._written = 0
         self._pending: list[dict[str, Any]] = []
-        self._since_sync = 0
         self._last_time = -math.inf
         self._closed = False
+        self._broken: str | None = None  # why the file can take no more data
+        self._synced_time = math.nan
+        self._schema = [v for v in schema.variables("run", self.dimension)]
+        self._sizes = {"s": self.n_nodes, "s_mid": self.n_nodes - 1}
 
         self.tmp_path.unlink(missing_ok=True)  # a stale leftover of a killed run
         try:
             self._nc = netCDF4.Dataset(self.tmp_path, mode="w", format="NETCDF4")
         except OSError as err:
-            raise CaseError(f"cannot create output {str(self.path)!r}: {err}") from None
+            raise OutputError(f"cannot create output {str(self.path)!r}: {err}") from None
         try:
             self._define(case, s, method)
+            # the netCDF variable handles (fixed size: one per variable of the layout)
+            self._vars = {name: var for name, var in self._nc.variables.items()}
+            for var in self._vars.values():
+                var.set_auto_maskandscale(False)  # plain float64 arrays in, no masked-array detour
+            self._nc.sync()
+        except (OSError, RuntimeError) as err:  # a full disk while writing the header
+            self._abandon()
+            raise OutputError(f"cannot create output {str(self.path)!r}: {err}") from None
         except BaseException:
-            self._nc.close()
-            self.tmp_path.unlink(missing_ok=True)
+            self._abandon()
             raise
-        # the netCDF variable handles (fixed size: one per variable of the layout)
-        self._vars = {name: var for name, var in self._nc.variables.items()}
-        for var in self._vars.values():
-            var.set_auto_maskandscale(False)  # plain float64 arrays in, no masked-array detour
-        self._nc.sync()
         self._last_sync = _time.monotonic()
+
+    def _abandon(self) -> None:
+        try:
+            self._nc.close()
+        except Exception:  # noqa: BLE001 - the file is being removed anyway
+            pass
+        self.tmp_path.unlink(missing_ok=True)
 
     # ------------------------------------------------------------ definition
     def _define(self, case: Case, s: np.ndarray, method: str) -> None:
@@ -456,34 +400,24 @@ class RunWriter:
         nc.createDimension("time", None)
         nc.createDimension("s", n)
         nc.createDimension("s_mid", n - 1)
-
-        def var(name: str, dims: tuple[str, ...], chunks: tuple[int, ...] | None, coord: bool = False) -> Any:
-            v = nc.createVariable(
-                name, "f8", dims, fill_value=False if coord else np.nan, chunksizes=chunks
-            )
-            v.setncatts(VARIABLE_ATTRS[name])
-            return v
-
-        var("s", ("s",), None, coord=True)[:] = s
-        var("s_mid", ("s_mid",), None, coord=True)[:] = 0.5 * (s[1:] + s[:-1])
-        var("time", ("time",), (512,), coord=True)
         # about 1 MB per chunk, at most 64 output times
         ct = int(min(64, max(1, 2**20 // (8 * n))))
-        for c in self.components:
-            var(c, ("time", "s"), (ct, n))
-        for c in self.components:
-            var(f"v{c}", ("time", "s"), (ct, n))
-        for key in _NODE_KEYS:
-            var(key, ("time", "s"), (ct, n))
-        for key in _SEGMENT_KEYS:
-            var(key, ("time", "s_mid"), (ct, n - 1))
-        for key in _SCALAR_KEYS:
-            var(key, ("time",), (512,))
-        for end in ("a", "b"):
-            for c in self.components:
-                var(f"force_{end}_{c}", ("time",), (512,))
-
-        attrs = _global_attrs(case, kind="run", configuration=configuration_of(case), method=method)
+        self._chunks: dict[str, int] = {}  # records per chunk, for the room estimate
+        for v in self._schema:
+            dims = v.file_dims("run")
+            if v.coordinate:
+                chunks = (512,) if dims == ("time",) else None
+                fill: Any = False
+            else:
+                chunks = (ct, *(self._sizes[d] for d in v.dims)) if v.dims else (512,)
+                fill = np.nan
+            var = nc.createVariable(v.name, "f8", dims, fill_value=fill, chunksizes=chunks)
+            var.setncatts(v.attrs())
+            if "time" in dims:
+                self._chunks[v.name] = chunks[0] if chunks else 1
+        nc["s"][:] = s
+        nc["s_mid"][:] = 0.5 * (s[1:] + s[:-1])
+        attrs = _global_attrs(case, kind="run", configuration=configuration(case), method=method)
         attrs.update(status="running", status_reason="", settled=0, settle_time=math.nan, events="")
         nc.setncatts(attrs)
 
@@ -494,22 +428,20 @@ class RunWriter:
         return self._count
 
     def _check_state(self, t: float, state: Mapping[str, Any]) -> dict[str, Any]:
-        n, dim = self.n_nodes, self.dimension
-        required = ("position", "velocity", *_NODE_KEYS, *_SEGMENT_KEYS, *_SCALAR_KEYS, "force_a", "force_b")
-        missing = [k for k in required if k not in state]
+        dim = self.dimension
+        keys = list(dict.fromkeys(v.key for v in self._schema if not v.coordinate))
+        missing = [k for k in keys if k not in state]
         if missing:
             raise ValueError(f"RunWriter.append: state is missing {', '.join(missing)}")
-        shapes = {"position": (n, dim), "velocity": (n, dim), "stretch": (n,), "tension": (n,),
-                  "segment_stretch": (n - 1,), "segment_tension": (n - 1,),
-                  "force_a": (dim,), "force_b": (dim,)}
         out: dict[str, Any] = {}
-        for key, shape in shapes.items():
-            arr = np.asarray(state[key], dtype=float)
+        for v in self._schema:
+            if v.coordinate or v.key in out:
+                continue
+            shape = tuple(self._sizes[d] for d in v.dims) + ((dim,) if v.component is not None else ())
+            arr = np.asarray(state[v.key], dtype=float)
             if arr.shape != shape:
-                raise ValueError(f"RunWriter.append: {key} has shape {arr.shape}, expected {shape}")
-            out[key] = arr
-        for key in _SCALAR_KEYS:
-            out[key] = float(state[key])
+                raise ValueError(f"RunWriter.append: {v.key} has shape {arr.shape}, expected {shape}")
+            out[v.key] = arr
         t = float(t)
         if not math.isfinite(t) or t <= self._last_time:
             raise ValueError(
@@ -526,11 +458,19 @@ class RunWriter:
         t : float
             Time; strictly increasing from append to append.
         state : mapping
-            ``position``, ``velocity`` (N+1, dim); ``stretch``, ``tension``
-            (N+1); ``segment_stretch``, ``segment_tension`` (N); floats
-            ``theta``, ``length_error``, ``gravity``, ``kinetic``,
-            ``elastic``, ``gravitational``, ``dissipated``, ``work``;
-            ``force_a``, ``force_b`` (dim). Other keys are ignored.
+            One value per ``key`` of the run variables of
+            :mod:`catenaria.schema`: ``position``, ``velocity`` (N+1, dim);
+            ``stretch``, ``tension`` (N+1); ``segment_stretch``,
+            ``segment_tension`` (N); floats ``theta``, ``length_error``,
+            ``gravity``, ``kinetic``, ``elastic``, ``gravitational``,
+            ``dissipated``, ``work``; ``force_a``, ``force_b`` (dim). Other
+            keys are ignored.
+
+        Raises
+        ------
+        OutputError
+            The records do not fit on the disk (or under the file-size
+            limit); the file keeps everything flushed before.
 
         Notes
         -----
@@ -542,6 +482,8 @@ class RunWriter:
         """
         if self._closed:
             raise RuntimeError("RunWriter.append: the writer is closed")
+        if self._broken:
+            raise OutputError(self._broken)
         rec = self._check_state(t, state)
         # Records are buffered (at most sync_every of them) and written as one slab per
         # variable: a netCDF write per variable per record costs ~10 ms at N = 200.
@@ -551,36 +493,64 @@ class RunWriter:
         if len(self._pending) >= self.sync_every or _time.monotonic() - self._last_sync >= self.sync_seconds:
             self.sync()
 
+    def _bytes_needed(self, i0: int, i1: int) -> int:
+        """Bytes the records ``i0:i1`` add: HDF5 allocates a whole chunk at its first record."""
+        total = 0
+        for v in self._schema:
+            per_chunk = self._chunks.get(v.name)
+            if per_chunk is None:
+                continue
+            new_chunks = -(-i1 // per_chunk) - (-(-i0 // per_chunk))
+            total += new_chunks * per_chunk * 8 * math.prod(self._sizes.get(d, 1) for d in v.dims)
+        return total
+
+    def _fail(self, reason: str) -> None:
+        """Stop taking data: drop the unwritten records and raise :class:`OutputError`."""
+        dropped = len(self._pending)
+        self._count -= dropped
+        self._pending = []
+        synced = f"t = {self._synced_time:.6g}" if self._written else "none yet"
+        self._broken = (
+            f"output {str(self.path)!r}: {reason}; the file keeps every output time flushed before "
+            f"(last: {synced}); {dropped} later output time(s) were not written"
+        )
+        raise OutputError(self._broken)
+
     def _write_pending(self) -> None:
-        if not self._pending:
+        if not self._pending or self._broken:
             return
         recs, v = self._pending, self._vars
         i0 = self._written
         i1 = i0 + len(recs)
-        with _DeferSignals():
-            pos = np.stack([r["position"] for r in recs])
-            vel = np.stack([r["velocity"] for r in recs])
-            fa = np.stack([r["force_a"] for r in recs])
-            fb = np.stack([r["force_b"] for r in recs])
-            for k, c in enumerate(self.components):
-                v[c][i0:i1, :] = pos[:, :, k]
-                v[f"v{c}"][i0:i1, :] = vel[:, :, k]
-                v[f"force_a_{c}"][i0:i1] = fa[:, k]
-                v[f"force_b_{c}"][i0:i1] = fb[:, k]
-            for key in (*_NODE_KEYS, *_SEGMENT_KEYS):
-                v[key][i0:i1, :] = np.stack([r[key] for r in recs])
-            for key in _SCALAR_KEYS:
-                v[key][i0:i1] = np.array([r[key] for r in recs])
-            v["time"][i0:i1] = np.array([r["time"] for r in recs])  # last: the records are complete
-            self._written = i1
-            self._pending = []
+        need = self._bytes_needed(i0, i1) + self.ROOM_MARGIN
+        try:
+            room = _room(self.tmp_path.parent, self.tmp_path.stat().st_size)
+        except OSError:
+            room = math.inf
+        if need > room:
+            self._fail(f"no room for the next {len(recs)} output time(s) ({need / 2**20:.1f} MiB needed, "
+                       f"{max(room, 0) / 2**20:.1f} MiB left on the disk or under the file-size limit)")
+        stacked = {key: np.stack([r[key] for r in recs]) for key in recs[0] if key != "time"}
+        try:
+            with _DeferSignals():
+                for var in self._schema:
+                    if not var.coordinate:
+                        v[var.name][i0:i1, ...] = _record_value(var, stacked[var.key], self.dimension)
+                v["time"][i0:i1] = np.array([r["time"] for r in recs])  # last: the records are complete
+                self._written = i1
+                self._synced_time = recs[-1]["time"]
+                self._pending = []
+        except (OSError, RuntimeError) as err:  # netCDF4 reports HDF5 write failures as RuntimeError
+            self._fail(f"writing failed ({err})")
 
     def sync(self) -> None:
         """Write the buffered records and flush everything to disk."""
-        if not self._closed:
+        if not self._closed and not self._broken:
             self._write_pending()
-            self._nc.sync()
-            self._since_sync = 0
+            try:
+                self._nc.sync()
+            except (OSError, RuntimeError) as err:
+                self._fail(f"flushing failed ({err})")
             self._last_sync = _time.monotonic()
 
     def set_status(self, status: str, reason: str = "") -> None:
@@ -597,8 +567,15 @@ class RunWriter:
         if self._closed:
             raise RuntimeError("RunWriter.set_status: the writer is closed")
         self.status = status
-        self._nc.setncatts({"status": status, "status_reason": str(reason)})
+        self._set({"status": status, "status_reason": str(reason)})
         self.sync()
+
+    def _set(self, attrs: dict[str, Any]) -> None:
+        try:
+            self._nc.setncatts(attrs)
+        except (OSError, RuntimeError) as err:
+            if not self._broken:
+                self._fail(f"writing attributes failed ({err})")
 
     def set_attrs(self, **attrs: Any) -> None:
         """Set global attributes (solver statistics, ``settled``, ``settle_time``, ``events``, ...).
@@ -612,7 +589,7 @@ class RunWriter:
         bad = reserved & attrs.keys()
         if bad:
             raise ValueError(f"set_attrs: {', '.join(sorted(bad))} cannot be set this way")
-        self._nc.setncatts({k: _attr_value(k, v) for k, v in attrs.items()})
+        self._set({k: _attr_value(k, v) for k, v in attrs.items()})
 
     def close(self) -> Path:
         """Flush, close and move the file into place (idempotent).
@@ -634,7 +611,12 @@ class RunWriter:
                 self._write_pending()
             finally:
                 self._closed = True
-                self._nc.close()
+                try:
+                    self._nc.close()
+                except (OSError, RuntimeError) as err:
+                    if not self._broken:
+                        raise OutputError(f"output {str(self.path)!r}: closing failed ({err}); "
+                                          f"the data is in {str(self.tmp_path)!r}") from None
             _finalize(self.tmp_path, self.path)
         return self.path
 
@@ -666,39 +648,123 @@ class RunWriter:
 
 
 # ---------------------------------------------------------------------- reading
-def open_output(path: str | os.PathLike[str]) -> xr.Dataset:
-    """Open a catenaria netCDF output (static or run) with xarray.
+def _describe(kind: str, path: Path) -> str:
+    return f"{kind} file {str(path)!r}"
+
+
+def validate(ds: xr.Dataset, path: str | os.PathLike[str], kind: str | None = None) -> str:
+    """Check that a dataset is a complete catenaria output of the right kind.
+
+    Iterates over :mod:`catenaria.schema`: every variable the kind carries
+    must be present with its dimensions, every global attribute with a valid
+    value, and the file must not carry the variables of the other kind.
+
+    Parameters
+    ----------
+    ds : xarray.Dataset
+        Opened with ``decode_times=False``.
+    path : path-like
+        For the messages.
+    kind : {"static", "run"}, optional
+        The kind the caller needs; any kind if omitted.
+
+    Returns
+    -------
+    str
+        The file's kind.
+
+    Raises
+    ------
+    CaseError
+        One line naming everything that is missing or wrong.
+    """
+    path = Path(path)
+    attrs = ds.attrs
+    if attrs.get("kind") not in schema.KINDS or "case" not in attrs or "s" not in ds.variables:
+        raise CaseError(
+            f"output file {str(path)!r} is not a catenaria output (no 'kind'/'case' attributes or 's' coordinate)"
+        )
+    found = str(attrs["kind"])
+    problems: list[str] = []
+    for a in schema.attributes(found):
+        if a.name not in attrs:
+            problems.append(f"attribute {a.name!r} is missing")
+        elif not a.check(attrs[a.name]):
+            shown = repr(attrs[a.name])
+            problems.append(f"attribute {a.name} = {shown[:40]} (expected {a.expected})")
+    dimension = 3 if "y" in ds.variables else 2
+    missing, wrong = [], []
+    for v in schema.variables(found, dimension):
+        if v.name not in ds.variables:
+            missing.append(v.name)
+        elif tuple(ds[v.name].dims) != v.file_dims(found):
+            wrong.append(f"{v.name} has dims {tuple(ds[v.name].dims)}, expected {v.file_dims(found)}")
+        elif not np.issubdtype(ds[v.name].dtype, np.floating):
+            wrong.append(f"{v.name} has type {ds[v.name].dtype}, expected floating point")
+    other = next(k for k in schema.KINDS if k != found)
+    foreign = [v.name for v in schema.variables(other, dimension)
+               if found not in v.kinds and v.name in ds.variables]
+    if missing:
+        problems.append("missing variable(s) " + ", ".join(missing))
+    problems.extend(wrong)
+    if foreign:
+        problems.append(f"it carries the {other}-file variable(s) {', '.join(foreign)}, so kind = {found!r} "
+                        "does not describe it")
+    if problems:
+        raise CaseError(f"output file {str(path)!r} (kind = {found!r}) is damaged: " + "; ".join(problems))
+    if kind is not None and found != kind:
+        raise CaseError(f"{_describe(found, path)}: this command needs a {kind} file (kind = {kind!r})")
+    return found
+
+
+def open_output(path: str | os.PathLike[str], kind: str | None = None, *, what: str = "output file") -> xr.Dataset:
+    """Open a catenaria netCDF output (static or run) with xarray, checked against the schema.
 
     Parameters
     ----------
     path : path-like
         The file.
+    kind : {"static", "run"}, optional
+        The kind the caller needs (any if omitted).
+    what : str
+        How the file was given, for the messages (``"--restart"``, ...).
 
     Returns
     -------
     xarray.Dataset
         Lazily loaded; close it (or use ``with``) when done. Times are plain
-        seconds (no datetime decoding).
+        seconds: the ``time`` coordinate is not decoded to dates and its
+        ``units`` attribute reads ``"s"`` (the file stores the CF form, see
+        :mod:`catenaria.schema`). A run file whose last records were never
+        completed (a killed writer leaves NaN times) is cut to its
+        complete records.
 
     Raises
     ------
     CaseError
-        The file is missing, is not netCDF, or is not a catenaria output.
+        The file is missing, not a regular file, not netCDF, not a
+        catenaria output, damaged (see :func:`validate`) or of another kind.
     """
-    path = Path(path)
-    if not path.exists():
-        raise CaseError(f"output file {str(path)!r} does not exist")
-    if path.is_dir():
-        raise CaseError(f"output file {str(path)!r} is a directory")
+    path = input_file(path, what)
     try:
         ds = xr.open_dataset(path, engine="netcdf4", decode_times=False, decode_timedelta=False)
     except Exception as err:  # netCDF4 raises OSError, xarray ValueError
-        raise CaseError(f"output file {str(path)!r} is not a readable netCDF file ({err})") from None
-    if ds.attrs.get("kind") not in ("static", "run") or "case" not in ds.attrs or "s" not in ds.coords:
+        raise CaseError(f"{what} {str(path)!r} is not a readable netCDF file ({err})") from None
+    try:
+        validate(ds, path, kind)
+        if "time" in ds.coords:
+            t = np.asarray(ds["time"].values, dtype=float)
+            good = np.isfinite(t)
+            n = int(np.argmin(good)) if not good.all() else t.size  # complete records come first
+            if n < t.size:
+                ds = ds.isel(time=slice(0, n))
+                ds.attrs["incomplete_records"] = t.size - n
+            if n > 1 and not np.all(np.diff(t[:n]) > 0):
+                raise CaseError(f"{what} {str(path)!r} is damaged: its times do not increase")
+            ds["time"].attrs["units"] = "s"
+    except BaseException:
         ds.close()
-        raise CaseError(
-            f"output file {str(path)!r} is not a catenaria output (no 'kind'/'case' attributes or 's' coordinate)"
-        )
+        raise
     return ds
 
 
@@ -707,7 +773,37 @@ def dimension_of(ds: xr.Dataset) -> int:
     return 3 if "y" in ds.variables else 2
 
 
-def read_last_state(path: str | os.PathLike[str]) -> dict[str, Any]:
+def require_finite(ds: xr.Dataset, path: str | os.PathLike[str], what: str = "output file",
+                   names: Any = None) -> None:
+    """Check that the data of ``ds`` (e.g. one record) holds no NaN or infinity.
+
+    Parameters
+    ----------
+    ds : xarray.Dataset
+        An output, or a part of one (``ds.isel(time=-1)``).
+    path : path-like
+        For the message.
+    what : str
+        How the file was given.
+    names : iterable of str, optional
+        The variables to check (default: every schema variable in ``ds``
+        that may not be NaN).
+
+    Raises
+    ------
+    CaseError
+        Naming the variables with non-finite values.
+    """
+    if names is None:
+        names = [v.name for v in schema.VARIABLES if v.name in ds.variables and not v.nan_ok]
+    bad = [n for n in names if not np.all(np.isfinite(np.asarray(ds[n].values, dtype=float)))]
+    if bad:
+        raise CaseError(f"{what} {str(path)!r} is damaged: non-finite (NaN or infinite) values in "
+                        + ", ".join(bad))
+
+
+def read_last_state(path: str | os.PathLike[str], case: Case | None = None, *,
+                    what: str = "output file") -> dict[str, Any]:
     """The last completed state of an output, for restarts and ``initial.shape = "file"``.
 
     Parameters
@@ -715,50 +811,82 @@ def read_last_state(path: str | os.PathLike[str]) -> dict[str, Any]:
     path : path-like
         A run file (last output time) or a static file (the equilibrium, at
         rest, time 0).
+    case : Case, optional
+        The case that will start from this state: the state must have its
+        number of nodes and components and, for the redistribution model,
+        its wire length (an elastic file is stretched, so it is refused
+        here as bad input rather than failing in the solver).
+    what : str
+        How the file was given (``"--restart"``, ``"initial.file"``), for
+        the messages.
 
     Returns
     -------
     dict
-        ``position`` and ``velocity`` (N+1, dim) arrays, ``s`` (N+1),
-        floats ``theta``, ``time``, ``dissipated``, ``work``, strings
-        ``case`` (TOML text of the case that produced the file), ``kind``
-        and ``status``.
+        One entry per ``restart`` variable of :mod:`catenaria.schema`
+        (``position`` and ``velocity`` (N+1, dim) arrays, ``s`` (N+1),
+        floats ``theta``, ``time``, ``dissipated``, ``work``; a static file
+        gives zero velocity, time and energies), and strings ``case`` (TOML
+        text of the case that produced the file), ``kind``, ``model`` and
+        ``status``.
 
     Raises
     ------
     CaseError
-        Not a catenaria file, or a run file without any output time.
+        Not a catenaria file, damaged, a run file without any output time,
+        non-finite values in the last state, or a state that does not fit
+        ``case``.
     """
-    with open_output(path) as ds:
-        names = components(dimension_of(ds))
+    with open_output(path, what=what) as ds:
+        dim = dimension_of(ds)
         kind = ds.attrs["kind"]
         if kind == "run":
             if ds.sizes.get("time", 0) == 0:
-                raise CaseError(f"output file {str(path)!r} holds no output time yet")
+                raise CaseError(f"{what} {str(path)!r} holds no output time yet")
             last = ds.isel(time=-1).load()
-            position = np.column_stack([last[c].values for c in names])
-            velocity = np.column_stack([last[f"v{c}"].values for c in names])
-            t = float(last["time"])
-            dissipated, work = float(last["dissipated"]), float(last["work"])
         else:
             last = ds.load()
-            position = np.column_stack([last[c].values for c in names])
-            velocity = np.zeros_like(position)
-            t, dissipated, work = 0.0, 0.0, 0.0
-        if not np.all(np.isfinite(position)):
-            raise CaseError(f"output file {str(path)!r}: the last state holds non-finite positions")
-        return {
-            "position": position,
-            "velocity": velocity,
-            "s": np.asarray(ds["s"].values, dtype=float),
-            "theta": float(last["theta"]),
-            "time": t,
-            "dissipated": dissipated,
-            "work": work,
-            "case": str(ds.attrs["case"]),
-            "kind": kind,
-            "status": str(ds.attrs.get("status", "")),
-        }
+        wanted = [v for v in schema.VARIABLES if v.restart and v.in_dimension(dim)]
+        require_finite(last, path, what, [v.name for v in wanted if v.name in last.variables])
+        out: dict[str, Any] = {}
+        for v in wanted:
+            if v.name in last.variables:
+                value = np.asarray(last[v.name].values, dtype=float)
+            else:  # a static file: at rest, at time 0, nothing dissipated or done yet
+                value = np.zeros(ds.sizes["s"]) if v.dims == ("s",) else np.zeros(())
+            if v.component is not None:
+                out.setdefault(v.key, [None] * dim)[v.index(dim)] = value
+            else:
+                out[v.key] = value if value.ndim else float(value)
+        for key in ("position", "velocity"):
+            out[key] = np.column_stack(out[key])
+        out.update(case=str(ds.attrs["case"]), kind=kind, model=str(ds.attrs["model"]),
+                   status=str(ds.attrs.get("status", "")))
+    if case is not None:
+        _check_fits(out, case, path, what)
+    return out
+
+
+def _check_fits(state: dict[str, Any], case: Case, path: str | os.PathLike[str], what: str) -> None:
+    r = state["position"]
+    nodes, dim = case.mesh.segments + 1, case.dimension
+    if r.shape != (nodes, dim):
+        raise CaseError(
+            f"{what} {str(path)!r}: its state has {r.shape[0]} nodes in {r.shape[1]} dimensions; the case "
+            f"needs mesh.segments + 1 = {nodes} nodes in {dim} (mesh.segments = {nodes - 1}); rejected"
+        )
+    if case.string.model == "redistribution":
+        l = case.string.length
+        from .initial import _polyline_length
+
+        length = _polyline_length(r)
+        if abs(length - l) > 1e-9 * l:
+            source = f" (the file is from the {state['model']} model)" if state["model"] != "redistribution" else ""
+            raise CaseError(
+                f"{what} {str(path)!r}: its length {length:.12g} differs from string.length = {l:.12g} by "
+                f"{length - l:.3g}{source}; the redistribution wire keeps its length, so this state cannot "
+                "start it (rejected)"
+            )
 
 
 def case_of(ds: xr.Dataset) -> Case:
@@ -774,18 +902,19 @@ def case_of(ds: xr.Dataset) -> Case:
 
 __all__ = [
     "CONVENTIONS",
+    "PARTIAL_SUFFIX",
     "STATUSES",
-    "VARIABLE_ATTRS",
     "RunWriter",
     "case_of",
     "check_writable",
     "components",
-    "configuration_of",
     "dimension_of",
     "open_output",
     "partial_path",
     "read_last_state",
+    "require_finite",
     "set_command_line",
     "static_dataset",
+    "validate",
     "write_static",
 ]
