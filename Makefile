@@ -17,6 +17,8 @@ demo: $(STAMP)
 	mkdir -p $(OUT)
 	$(BIN)/catenaria run cases/sag/default.toml -o $(OUT)/demo.nc --overwrite
 	$(BIN)/catenaria compare $(OUT)/demo.nc
+	$(BIN)/catenaria report $(OUT)/demo.nc -o $(OUT)/demo_report --overwrite
+	@echo "demo report (figures, animation.gif, summary.md): $(OUT)/demo_report/"
 
 test: $(STAMP)
 	$(BIN)/python -m pytest -q -n 2 --dist loadfile tests

@@ -23,10 +23,13 @@ try:
 except PackageNotFoundError:  # pragma: no cover - running from a source tree
     __version__ = "0+unknown"
 
-from .case import Case, load_case
-from .errors import CaseError, CatenariaError, EventStop, NoEquilibrium, SolverFailure
+from .errors import CaseError, CatenariaError, EventStop, NoEquilibrium, OutputError, SolverFailure
 
 _LAZY = {
+    # numpy and pydantic too: `import catenaria` (hence the command line) imports almost nothing,
+    # so Ctrl-C at any time reaches the CLI's handler instead of an import traceback
+    "Case": ".case",
+    "load_case": ".case",
     "solve_static": ".statics",
     "threshold": ".statics",
     "StaticSolution": ".statics.solution",
@@ -52,12 +55,11 @@ def __dir__() -> list[str]:
 
 __all__ = [
     "__version__",
-    "Case",
-    "load_case",
     "CaseError",
     "CatenariaError",
     "EventStop",
     "NoEquilibrium",
+    "OutputError",
     "SolverFailure",
     *_LAZY,
 ]

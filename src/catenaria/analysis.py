@@ -43,6 +43,7 @@ from scipy import optimize, signal, stats
 
 from .errors import CaseError
 from .output import case_of, components, dimension_of, static_dataset
+from .schema import TIME_UNITS
 from .statics.solution import StaticSolution
 
 __all__ = [
@@ -78,7 +79,8 @@ def require_run(ds: xr.Dataset, what: str) -> None:
 
 
 def _time_units(da: xr.DataArray | xr.Dataset) -> str:
-    return str(da["time"].attrs.get("units", "s")) if "time" in da.coords else "s"
+    units = str(da["time"].attrs.get("units", "s")) if "time" in da.coords else "s"
+    return "s" if units == TIME_UNITS else units  # the CF form on disk is plain seconds of simulated time
 
 
 def _window(da: xr.DataArray, start: float | None, end: float | None) -> xr.DataArray:

@@ -8,6 +8,9 @@ Exit codes
     Bad input: invalid case, override, path, or command-line usage.
 3
     No static equilibrium, solver failure, or a run stopped by an event.
+4
+    The output could not be written (disk full, file-size limit); the file
+    keeps everything flushed before.
 130
     Interrupted (Ctrl-C); a run's output file still holds everything
     computed up to the last completed output time.
@@ -143,7 +146,7 @@ def cmd_info(args: argparse.Namespace) -> int:
     """``catenaria info``: summary of an output file."""
     from .output import dimension_of, open_output
 
-    with open_output(args.file) as ds:
+    with open_output(args.file, what="file") as ds:
         a = ds.attrs
         rows: list[tuple[str, Any]] = [
             ("file", args.file),
@@ -157,7 +160,15 @@ def cmd_info(args: argparse.Namespace) -> int:
         ]
         if a.get("kind") == "run":
             reason = a.get("status_reason", "")
-            rows.append(("status", f"{a.get('status', '?')}" + (f" ({reason})" if reason else "")))
+            status = str(a["status"])
+            if status == "running":  # only a writer that never reached close() leaves this
+                reason = ("incomplete: the writer never closed this file (the run was killed, or is still "
+                          "going); it holds every output time up to its last flush; continue with "
+                          f"`catenaria run CASE.toml --restart {args.file} -o NEW.nc`")
+            rows.append(("status", status + (f" ({reason})" if reason else "")))
+            if a.get("incomplete_records"):
+                rows.append(("incomplete", f"{int(a['incomplete_records'])} unfinished output time(s) at the "
+                                           "end were left out"))
             settled = int(a.get("settled", 0))
             settle_time = float(a.get("settle_time", math.nan))
             rows.append(("settled", f"yes, at t = {settle_time:.6g}" if settled else "no"))
@@ -193,7 +204,8 @@ def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="catenaria",
         description="Hanging strings in time and at rest: elastic strings and inextensible wires.",
-        epilog="exit codes: 0 ok, 2 bad input, 3 no equilibrium / solver failure / event, 130 interrupted",
+        epilog="exit codes: 0 ok, 2 bad input, 3 no equilibrium / solver failure / event, "
+               "4 output not written (disk full), 130 interrupted",
     )
     from . import __version__
 
@@ -209,7 +221,8 @@ def build_parser() -> argparse.ArgumentParser:
         )
 
     def add_output(p: argparse.ArgumentParser) -> None:
-        p.add_argument("-o", "--output", required=True, metavar="OUT.nc", help="netCDF output file")
+        p.add_argument("-o", "--output", required=True, metavar="OUT.nc",
+                       help="netCDF output file (a file name: a directory such as out/ is refused)")
         p.add_argument("--overwrite", action="store_true", help="replace OUT.nc if it exists")
 
     p = sub.add_parser("statics", help="solve the static equilibrium and write it to netCDF",
@@ -241,7 +254,10 @@ def build_parser() -> argparse.ArgumentParser:
         "--static", choices=["closed_form", "discrete"], default="closed_form",
         help="the static limit: the closed form sampled at the nodes (default; the difference of a "
              "settled run is the O(h^2) discretisation error) or the discrete chain's own equilibrium "
-             "(the difference is how far the run is from having settled)",
+             "(the difference is how far the run is from having settled). compare defaults to the closed "
+             "form because it checks a run against the paper's solution; `catenaria report` defaults to "
+             "discrete because it measures the relaxation, which only the discrete equilibrium shows to "
+             "solver tolerance",
     )
     p.set_defaults(func=cmd_compare)
 
@@ -285,9 +301,16 @@ def main(argv: Sequence[str] | None = None) -> int:
     -------
     int
         0 ok, 2 bad input, 3 no equilibrium / solver failure / event,
-        130 interrupted.
+        4 output not written, 130 interrupted.
     """
-    argv = list(sys.argv[1:] if argv is None else argv)
+    try:
+        return _main(list(sys.argv[1:] if argv is None else argv))
+    except KeyboardInterrupt:  # at any moment, also while the heavy modules are imported
+        print("catenaria: interrupted", file=sys.stderr)
+        return 130
+
+
+def _main(argv: list[str]) -> int:
     parser = build_parser()
     try:
         args = parser.parse_args(argv)
@@ -300,9 +323,6 @@ def main(argv: Sequence[str] | None = None) -> int:
     set_command_line(shlex.join(["catenaria", *argv]))
     try:
         return int(args.func(args))
-    except KeyboardInterrupt:
-        print("catenaria: interrupted", file=sys.stderr)
-        return 130
     except NoEquilibrium as exc:
         message = str(exc)
         if exc.threshold is not None and "threshold" not in message.lower():

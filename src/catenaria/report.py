@@ -27,7 +27,7 @@ import xarray as xr
 from . import analysis as an
 from . import figures as fg
 from .errors import CaseError, CatenariaError
-from .output import case_of, check_writable, components, dimension_of, open_output
+from .output import case_of, check_writable, components, dimension_of, open_output, require_finite
 from .statics.solution import StaticSolution
 
 __all__ = ["REPORT_FILES", "write_report"]
@@ -192,16 +192,16 @@ def write_report(run_path: str | Path, out_dir: str | Path, *, tolerance: float 
     """
     run_path = Path(run_path)
     out_dir = Path(out_dir)
+    # the input first: a damaged or foreign file creates no report directory
+    with open_output(run_path, "run", what="run file") as ds:
+        ds = ds.load()
+    an.require_run(ds, "report")
+    require_finite(ds, run_path, "run file")  # every figure reads every record
     if out_dir.exists() and not out_dir.is_dir():
         raise CaseError(f"report directory {str(out_dir)!r} is a file")
     out_dir.mkdir(parents=True, exist_ok=True)
     roles = [r for r in REPORT_FILES if animation or r != "animation"]
     paths = {r: check_writable(out_dir / REPORT_FILES[r], overwrite) for r in roles}
-    with open_output(run_path) as ds:
-        if ds.attrs.get("kind") != "run":
-            raise CaseError(f"report needs a run file (kind = 'run'); {str(run_path)!r} has kind = "
-                            f"{ds.attrs.get('kind')!r}")
-        ds = ds.load()
     try:  # solved once here, not once per figure
         static = an.static_limit(ds, static)
     except CatenariaError:

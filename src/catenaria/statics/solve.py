@@ -56,6 +56,7 @@ import numpy as np
 from scipy.optimize import brentq
 
 from ..case import Case
+from ..configuration import configuration as classify
 from ..errors import CaseError, NoEquilibrium
 from . import closed_forms as cf
 from .solution import StaticSolution
@@ -116,12 +117,13 @@ def _plan(case: Case) -> _Plan:
     origin = np.asarray(fixed.position, dtype=float)
     e_z = np.zeros(dim)
     e_z[-1] = 1.0
-    if other.kind == "free":
-        configuration, vec = "hanging", np.zeros(dim)
-    elif other.kind == "force":
-        configuration, vec = "end_force", np.asarray(other.force_function.value(0.0), dtype=float)
+    configuration = classify(case)
+    if configuration == "hanging":
+        vec = np.zeros(dim)
+    elif configuration == "end_force":
+        vec = np.asarray(other.force_function.value(0.0), dtype=float)
     else:
-        configuration, vec = "both_fixed", np.asarray(other.position, dtype=float) - origin
+        vec = np.asarray(other.position, dtype=float) - origin
     horizontal, e_h = _split_horizontal(vec)
     return _Plan(
         configuration=configuration,
