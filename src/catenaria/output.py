@@ -652,6 +652,13 @@ def _describe(kind: str, path: Path) -> str:
     return f"{kind} file {str(path)!r}"
 
 
+def _names(names: list[str], at_most: int = 5) -> str:
+    """``a, b, c`` or ``a, b, c and 4 more``: a message stays one readable line."""
+    if len(names) <= at_most:
+        return ", ".join(names)
+    return f"{', '.join(names[:at_most])} and {len(names) - at_most} more"
+
+
 def validate(ds: xr.Dataset, path: str | os.PathLike[str], kind: str | None = None) -> str:
     """Check that a dataset is a complete catenaria output of the right kind.
 
@@ -692,24 +699,28 @@ def validate(ds: xr.Dataset, path: str | os.PathLike[str], kind: str | None = No
         elif not a.check(attrs[a.name]):
             shown = repr(attrs[a.name])
             problems.append(f"attribute {a.name} = {shown[:40]} (expected {a.expected})")
+    # the layout says which kind the file really is: only run files have a time dimension
+    layout = "run" if "time" in ds.dims else "static"
+    if layout != found:
+        other_only = [v.name for v in schema.variables(layout) if found not in v.kinds and v.name in ds.variables]
+        problems.append(
+            f"attribute kind = {found!r}, but it has the layout of a {layout} file "
+            + ("(a 'time' dimension" if layout == "run" else "(no 'time' dimension")
+            + (f"; {layout}-file variable(s) {_names(other_only)})" if other_only else ")")
+        )
     dimension = 3 if "y" in ds.variables else 2
     missing, wrong = [], []
-    for v in schema.variables(found, dimension):
+    for v in schema.variables(layout, dimension):
         if v.name not in ds.variables:
             missing.append(v.name)
-        elif tuple(ds[v.name].dims) != v.file_dims(found):
-            wrong.append(f"{v.name} has dims {tuple(ds[v.name].dims)}, expected {v.file_dims(found)}")
+        elif tuple(ds[v.name].dims) != v.file_dims(layout):
+            wrong.append(f"{v.name} has dims {tuple(ds[v.name].dims)}, expected {v.file_dims(layout)}")
         elif not np.issubdtype(ds[v.name].dtype, np.floating):
             wrong.append(f"{v.name} has type {ds[v.name].dtype}, expected floating point")
-    other = next(k for k in schema.KINDS if k != found)
-    foreign = [v.name for v in schema.variables(other, dimension)
-               if found not in v.kinds and v.name in ds.variables]
     if missing:
-        problems.append("missing variable(s) " + ", ".join(missing))
-    problems.extend(wrong)
-    if foreign:
-        problems.append(f"it carries the {other}-file variable(s) {', '.join(foreign)}, so kind = {found!r} "
-                        "does not describe it")
+        problems.append("missing variable(s) " + _names(missing))
+    problems.extend(wrong[:3] + ([f"{len(wrong) - 3} more variables with wrong dimensions or type"]
+                                 if len(wrong) > 3 else []))
     if problems:
         raise CaseError(f"output file {str(path)!r} (kind = {found!r}) is damaged: " + "; ".join(problems))
     if kind is not None and found != kind:
@@ -799,7 +810,7 @@ def require_finite(ds: xr.Dataset, path: str | os.PathLike[str], what: str = "ou
     bad = [n for n in names if not np.all(np.isfinite(np.asarray(ds[n].values, dtype=float)))]
     if bad:
         raise CaseError(f"{what} {str(path)!r} is damaged: non-finite (NaN or infinite) values in "
-                        + ", ".join(bad))
+                        + _names(bad))
 
 
 def read_last_state(path: str | os.PathLike[str], case: Case | None = None, *,

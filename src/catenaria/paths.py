@@ -98,29 +98,36 @@ def check_writable(path: str | os.PathLike[str], overwrite: bool = False) -> Pat
     """
     text = os.fspath(path)
     path = Path(path)
-    if text.endswith(("/", os.sep)) or path.is_dir():
+    if text.endswith(("/", os.sep)):
         raise CaseError(
             f"output {text!r} is a directory; -o names the file to write, e.g. {str(path / 'OUT.nc')!r}"
         )
-    if path.exists() and not path.is_file():
-        raise CaseError(f"output {text!r} exists and is not a regular file; give another name")
-    if path.exists() and not overwrite:
-        raise CaseError(
-            f"output file {text!r} already exists; refusing to overwrite it "
-            "(pass --overwrite / overwrite=True to replace it)"
-        )
     parent = path.parent if str(path.parent) else Path(".")
-    if not parent.is_dir():
-        raise CaseError(f"output {text!r}: directory {str(parent)!r} does not exist")
-    limit = _name_max(parent)
-    longest = len(os.fsencode(partial_path(path).name))
-    if longest > limit:
-        allowed = limit - len(os.fsencode(partial_path(Path("x")).name)) + 1
-        raise CaseError(
-            f"output {text!r}: the file name is {len(os.fsencode(path.name))} bytes long; at most {allowed} "
-            f"bytes are allowed here (the file system allows {limit}, and the file is first written as "
-            f"'.NAME{PARTIAL_SUFFIX}')"
-        )
+    try:
+        if not parent.is_dir():
+            raise CaseError(f"output {text!r}: directory {str(parent)!r} does not exist")
+        # before any stat of the file itself, which fails with ENAMETOOLONG
+        limit = _name_max(parent)
+        if len(os.fsencode(partial_path(path).name)) > limit:
+            allowed = limit - len(os.fsencode(partial_path(Path("x")).name)) + 1
+            raise CaseError(
+                f"output {text[:40]!r}...: the file name is {len(os.fsencode(path.name))} bytes long; at most "
+                f"{allowed} bytes are allowed here (the file system allows {limit}, and the file is first "
+                f"written as '.NAME{PARTIAL_SUFFIX}')"
+            )
+        if path.is_dir():
+            raise CaseError(
+                f"output {text!r} is a directory; -o names the file to write, e.g. {str(path / 'OUT.nc')!r}"
+            )
+        if path.exists() and not path.is_file():
+            raise CaseError(f"output {text!r} exists and is not a regular file; give another name")
+        if path.exists() and not overwrite:
+            raise CaseError(
+                f"output file {text!r} already exists; refusing to overwrite it "
+                "(pass --overwrite / overwrite=True to replace it)"
+            )
+    except OSError as err:  # a path component too long, a loop of symbolic links, ...
+        raise CaseError(f"output {text[:80]!r}: {err.strerror}") from None
     if not os.access(parent, os.W_OK | os.X_OK):
         raise CaseError(f"output {text!r}: directory {str(parent)!r} is not writable")
     return path
