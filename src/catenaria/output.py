@@ -362,7 +362,7 @@ class RunWriter:
         self._last_time = -math.inf
         self._closed = False
         self._broken: str | None = None  # why the file can take no more data
-        self._synced_time = math.nan
+        self._synced_time = self._written_time = math.nan
         self._schema = [v for v in schema.variables("run", self.dimension)]
         self._sizes = {"s": self.n_nodes, "s_mid": self.n_nodes - 1}
 
@@ -504,15 +504,21 @@ class RunWriter:
             total += new_chunks * per_chunk * 8 * math.prod(self._sizes.get(d, 1) for d in v.dims)
         return total
 
-    def _fail(self, reason: str) -> None:
-        """Stop taking data: drop the unwritten records and raise :class:`OutputError`."""
+    def _fail(self, reason: str, damaged: bool = False) -> None:
+        """Stop taking data: drop the unwritten records and raise :class:`OutputError`.
+
+        ``damaged``: the library failed in the middle of a write, so the file on disk
+        may be unreadable (the room check before each flush exists to avoid this).
+        """
         dropped = len(self._pending)
         self._count -= dropped
         self._pending = []
-        synced = f"t = {self._synced_time:.6g}" if self._written else "none yet"
+        synced = f"t = {self._synced_time:.6g}" if math.isfinite(self._synced_time) else "none yet"
+        keeps = ("the file may be damaged after its last flush" if damaged
+                 else "the file keeps every output time flushed before")
         self._broken = (
-            f"output {str(self.path)!r}: {reason}; the file keeps every output time flushed before "
-            f"(last: {synced}); {dropped} later output time(s) were not written"
+            f"output {str(self.path)!r}: {reason}; {keeps} (last flushed: {synced})"
+            + (f"; {dropped} later output time(s) were not written" if dropped else "")
         )
         raise OutputError(self._broken)
 
@@ -538,10 +544,10 @@ class RunWriter:
                         v[var.name][i0:i1, ...] = _record_value(var, stacked[var.key], self.dimension)
                 v["time"][i0:i1] = np.array([r["time"] for r in recs])  # last: the records are complete
                 self._written = i1
-                self._synced_time = recs[-1]["time"]
+                self._written_time = recs[-1]["time"]
                 self._pending = []
         except (OSError, RuntimeError) as err:  # netCDF4 reports HDF5 write failures as RuntimeError
-            self._fail(f"writing failed ({err})")
+            self._fail(f"writing failed ({err})", damaged=True)
 
     def sync(self) -> None:
         """Write the buffered records and flush everything to disk."""
@@ -550,7 +556,8 @@ class RunWriter:
             try:
                 self._nc.sync()
             except (OSError, RuntimeError) as err:
-                self._fail(f"flushing failed ({err})")
+                self._fail(f"flushing failed ({err})", damaged=True)
+            self._synced_time = self._written_time
             self._last_sync = _time.monotonic()
 
     def set_status(self, status: str, reason: str = "") -> None:
