@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import os
 import shutil
+import sys
 from pathlib import Path
 
 import netCDF4
@@ -24,27 +25,8 @@ from catenaria.cli import main
 from catenaria.errors import CaseError
 from catenaria.output import open_output, read_last_state, validate
 
-CASE_TEXT = """\
-title = "damaged files: elastic string between two supports"
-
-[string]
-stiffness = 2.0
-
-[ends.a]
-kind = "fixed"
-position = [0.0, 0.0]
-
-[ends.b]
-kind = "fixed"
-position = [0.5, 0.0]
-
-[mesh]
-segments = 8
-
-[run]
-t_end = 0.5
-output_interval = 0.25
-"""
+sys.path.insert(0, str(Path(__file__).parent))
+from test_cli_errors import CASE_TEXT  # noqa: E402  (an elastic string between two supports, N = 8)
 
 
 @pytest.fixture(scope="module")
@@ -52,7 +34,8 @@ def files(tmp_path_factory) -> dict[str, Path]:
     """A case, a short elastic run of it and its static file (written once for the module)."""
     root = tmp_path_factory.mktemp("files")
     case = root / "case.toml"
-    case.write_text(CASE_TEXT)
+    case.write_text(CASE_TEXT.replace("t_end = 2.0", "t_end = 0.5").replace("output_interval = 0.5",
+                                                                               "output_interval = 0.25"))
     run, static = root / "run.nc", root / "static.nc"
     assert main(["run", str(case), "-o", str(run), "--quiet"]) == 0
     assert main(["statics", str(case), "-o", str(static)]) == 0
