@@ -767,7 +767,10 @@ def open_output(path: str | os.PathLike[str], kind: str | None = None, *, what: 
     try:
         ds = xr.open_dataset(path, engine="netcdf4", decode_times=False, decode_timedelta=False)
     except Exception as err:  # netCDF4 raises OSError, xarray ValueError
-        raise CaseError(f"{what} {str(path)!r} is not a readable netCDF file ({err})") from None
+        hint = ""
+        if path.name.endswith(PARTIAL_SUFFIX):  # HDF5 locks a file while a writer has it open
+            hint = "; if a run is still writing it, wait for that run to end or stop it"
+        raise CaseError(f"{what} {str(path)!r} is not a readable netCDF file ({err}){hint}") from None
     try:
         validate(ds, path, kind)
         if "time" in ds.coords:

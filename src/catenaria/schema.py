@@ -25,7 +25,6 @@ meaning (``t = 0`` is the start of the first run of a restart chain).
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 from typing import Any, Callable, Iterator
 
@@ -225,11 +224,6 @@ ATTRIBUTES: tuple[Attribute, ...] = (
 def attributes(kind: str) -> Iterator[Attribute]:
     """The global attributes a file of ``kind`` carries."""
     return (a for a in ATTRIBUTES if kind in a.kinds)
-
-
-def is_nan(value: Any) -> bool:
-    """Whether a stored attribute is a NaN number."""
-    return _is_number(value) and math.isnan(float(value))
 
 
 __all__ = [
