@@ -147,11 +147,23 @@ def test_full_disk_mid_run_stops_cleanly_and_keeps_a_readable_file(sag, tmp_path
 
 
 # ---------------------------------------------------------------------- signals
-@pytest.mark.parametrize("delay", [0.25, 0.5])
-def test_ctrl_c_while_starting_exits_130_without_traceback(sag, tmp_path, delay):
-    """SIGINT during the imports and the case loading (the first second): exit 130, one line."""
+def _wait_until_loaded(p: subprocess.Popen, library: str, timeout: float = 120) -> None:
+    """Wait until the child has mapped a shared library (it is importing that module)."""
+    maps = Path(f"/proc/{p.pid}/maps")
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline and p.poll() is None:
+        if library in maps.read_text():
+            return
+        time.sleep(0.002)
+    raise AssertionError(f"the child never loaded {library} (exit code {p.poll()})")
+
+
+@pytest.mark.skipif(not Path("/proc/self/maps").exists(), reason="needs /proc to see what the child imports")
+@pytest.mark.parametrize("library", ["_multiarray_umath", "_pydantic_core"])
+def test_ctrl_c_while_importing_exits_130_without_traceback(sag, tmp_path, library):
+    """SIGINT while the heavy modules load (numpy, then pydantic for the case): exit 130, one line."""
     p = _cli("run", str(sag), "-o", str(tmp_path / "out.nc"), "--quiet")
-    time.sleep(delay)
+    _wait_until_loaded(p, library)
     p.send_signal(signal.SIGINT)
     code = p.wait(timeout=120)
     err = p.stderr.read()
@@ -168,22 +180,23 @@ def test_kill_9_leaves_a_partial_that_info_reads_and_restart_continues(tmp_path,
     out = tmp_path / "shaken.nc"
     partial = partial_path(out)
     p = _cli("run", str(case), "-o", str(out), "--quiet")
-    # kill between two flushes: wait for three flushes (mtime changes), then 0.1 s after the last one
-    changes, last, seen = 0, None, time.monotonic()
-    deadline = time.monotonic() + 120
-    while changes < 3 and time.monotonic() < deadline:
-        time.sleep(0.01)
+    # kill between two flushes: a flush is a burst of writes (the file's mtime changes) after a
+    # quiet spell; wait for the header and three flushes of records, then 0.2 s of quiet
+    bursts, last, seen = 0, None, time.monotonic()
+    deadline = time.monotonic() + 180
+    while time.monotonic() < deadline and not (bursts >= 4 and time.monotonic() - seen > 0.2):
+        time.sleep(0.005)
         try:
             mtime = partial.stat().st_mtime_ns
         except FileNotFoundError:
             continue
         if mtime != last:
-            changes, last, seen = changes + 1, mtime, time.monotonic()
-    while time.monotonic() - seen < 0.1:
-        time.sleep(0.01)
+            if time.monotonic() - seen > 0.1 or last is None:
+                bursts += 1
+            last, seen = mtime, time.monotonic()
     p.send_signal(signal.SIGKILL)
     assert p.wait(timeout=30) == -signal.SIGKILL
-    assert changes == 3 and partial.exists() and not out.exists()
+    assert bursts >= 4 and partial.exists() and not out.exists()
 
     with open_output(partial, "run") as ds:
         assert ds.attrs["status"] == "running"
