@@ -1,4 +1,4 @@
-"""The output schema is the one description of the files, and ``configuration()`` the one classifier."""
+"""The output schema is the one description of the files; the files use the one configuration classifier."""
 
 from __future__ import annotations
 
@@ -11,7 +11,7 @@ import pytest
 
 from catenaria import schema
 from catenaria.case import load_case
-from catenaria.configuration import configuration
+from catenaria.physics.ends import configuration, ends_from_case
 from catenaria.output import RunWriter, static_dataset
 from catenaria.statics import solve_static
 
@@ -58,9 +58,15 @@ ENDS = {
     ("fixed", "fixed_b", "both_fixed"), ("fixed", "free", "hanging"), ("free", "fixed_b", "hanging"),
     ("fixed", "force", "end_force"), ("force", "fixed_b", "end_force"),
 ])
-def test_configuration_is_the_one_classifier(a, b, family):
+def test_files_record_the_one_classifier(a, b, family, tmp_path):
     case = load_case({"string": {"stiffness": 5.0}, "mesh": {"segments": 8},
                       "ends": {"a": ENDS[a], "b": ENDS[b]}})
-    assert configuration(case) == family
-    # the statics planner and the file attribute agree with it
-    assert solve_static(case).configuration == family
+    assert configuration(*ends_from_case(case)) == family
+    # the statics planner and both file kinds agree with it
+    sol = solve_static(case)
+    assert sol.configuration == family
+    assert static_dataset(sol, case).attrs["configuration"] == family
+    with RunWriter(tmp_path / "run.nc", case, np.linspace(0, 1, 9), 2) as w:
+        w.set_status("complete")
+    with netCDF4.Dataset(tmp_path / "run.nc") as nc:
+        assert nc.configuration == family

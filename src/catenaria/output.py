@@ -58,7 +58,7 @@ import xarray as xr
 
 from . import schema
 from .case import Case
-from .configuration import configuration
+from .physics.ends import configuration, ends_from_case
 from .errors import CaseError, OutputError
 from .paths import PARTIAL_SUFFIX, check_writable, input_file, partial_path
 from .schema import CONVENTIONS, STATUSES
@@ -417,7 +417,7 @@ class RunWriter:
                 self._chunks[v.name] = chunks[0] if chunks else 1
         nc["s"][:] = s
         nc["s_mid"][:] = 0.5 * (s[1:] + s[:-1])
-        attrs = _global_attrs(case, kind="run", configuration=configuration(case), method=method)
+        attrs = _global_attrs(case, kind="run", configuration=configuration(*ends_from_case(case)), method=method)
         attrs.update(status="running", status_reason="", settled=0, settle_time=math.nan, events="")
         nc.setncatts(attrs)
 
@@ -898,9 +898,9 @@ def _check_fits(state: dict[str, Any], case: Case, path: str | os.PathLike[str],
         )
     if case.string.model == "redistribution":
         l = case.string.length
-        from .initial import _polyline_length
+        from .discretisation.shapes import polyline_length
 
-        length = _polyline_length(r)
+        length = polyline_length(r)
         if abs(length - l) > 1e-9 * l:
             source = f" (the file is from the {state['model']} model)" if state["model"] != "redistribution" else ""
             raise CaseError(
