@@ -55,3 +55,12 @@ class UnverifiedSolution(CatenariaError):
     """A computed static solution failed its own post-solve check (boundary conditions, equations, finite values)."""
 
     exit_code = 3
+
+
+class OutputError(CatenariaError):
+    """An output file could not be written (disk full, file-size limit, ...).
+
+    The file keeps everything flushed before the failure.
+    """
+
+    exit_code = 4
