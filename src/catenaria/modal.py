@@ -1,0 +1,505 @@
+"""Natural modes of the discrete chain linearised about its static state.
+
+The chain of a case (the run's mesh, residual and analytic Jacobian of
+:mod:`catenaria.discretisation.chain`) is linearised about its discrete
+static equilibrium (:func:`~catenaria.discretisation.static_solve.discrete_static`).
+For the free (not held) nodes, with ``q`` their displacements::
+
+    M q'' + C q' + K q + b dTheta = 0,      b^T q = 0   (redistribution only)
+
+``M`` the node masses, ``K`` the velocity rows' position columns of the
+Jacobian at zero velocity (``K_j = SE/h e e^T + T_j/L_j (I - e e^T)`` per
+segment: axial springs plus the geometric stiffness of the static tension),
+``C`` their velocity columns (drag, Kelvin-Voigt, transverse relaxation)
+and, for the redistribution model, ``b`` the column of the uniform
+multiplier: ``b = -SE grad(sum L)``, so the variation of ``Theta`` is the
+Lagrange multiplier of the linearised length constraint. Both are solved
+in the bordered (saddle-point) form, which keeps every matrix sparse:
+
+* undamped: ``[[K, b], [b^T, 0]] x = omega^2 [[M, 0], [0, 0]] x``, by
+  shift-invert Lanczos (:func:`scipy.sparse.linalg.eigsh` with ``sigma``
+  below the lowest eigenvalue);
+* damped: the quadratic problem as a first-order pencil in
+  ``(q, q', dTheta)``, ``A x = lambda E x``, by shift-invert Arnoldi
+  (:func:`scipy.sparse.linalg.eigs` on ``(A - sigma E)^-1 E``); the
+  constraint's infinite eigenvalues map to zero and stay out of the way.
+  Each damped eigenvector is matched to the undamped mode it resembles
+  most (mass-weighted correlation, optimal assignment), giving that mode's
+  decay rate ``-Re lambda`` and damped frequency ``Im lambda``.
+
+Static states are planar (the horizontal tension is uniform, so the
+horizontal projection is a line): in 3-D the in-plane and out-of-plane
+displacements decouple exactly and each family is solved on its own,
+which labels the polarisation without ambiguity even where the two
+families are degenerate (a vertical hanging chain). With supports and mesh
+symmetric about mid-span each mode is labelled symmetric or antisymmetric
+(Irvine's convention: in-plane symmetric modes have a symmetric vertical
+displacement).
+
+Small families (a few hundred unknowns) are solved densely, which gives
+the same eigenvalues; the sparse path is O(N) per iteration, so
+N = 3200 takes about a second.
+"""
+
+from __future__ import annotations
+
+import os
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import scipy.linalg as la
+import scipy.sparse as sp
+import xarray as xr
+from scipy.optimize import linear_sum_assignment
+from scipy.sparse.linalg import LinearOperator, eigs, eigsh, splu
+from threadpoolctl import threadpool_limits
+
+from .case import Case
+from .errors import CaseError
+from .statics.solution import StaticSolution
+
+__all__ = ["modes", "write_modes", "mode_shape", "LinearisedChain", "linearise"]
+
+#: families with at most this many unknowns are solved densely (LAPACK)
+DENSE_LIMIT = 300
+
+#: relative size below which in-plane / out-of-plane couplings count as zero
+_DECOUPLED = 1e-10
+
+
+@dataclass
+class LinearisedChain:
+    """The chain of a case linearised about its static state (free nodes only).
+
+    Attributes
+    ----------
+    static : StaticSolution
+        The discrete static equilibrium.
+    free : ndarray of int
+        Indices of the nodes not held by a support.
+    mass : ndarray, shape (n,)
+        Diagonal of ``M`` per free degree of freedom (node-major, then components).
+    stiffness, damping : scipy.sparse matrix, shape (n, n)
+        ``K`` and ``C`` in the *local* frame (see ``frame``).
+    constraint : ndarray, shape (n,) or None
+        ``b``, the multiplier column (redistribution model), local frame.
+    frame : ndarray, shape (dim, dim)
+        Columns: the in-plane horizontal direction, the vertical, and (3-D)
+        the out-of-plane direction, in world components.
+    """
+
+    static: StaticSolution
+    free: np.ndarray
+    mass: np.ndarray
+    stiffness: sp.csr_matrix
+    damping: sp.csr_matrix
+    constraint: np.ndarray | None
+    frame: np.ndarray
+    nodes: int
+    node_mass: np.ndarray
+
+    @property
+    def dim(self) -> int:
+        return self.frame.shape[0]
+
+
+def _chain_at_rest(case: Case, static: StaticSolution):
+    """The run's :class:`Chain` for ``case`` and its state at rest in ``static``.
+
+    The only place this module builds a chain; the modes use nothing of
+    it but ``layout``, ``mass``, ``consistent_state`` and the Jacobian.
+    """
+    from .discretisation.chain import Chain
+
+    chain = Chain(case, held=(case.ends.a.kind == "fixed", case.ends.b.kind == "fixed"))
+    r = np.asarray(static.position, float)
+    y, _ = chain.consistent_state(0.0, r, np.zeros_like(r))
+    if chain.redistribution:
+        chain.layout.blocks(y)[:, chain.layout.theta] = static.theta
+    return chain, y
+
+
+def _plane_frame(position: np.ndarray, length: float) -> np.ndarray:
+    """Columns (in-plane horizontal, vertical[, out-of-plane]) of the static state's plane."""
+    dim = position.shape[1]
+    if dim == 2:
+        return np.eye(2)
+    horizontal = position[:, :2] - position[:, :2].mean(axis=0)
+    _, sv, vt = np.linalg.svd(horizontal, full_matrices=False)
+    h = vt[0] if sv[0] > 1e-12 * length * np.sqrt(position.shape[0]) else np.array([1.0, 0.0])
+    if h[np.argmax(np.abs(h))] < 0:  # deterministic orientation
+        h = -h
+    return np.array([[h[0], 0.0, -h[1]], [h[1], 0.0, h[0]], [0.0, 1.0, 0.0]])
+
+
+def _default_time(case: Case) -> float:
+    """Where the case's loads are final: the end of a gravity ramp (0 without one)."""
+    return float(case.gravity.ramp_time)
+
+
+def linearise(case: Case, time: float | None = None) -> LinearisedChain:
+    """Linearise the chain of ``case`` about its discrete static equilibrium.
+
+    Parameters
+    ----------
+    case : Case
+        Any validated case; its supports, end forces and gravity are taken
+        at ``time`` (:meth:`Case.at_time`).
+    time : float, optional
+        Default: the end of the gravity ramp (0 without one).
+
+    Raises
+    ------
+    NoEquilibrium
+        The discrete static solve failed.
+    """
+    from .discretisation.static_solve import discrete_static
+
+    t = _default_time(case) if time is None else float(time)
+    frozen = case.at_time(t)
+    static = discrete_static(frozen)
+    chain, y = _chain_at_rest(frozen, static)
+    lay, dim = chain.layout, chain.dim
+    held = (frozen.ends.a.kind == "fixed", frozen.ends.b.kind == "fixed")
+    nodes = lay.nodes
+    free = np.array([i for i in range(nodes) if not ((i == 0 and held[0]) or (i == nodes - 1 and held[1]))])
+    p = lay.per_node
+    r_idx = (free[:, None] * p + lay.r.start + np.arange(dim)[None, :]).ravel()
+    v_idx = (free[:, None] * p + lay.v.start + np.arange(dim)[None, :]).ravel()
+    rows, cols = lay.pattern()
+    J = sp.csr_matrix((chain.jacobian_values(0.0, y, 0.0), (rows, cols)), shape=(lay.size, lay.size))
+    Jv = J[v_idx]
+    K = Jv[:, r_idx]
+    C = Jv[:, v_idx]
+    b = None
+    if chain.redistribution:
+        b = np.asarray(Jv[:, np.arange(nodes) * p + lay.theta].sum(axis=1)).ravel()
+    # at rest the springs' stiffness and the viscous terms are symmetric; check, then symmetrise round-off
+    for name, A in (("stiffness", K), ("damping", C)):
+        asym = abs(A - A.T).max() if A.nnz else 0.0
+        if asym > 1e-8 * max(abs(A).max(), 1e-300):
+            raise RuntimeError(f"linearised {name} matrix is not symmetric at rest ({asym:.3g})")
+    frame = _plane_frame(static.position, case.string.length)
+    T = sp.kron(sp.identity(free.size), sp.csr_matrix(frame), format="csr")
+    K = (T.T @ (0.5 * (K + K.T)) @ T).tocsr()
+    C = (T.T @ (0.5 * (C + C.T)) @ T).tocsr()
+    if b is not None:
+        b = T.T @ b
+    return LinearisedChain(
+        static=static, free=free, mass=np.repeat(chain.mass[free], dim), stiffness=K, damping=C,
+        constraint=b, frame=frame, nodes=nodes, node_mass=chain.mass.copy(),
+    )
+
+
+# ---------------------------------------------------------------------- eigen-solves
+def _undamped(K: sp.csr_matrix, m: np.ndarray, b: np.ndarray | None, k: int, sigma: float):
+    """The ``k`` lowest ``omega^2`` and mass-normalised shapes of ``K x = omega^2 M x`` (with ``b^T x = 0``)."""
+    n = K.shape[0]
+    k = min(k, n - (1 if b is not None else 0))
+    if n <= DENSE_LIMIT:
+        Kd, Md = K.toarray(), np.diag(m)
+        if b is not None:
+            Z = la.null_space(b[None, :])
+            w, V = la.eigh(Z.T @ Kd @ Z, Z.T @ Md @ Z)
+            V = Z @ V
+        else:
+            w, V = la.eigh(Kd, Md)
+        w, V = w[:k], V[:, :k]
+    else:
+        if b is not None:
+            A = sp.bmat([[K, sp.csr_matrix(b[:, None])], [sp.csr_matrix(b[None, :]), None]], format="csc")
+            Mb = sp.diags(np.r_[m, 0.0], format="csc")
+        else:
+            A, Mb = K.tocsc(), sp.diags(m, format="csc")
+        w, V = eigsh(A, k=k, M=Mb, sigma=sigma, which="LM")
+        order = np.argsort(w)
+        w, V = w[order], V[:n, order]
+    V = V / np.sqrt(np.einsum("i,ij,ij->j", m, V, V))[None, :]
+    # deterministic sign: the largest displacement component is positive
+    big = np.argmax(np.abs(V), axis=0)
+    V = V * np.sign(V[big, np.arange(V.shape[1])])[None, :]
+    return w, V
+
+
+def _damped(K, C, m, b, shapes: np.ndarray, omega2: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Eigenvalues ``lambda`` of ``M q'' + C q' + K q (+ b Theta) = 0`` matched to the undamped ``shapes``.
+
+    Returns the eigenvalue of every shape (``Im >= 0``; for an overdamped
+    mode the slower real root) and the mass-weighted correlation of the
+    matched damped shape with it (1 = same shape).
+
+    The sparse path shifts at each mode's first-order estimate
+    ``-delta + i sqrt(omega^2 - delta^2)``, ``delta = phi^T C phi / 2``: one
+    shift below the spectrum would meet the clusters of overdamped
+    eigenvalues (Kelvin-Voigt near ``-1/tau``, grid-scale transverse
+    relaxation near ``-1/tau_t``) before the slow modes, and Arnoldi would
+    crawl through them.
+    """
+    n = K.shape[0]
+    k = shapes.shape[1]
+    nc = 0 if b is None else 1
+    I = sp.identity(n, format="csr")
+    blocks = [[None, I], [-K, -C]]
+    if b is not None:
+        bc = sp.csr_matrix(b[:, None])
+        blocks = [[None, I, None], [-K, -C, -bc], [bc.T, None, None]]
+    A = sp.bmat(blocks, format="csc")
+    E = sp.diags(np.r_[np.ones(n), m, np.zeros(nc)], format="csc")
+    size = 2 * n + nc
+
+    def correlation(Q: np.ndarray) -> np.ndarray:
+        norms = np.sqrt(np.einsum("i,ij,ij->j", m, Q.conj(), Q).real)
+        return np.abs(shapes.T @ (m[:, None] * Q)) / norms[None, :]
+
+    out = np.full(k, np.nan + 0j)
+    match = np.zeros(k)
+    if size <= 2 * DENSE_LIMIT + 1:
+        lam, X = la.eig(A.toarray(), E.toarray())
+        keep = np.isfinite(lam) & (lam.imag >= -1e-9 * np.abs(lam))
+        lam, X = lam[keep], X[:, keep]
+        corr = correlation(X[:n])
+        rows, cols = linear_sum_assignment(-corr)
+        out[rows], match[rows] = lam[cols], corr[rows, cols]
+        return _slow_root(out), match
+    delta = 0.5 * np.einsum("ij,ij->j", shapes, C @ shapes)
+    for j in range(k):
+        disc = omega2[j] - delta[j] ** 2
+        sigma = -delta[j] + (1j * np.sqrt(disc) if disc > 0 else np.sqrt(-disc))
+        lu = splu((A - sigma * E).tocsc().astype(complex))
+        op = LinearOperator((size, size), matvec=lambda x: lu.solve(E @ x), dtype=complex)
+        # start from the undamped shape moving at the estimated eigenvalue: a few Arnoldi steps suffice
+        v0 = np.r_[shapes[:, j], sigma * shapes[:, j], np.zeros(nc)]
+        nu, X = eigs(op, k=1, which="LM", v0=v0, ncv=min(8, size - 1))
+        out[j], match[j] = sigma + 1.0 / nu[0], correlation(X[:n])[j, 0]
+    return _slow_root(out), match
+
+
+def _slow_root(lam: np.ndarray) -> np.ndarray:
+    """Eigenvalues in the upper half plane (conjugate pairs share decay and |frequency|)."""
+    return lam.real + 1j * np.abs(lam.imag)
+
+
+def _sigma(lin: LinearisedChain, case: Case) -> float:
+    """A shift just below the lowest ``omega^2``: a tenth of a pendulum / string estimate, negated."""
+    l, lam = case.string.length, case.string.density
+    tension = float(np.mean(np.abs(lin.static.segment_tension)))
+    est = case.gravity.g / l + np.pi**2 * tension / (lam * l * l)
+    if est <= 0 or not np.isfinite(est):
+        est = float(np.median(lin.stiffness.diagonal() / lin.mass)) / lin.nodes**2
+    return -0.1 * est
+
+
+def _solve_family(lin: LinearisedChain, idx: np.ndarray, count: int, sigma: float, damped: bool):
+    """Undamped ``omega^2``, shapes, damped eigenvalues and shape correlations of one family."""
+    m = lin.mass[idx]
+    K = lin.stiffness[idx][:, idx]
+    b = None if lin.constraint is None else lin.constraint[idx]
+    if b is not None and not np.any(b):
+        b = None
+    w, V = _undamped(K, m, b, count, sigma)
+    if damped:
+        lam, match = _damped(K, lin.damping[idx][:, idx], m, b, V, w)
+    else:
+        lam, match = 1j * np.sqrt(np.maximum(w, 0.0)), np.ones(w.size)
+    return w, V, lam, match
+
+
+def _families(lin: LinearisedChain) -> list[tuple[str, np.ndarray]]:
+    """``(label, local dof indices)`` of the decoupled families."""
+    dim, nf = lin.dim, lin.free.size
+    comp = np.tile(np.arange(dim), nf)
+    if dim == 2:
+        return [("in-plane", np.arange(dim * nf))]
+    ip, op = np.flatnonzero(comp < 2), np.flatnonzero(comp == 2)
+    K, C = lin.stiffness, lin.damping
+    scale = max(abs(K).max(), 1e-300)
+    coupled = abs(K[ip][:, op]).max() > _DECOUPLED * scale or (
+        C.nnz and abs(C[ip][:, op]).max() > _DECOUPLED * max(abs(C).max(), 1e-300))
+    if lin.constraint is not None:
+        coupled = coupled or np.abs(lin.constraint[op]).max() > _DECOUPLED * np.abs(lin.constraint).max()
+    if coupled:  # not expected for a static state (they are planar); solved together, labelled by energy
+        return [("mixed", np.arange(dim * nf))]
+    return [("in-plane", ip), ("out-of-plane", op)]
+
+
+def _symmetric_system(lin: LinearisedChain, tol: float) -> bool:
+    """Supports, masses and static shape symmetric about mid-span."""
+    held = np.ones(lin.nodes, bool)
+    held[lin.free] = False
+    if held[0] != held[-1] or not np.allclose(lin.node_mass, lin.node_mass[::-1], rtol=1e-12, atol=0):
+        return False
+    loc = lin.static.position @ lin.frame
+    mirrored = loc[::-1] * _reflection(lin.dim)
+    offset = np.zeros(lin.dim)
+    offset[0] = loc[0, 0] + loc[-1, 0]
+    return bool(np.max(np.abs(mirrored + offset - loc)) <= tol)
+
+
+def _reflection(dim: int) -> np.ndarray:
+    """Mirror about mid-span in the local frame: the in-plane horizontal component changes sign."""
+    r = np.ones(dim)
+    r[0] = -1.0
+    return r
+
+
+# ---------------------------------------------------------------------- public API
+def modes(case: Case, count: int = 6, *, time: float | None = None) -> xr.Dataset:
+    """The ``count`` lowest natural modes of the chain of ``case`` about its static state.
+
+    Parameters
+    ----------
+    case : Case
+        A validated case (either model, 2-D or 3-D). Its mesh is the run's
+        mesh; its damping gives the decay rates.
+    count : int
+        Number of modes (lowest undamped frequencies first).
+    time : float, optional
+        Configuration time (:meth:`Case.at_time`); default the end of the
+        gravity ramp, i.e. the state a run settles to.
+
+    Returns
+    -------
+    xarray.Dataset
+        Dimensions ``mode`` (1..count) and ``s``: ``frequency`` (Hz),
+        ``angular_frequency`` (rad s-1), ``decay_rate`` (s-1, of the
+        amplitude), ``damped_frequency``, ``damped_angular_frequency``,
+        ``damping_ratio``, ``polarisation`` (``in-plane`` / ``out-of-plane``),
+        ``symmetry`` (``symmetric`` / ``antisymmetric`` / ``mixed`` /
+        ``none`` when the system is not symmetric), ``out_of_plane_fraction``,
+        ``modal_mass``, the mass-normalised shapes ``shape_x``, ``shape_z``
+        (``shape_y``) over ``(mode, s)``, and the static state (``x``, ``z``,
+        ``tension``, ... as in static files). ``kind = "modes"``.
+
+    Raises
+    ------
+    CaseError
+        ``count`` out of range.
+    NoEquilibrium
+        No discrete static equilibrium.
+    """
+    from .output import _global_attrs, components, static_dataset
+
+    if isinstance(count, bool) or not isinstance(count, (int, np.integer)) or count < 1:
+        raise CaseError(f"modes: count must be a positive integer, got {count!r}")
+    lin = linearise(case, time)
+    dim, nf, N1 = lin.dim, lin.free.size, lin.nodes
+    limit = dim * nf - (1 if lin.constraint is not None else 0)
+    if count > limit:
+        raise CaseError(f"modes: count = {count} exceeds the {limit} degrees of freedom of this chain "
+                        f"(mesh.segments = {N1 - 1}); allowed 1..{limit}")
+    sigma = _sigma(lin, case)
+    damped = lin.damping.nnz > 0 and abs(lin.damping).max() > 0
+    omega2, lams, matches, labels, local = [], [], [], [], []
+    with threadpool_limits(limits=1, user_api="blas"):  # Krylov vectors are thin: BLAS threads only contend
+        results = [_solve_family(lin, idx, count, sigma, damped) for _, idx in _families(lin)]
+    for (label, idx), (w, V, lam, match) in zip(_families(lin), results):
+        full = np.zeros((dim * nf, w.size))
+        full[idx] = V
+        omega2.append(w), lams.append(lam), matches.append(match), local.append(full)
+        labels += [label] * w.size
+    omega2 = np.concatenate(omega2)
+    order = np.argsort(omega2, kind="stable")[:count]
+    omega = np.sqrt(np.maximum(omega2[order], 0.0))
+    lam = np.concatenate(lams)[order]
+    match = np.concatenate(matches)[order]
+    loc = np.concatenate(local, axis=1)[:, order]
+    labels = [labels[i] for i in order]
+    # shapes on all nodes (held nodes do not move), local and world components
+    loc_nodes = np.zeros((count, N1, dim))
+    loc_nodes[:, lin.free, :] = loc.T.reshape(count, nf, dim)
+    world = loc_nodes @ lin.frame.T
+    mnode = lin.node_mass
+    oop = (np.einsum("n,kn->k", mnode, loc_nodes[:, :, 2] ** 2) if dim == 3 else np.zeros(count))
+    if labels and labels[0] == "mixed":
+        labels = ["out-of-plane" if f > 0.5 else "in-plane" for f in oop]
+    tol = 1e-7 * case.string.length
+    if _symmetric_system(lin, tol):
+        S = np.einsum("n,knd,knd->k", mnode, loc_nodes, loc_nodes[:, ::-1, :] * _reflection(dim))
+        symmetry = np.where(S > 0.9, "symmetric", np.where(S < -0.9, "antisymmetric", "mixed"))
+    else:
+        symmetry = np.full(count, "none")
+    peak = np.max(np.linalg.norm(world, axis=2), axis=1)
+    decay = -lam.real
+    wd = np.abs(lam.imag)
+    ratio = np.where(np.abs(lam) > 0, decay / np.where(np.abs(lam) > 0, np.abs(lam), 1.0), 0.0)
+
+    ds = static_dataset(lin.static, case.at_time(_default_time(case) if time is None else float(time)))
+    ds.attrs = _global_attrs(case, kind="modes", configuration=lin.static.configuration, method="linearised_chain")
+    ds.attrs["static_time"] = _default_time(case) if time is None else float(time)
+    ds.attrs["damped"] = int(damped)
+    ds = ds.assign_coords(mode=("mode", np.arange(1, count + 1), {
+        "long_name": "mode number (by increasing undamped frequency)", "units": "1"}))
+    two_pi = 2 * np.pi
+
+    def var(values, dims, units, long_name, **extra):
+        return (dims, values, {"units": units, "long_name": long_name, **extra})
+
+    ds["angular_frequency"] = var(omega, "mode", "rad s-1", "undamped angular frequency omega")
+    ds["frequency"] = var(omega / two_pi, "mode", "Hz", "undamped frequency omega / 2 pi")
+    ds["decay_rate"] = var(decay, "mode", "s-1", "amplitude decay rate -Re(lambda) with the case's damping")
+    ds["damped_angular_frequency"] = var(wd, "mode", "rad s-1", "damped angular frequency Im(lambda) (0: overdamped)")
+    ds["damped_frequency"] = var(wd / two_pi, "mode", "Hz", "damped frequency Im(lambda) / 2 pi")
+    ds["damping_ratio"] = var(ratio, "mode", "1", "damping ratio -Re(lambda) / |lambda|")
+    ds["damped_shape_correlation"] = var(match, "mode", "1",
+                                         "mass-weighted correlation of the damped mode with the undamped shape")
+    ds["polarisation"] = ("mode", np.array(labels, dtype=object), {
+        "long_name": "polarisation: in-plane or out-of-plane of the static state's vertical plane"})
+    ds["symmetry"] = ("mode", np.array(symmetry, dtype=object), {
+        "long_name": "symmetry about mid-span (in-plane symmetric: vertical displacement symmetric); "
+                     "none = the system is not symmetric"})
+    ds["out_of_plane_fraction"] = var(oop, "mode", "1", "share of the modal mass moving out of the plane")
+    ds["modal_mass"] = var(1.0 / peak**2, "mode", "kg",
+                           "modal mass of the shape scaled to a largest node displacement of 1 m")
+    for k, c in enumerate(components(dim)):
+        ds[f"shape_{c}"] = var(world[:, :, k], ("mode", "s"), "kg-1/2",
+                               f"mass-normalised mode shape, {c} component (sum m |phi|^2 = 1)")
+    # unit normal of the static state's plane, world components (x, y, z); 2-D: the y axis
+    ds.attrs["plane_normal"] = lin.frame[:, -1] if dim == 3 else np.array([0.0, 1.0, 0.0])
+    return ds
+
+
+def mode_shape(ds: xr.Dataset, number: int, *, normalise: str = "displacement") -> np.ndarray:
+    """The shape of mode ``number`` as an ``(N+1, dim)`` array.
+
+    Parameters
+    ----------
+    ds : xarray.Dataset
+        The result of :func:`modes`.
+    number : int
+        Mode number (1 = lowest).
+    normalise : {"displacement", "mass"}
+        ``"displacement"``: largest node displacement 1; ``"mass"``: as stored.
+    """
+    from .output import components
+
+    if number not in ds["mode"].values:
+        raise CaseError(f"mode number {number} is not among the modes computed (1..{ds.sizes['mode']})")
+    dim = 3 if "shape_y" in ds else 2
+    phi = np.column_stack([ds[f"shape_{c}"].sel(mode=number).values for c in components(dim)])
+    if normalise == "displacement":
+        phi = phi / np.max(np.linalg.norm(phi, axis=1))
+    return phi
+
+
+def write_modes(ds: xr.Dataset, path: str | os.PathLike[str], *, overwrite: bool = False) -> Path:
+    """Write the result of :func:`modes` to a netCDF file (``MODES.nc``).
+
+    Raises
+    ------
+    CaseError
+        The file exists (and ``overwrite`` is false) or cannot be written.
+    """
+    from .output import check_writable, partial_path
+
+    path = check_writable(path, overwrite)
+    tmp = partial_path(path)
+    encoding: dict[str, Any] = {name: {"_FillValue": None} for name in ds.coords}
+    try:
+        ds.to_netcdf(tmp, engine="netcdf4", encoding=encoding)
+        os.replace(tmp, path)
+    except OSError as err:
+        tmp.unlink(missing_ok=True)
+        raise CaseError(f"cannot write modes {str(path)!r}: {err}") from None
+    return path
