@@ -36,9 +36,9 @@ symmetric about mid-span each mode is labelled symmetric or antisymmetric
 (Irvine's convention: in-plane symmetric modes have a symmetric vertical
 displacement).
 
-Small families (a few hundred unknowns) are solved densely, which gives
-the same eigenvalues; the sparse path is O(N) per iteration, so
-N = 3200 takes about a second.
+Families too small for a Krylov solve (nearly every mode asked for) are
+solved densely by LAPACK. The sparse path costs O(N) per iteration: N = 3200
+with damping takes about 1.5 s, undamped under 1 s.
 """
 
 from __future__ import annotations
@@ -62,8 +62,10 @@ from .statics.solution import StaticSolution
 
 __all__ = ["modes", "write_modes", "mode_shape", "LinearisedChain", "linearise"]
 
-#: families with at most this many unknowns are solved densely (LAPACK)
-DENSE_LIMIT = 300
+#: families with at most this many unknowns are solved densely (LAPACK); otherwise densely only when
+#: nearly all their modes are asked for. Shift-invert keeps the low eigenvalues' relative accuracy,
+#: LAPACK loses ~eps ||K|| / omega_1^2 of it (1e-7 for SE = 1e6 at N = 100), so the default is 0.
+DENSE_LIMIT = 0
 
 #: relative size below which in-plane / out-of-plane couplings count as zero
 _DECOUPLED = 1e-10
@@ -198,7 +200,7 @@ def _undamped(K: sp.csr_matrix, m: np.ndarray, b: np.ndarray | None, k: int, sig
     """The ``k`` lowest ``omega^2`` and mass-normalised shapes of ``K x = omega^2 M x`` (with ``b^T x = 0``)."""
     n = K.shape[0]
     k = min(k, n - (1 if b is not None else 0))
-    if n <= DENSE_LIMIT:
+    if n <= DENSE_LIMIT or k >= n - 1 - (1 if b is not None else 0):
         Kd, Md = K.toarray(), np.diag(m)
         if b is not None:
             Z = la.null_space(b[None, :])
@@ -255,7 +257,7 @@ def _damped(K, C, m, b, shapes: np.ndarray, omega2: np.ndarray) -> tuple[np.ndar
 
     out = np.full(k, np.nan + 0j)
     match = np.zeros(k)
-    if size <= 2 * DENSE_LIMIT + 1:
+    if n <= DENSE_LIMIT or size < 4:
         lam, X = la.eig(A.toarray(), E.toarray())
         keep = np.isfinite(lam) & (lam.imag >= -1e-9 * np.abs(lam))
         lam, X = lam[keep], X[:, keep]
