@@ -56,6 +56,8 @@ __all__ = [
     "end_forces",
     "peak_tension",
     "relaxation_metrics",
+    "modal_amplitudes",
+    "modal_fit",
 ]
 
 ENERGY_TERMS = ("kinetic", "elastic", "gravitational", "dissipated", "work")
@@ -661,4 +663,99 @@ def relaxation_metrics(ds: xr.Dataset, *, tolerance: float | None = None,
     pk = peak_tension(ds)
     out["peak_tension"] = pk.drop_vars(["s", "time"]).assign_attrs(peak_s=float(pk["s"]), peak_time=float(pk["time"]))
     out.attrs.update(tolerance=tol, notes="; ".join(notes))
+    return out
+
+
+# ---------------------------------------------------------------------- modes
+def modal_amplitudes(ds: xr.Dataset, modes: xr.Dataset, *, velocity: bool = False) -> xr.DataArray:
+    """Modal coordinates of a run: its displacement from the modes' static state projected on the shapes.
+
+    ``q_k(t) = phi_k^T M (r(t) - r_static)`` with the mass-normalised shapes
+    ``phi_k`` and node masses ``M`` of ``modes`` (:func:`catenaria.modes`), so
+    that a run started along mode ``k`` has ``q_k = a / max|phi_k|`` and
+    every other ``q`` zero to first order.
+
+    Parameters
+    ----------
+    ds : xarray.Dataset
+        A run file on the same mesh as ``modes``.
+    modes : xarray.Dataset
+        The modes (:func:`catenaria.modes` or a MODES.nc file).
+    velocity : bool
+        Project the node velocities instead (``q_k'``).
+
+    Returns
+    -------
+    xarray.DataArray
+        Over ``(time, mode)``, units ``kg1/2 m`` (``kg1/2 m s-1``).
+    """
+    _require_run(ds, "modal_amplitudes")
+    names = components(dimension_of(ds))
+    if ds.sizes["s"] != modes.sizes["s"] or not np.allclose(ds["s"].values, modes["s"].values, rtol=0,
+                                                                atol=1e-12 * float(ds["s"].values[-1])):
+        raise CaseError(f"modal_amplitudes: the run has {ds.sizes['s']} nodes, the modes {modes.sizes['s']}; "
+                        "compute the modes of the run's own case (same mesh.segments and spacing)")
+    m = modes["node_mass"].values
+    total = 0.0
+    for c in names:
+        if velocity:
+            u = ds[f"v{c}"].values
+        else:
+            u = ds[c].values - modes[c].values[None, :]
+        total = total + (u * m[None, :]) @ modes[f"shape_{c}"].values.T
+    what = "velocity" if velocity else "displacement"
+    return _da(total, ("time", "mode"), {"time": ds["time"], "mode": modes["mode"]},
+               units="kg1/2 m s-1" if velocity else "kg1/2 m",
+               long_name=f"modal coordinate: {what} from the static state projected on the mass-normalised shape")
+
+
+def modal_fit(ds: xr.Dataset, modes: xr.Dataset, mode: int | Sequence[int] | None = None, *,
+              start: float | None = None, end: float | None = None) -> xr.Dataset:
+    """Measured frequency and decay of modal coordinates against the predicted ones.
+
+    Each modal coordinate (:func:`modal_amplitudes`) is fitted by
+    :func:`fit_damped_sinusoid`; the prediction is the modes' damped
+    frequency and decay rate.
+
+    Parameters
+    ----------
+    mode : int or sequence of int, optional
+        Mode numbers; default the mode with the largest amplitude in the run.
+    start, end : float, optional
+        Fit window (times).
+
+    Returns
+    -------
+    xarray.Dataset
+        Over ``mode``: ``measured_frequency``, ``predicted_frequency`` (Hz),
+        ``measured_decay_rate``, ``predicted_decay_rate`` (s-1), their
+        uncertainties and relative errors, ``amplitude`` (of the modal coordinate).
+    """
+    q = modal_amplitudes(ds, modes)
+    if mode is None:
+        numbers = [int(q["mode"].values[int(np.argmax(np.abs(q.values).max(axis=0)))])]
+    else:
+        numbers = [int(k) for k in np.atleast_1d(mode)]
+    missing = [k for k in numbers if k not in modes["mode"].values]
+    if missing:
+        raise CaseError(f"modal_fit: mode(s) {missing} not among the modes given (1..{modes.sizes['mode']})")
+    fits = [fit_damped_sinusoid(q.sel(mode=k).assign_attrs(long_name=f"modal coordinate {k}"), start=start, end=end)
+            for k in numbers]
+    fit = xr.concat(fits, dim=modes["mode"].sel(mode=numbers))
+    sel = modes.sel(mode=numbers)
+    out = xr.Dataset()
+    out["measured_frequency"] = fit["frequency"]
+    out["measured_frequency_uncertainty"] = fit["frequency_uncertainty"]
+    out["predicted_frequency"] = sel["damped_frequency"]
+    out["measured_decay_rate"] = fit["damping_rate"]
+    out["measured_decay_rate_uncertainty"] = fit["damping_rate_uncertainty"]
+    out["predicted_decay_rate"] = sel["decay_rate"]
+    out["frequency_error"] = _da(fit["frequency"].values / sel["damped_frequency"].values - 1, "mode",
+                                 {"mode": out["mode"]}, units="1", long_name="measured / predicted frequency - 1")
+    with np.errstate(divide="ignore", invalid="ignore"):
+        rel = fit["damping_rate"].values / sel["decay_rate"].values - 1
+    out["decay_rate_error"] = _da(rel, "mode", {"mode": out["mode"]}, units="1",
+                                  long_name="measured / predicted decay rate - 1")
+    out["amplitude"] = fit["amplitude"]
+    out["relative_residual"] = fit["relative_residual"]
     return out

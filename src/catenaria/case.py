@@ -182,6 +182,15 @@ class PerturbationSpec(_Section):
     mode: Annotated[int, Field(ge=1, le=1000)] = 1
 
 
+class ModeStartSpec(_Section):
+    """A natural mode to start from: ``{number = k, amplitude = a}`` (see :func:`catenaria.modes`)."""
+
+    number: Annotated[int, Field(ge=1, le=10_000)] = Field(description="mode number (1 = lowest frequency)")
+    amplitude: FiniteFloat = Field(
+        description="largest node displacement (mode) in m, or largest node speed (velocity_mode) in m s-1"
+    )
+
+
 class InitialSpec(_Section):
     """``[initial]``: the starting shape (at rest unless velocity is given)."""
 
@@ -193,6 +202,12 @@ class InitialSpec(_Section):
     perturbation: PerturbationSpec | None = Field(
         None, description="displacement amplitude * sin(mode pi s / l) added to the shape"
     )
+    mode: ModeStartSpec | None = Field(
+        None, description="shape 'static' plus amplitude * (shape of natural mode 'number', largest displacement 1)"
+    )
+    velocity_mode: ModeStartSpec | None = Field(
+        None, description="initial velocity amplitude * (shape of natural mode 'number', largest speed 1)"
+    )
 
     @model_validator(mode="after")
     def _file(self) -> "InitialSpec":
@@ -202,6 +217,9 @@ class InitialSpec(_Section):
             raise ValueError("'file' is only used with shape = 'file'")
         if self.direction is not None and not any(self.direction):
             raise ValueError("'direction' must not be the zero vector")
+        for key in ("mode", "velocity_mode"):
+            if getattr(self, key) is not None and self.shape != "static":
+                raise ValueError(f"'{key}' starts from the static shape: it needs shape = 'static', not {self.shape!r}")
         return self
 
 

@@ -1,4 +1,4 @@
-"""Command-line front end: ``catenaria statics|threshold|run|compare|info``.
+"""Command-line front end: ``catenaria statics|threshold|run|compare|info|report|modes``.
 
 Exit codes
 ----------
@@ -145,6 +145,26 @@ def cmd_report(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_modes(args: argparse.Namespace) -> int:
+    """``catenaria modes``: natural modes about the static state, written to MODES.nc."""
+    from .output import check_writable
+
+    case = _load(args)
+    out = check_writable(args.output, args.overwrite)
+    from .modal import modes, write_modes
+
+    ds = modes(case, count=args.count)
+    write_modes(ds, out, overwrite=args.overwrite)
+    print(f"{case.title}: {ds.sizes['mode']} modes ({case.string.model}, N = {ds.sizes['s'] - 1}) -> {out}")
+    print(f"{'mode':>4}  {'polarisation':<12}  {'symmetry':<13}  {'f (Hz)':>11}  {'decay (s-1)':>11}  "
+          f"{'f damped (Hz)':>13}")
+    for k in range(ds.sizes["mode"]):
+        m = ds.isel(mode=k)
+        print(f"{int(m.mode):>4}  {str(m.polarisation.values):<12}  {str(m.symmetry.values):<13}  "
+              f"{float(m.frequency):>11.6g}  {float(m.decay_rate):>11.6g}  {float(m.damped_frequency):>13.6g}")
+    return 0
+
+
 def cmd_info(args: argparse.Namespace) -> int:
     """``catenaria info``: summary of an output file."""
     from .output import dimension_of, open_output
@@ -272,6 +292,15 @@ def build_parser() -> argparse.ArgumentParser:
                    help="arc length(s) of the node(s) of the frequency fit (default: the node that moves most)")
     p.add_argument("--no-animation", action="store_true", help="skip animation.gif")
     p.set_defaults(func=cmd_report)
+
+    p = sub.add_parser("modes", help="natural frequencies, decay rates and mode shapes about the static state",
+                       description="Linearise the case's discrete chain about its static equilibrium (same mesh) "
+                                   "and write its lowest modes to netCDF: frequencies, decay rates with the "
+                                   "case's damping, polarisation, symmetry, mass-normalised shapes.")
+    add_case(p)
+    add_output(p)
+    p.add_argument("--count", type=int, default=6, metavar="K", help="number of modes, lowest first (default 6)")
+    p.set_defaults(func=cmd_modes)
     return parser
 
 

@@ -145,7 +145,11 @@ def initial_positions(case: Case, t0: float = 0.0) -> tuple[np.ndarray, np.ndarr
 
         r = discrete_static(case).position.copy()
         notes.append("initial shape: discrete static equilibrium")
-        return _perturbed(case, r, both, sa.kind == "fixed", notes), v, notes
+        displaced = False
+        if case.initial.mode is not None or case.initial.velocity_mode is not None:
+            r, v = _along_modes(case, r, v, notes)
+            displaced = case.initial.mode is not None
+        return _perturbed(case, r, both, sa.kind == "fixed", notes, displaced), v, notes
     a = sa.point(t0)[0] if sa.kind == "fixed" else None
     b = sb.point(t0)[0] if sb.kind == "fixed" else None
     if shape == "parabola":
@@ -175,15 +179,45 @@ def initial_positions(case: Case, t0: float = 0.0) -> tuple[np.ndarray, np.ndarr
     return _perturbed(case, r, both, sa.kind == "fixed", notes), v, notes
 
 
-def _perturbed(case: Case, r: np.ndarray, both: bool, a_fixed: bool, notes: list[str]) -> np.ndarray:
-    """Add the case's perturbation; rescale to the wire length for the redistribution model."""
+def _along_modes(case: Case, r: np.ndarray, v: np.ndarray, notes: list[str]) -> tuple[np.ndarray, np.ndarray]:
+    """``initial.mode`` / ``initial.velocity_mode``: the static shape displaced / set moving along natural modes."""
+    from .modal import mode_shape, modes
+
+    if case.gravity.ramp_time > 0:
+        raise CaseError(
+            "initial.mode / initial.velocity_mode: the modes belong to the static state under full gravity, "
+            f"but gravity.ramp_time = {case.gravity.ramp_time:g}; set gravity.ramp_time = 0"
+        )
+    starts = {k: getattr(case.initial, k) for k in ("mode", "velocity_mode") if getattr(case.initial, k) is not None}
+    count = max(spec.number for spec in starts.values())
+    ds = modes(case, count=count)
+    for key, spec in starts.items():
+        shape = mode_shape(ds, spec.number)  # largest node displacement 1
+        f = float(ds.frequency.sel(mode=spec.number))
+        if key == "mode":
+            r = r + spec.amplitude * shape
+            notes.append(f"initial shape: static + {spec.amplitude:g} m along mode {spec.number} ({f:.6g} Hz)")
+        else:
+            v = v + spec.amplitude * shape
+            notes.append(f"initial velocity: {spec.amplitude:g} m/s along mode {spec.number} ({f:.6g} Hz)")
+    return r, v
+
+
+def _perturbed(case: Case, r: np.ndarray, both: bool, a_fixed: bool, notes: list[str],
+               displaced: bool = False) -> np.ndarray:
+    """Add the case's perturbation; rescale to the wire length for the redistribution model.
+
+    ``displaced``: ``r`` already carries a displacement (a mode start) whose
+    second-order length change the redistribution model must undo too.
+    """
     pert = case.initial.perturbation
     l = case.string.length
     fractions = mesh_nodes(case) / l
     redis = case.string.model == "redistribution"
-    if pert is not None:
+    if pert is not None or displaced:
         s = fractions
-        r = r + np.outer(np.sin(pert.mode * math.pi * s), np.asarray(pert.amplitude, float))
+        if pert is not None:
+            r = r + np.outer(np.sin(pert.mode * math.pi * s), np.asarray(pert.amplitude, float))
         if redis:
             before = _polyline_length(r)
             r = _rescale_between(r, l, fractions) if both else (

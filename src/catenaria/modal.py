@@ -60,7 +60,7 @@ from .case import Case
 from .errors import CaseError
 from .statics.solution import StaticSolution
 
-__all__ = ["modes", "write_modes", "mode_shape", "LinearisedChain", "linearise"]
+__all__ = ["modes", "write_modes", "open_modes", "mode_shape", "LinearisedChain", "linearise"]
 
 #: families with at most this many unknowns are solved densely (LAPACK); otherwise densely only when
 #: nearly all their modes are asked for. Shift-invert keeps the low eigenvalues' relative accuracy,
@@ -454,6 +454,7 @@ def modes(case: Case, count: int = 6, *, time: float | None = None) -> xr.Datase
     ds["out_of_plane_fraction"] = var(oop, "mode", "1", "share of the modal mass moving out of the plane")
     ds["modal_mass"] = var(1.0 / peak**2, "mode", "kg",
                            "modal mass of the shape scaled to a largest node displacement of 1 m")
+    ds["node_mass"] = var(mnode, "s", "kg", "node mass of the chain (the mass matrix M of the shapes)")
     for k, c in enumerate(components(dim)):
         ds[f"shape_{c}"] = var(world[:, :, k], ("mode", "s"), "kg-1/2",
                                f"mass-normalised mode shape, {c} component (sum m |phi|^2 = 1)")
@@ -505,3 +506,25 @@ def write_modes(ds: xr.Dataset, path: str | os.PathLike[str], *, overwrite: bool
         tmp.unlink(missing_ok=True)
         raise CaseError(f"cannot write modes {str(path)!r}: {err}") from None
     return path
+
+
+def open_modes(path: str | os.PathLike[str]) -> xr.Dataset:
+    """Open a file written by :func:`write_modes` (``kind = "modes"``).
+
+    Raises
+    ------
+    CaseError
+        Missing, unreadable, or not a modes file.
+    """
+    path = Path(path)
+    if not path.is_file():
+        raise CaseError(f"modes file {str(path)!r} does not exist")
+    try:
+        ds = xr.open_dataset(path, engine="netcdf4")
+    except Exception as err:  # netCDF4 raises OSError, xarray ValueError
+        raise CaseError(f"modes file {str(path)!r} is not a readable netCDF file ({err})") from None
+    if ds.attrs.get("kind") != "modes" or "mode" not in ds.coords:
+        ds.close()
+        raise CaseError(f"{str(path)!r} is not a catenaria modes file (kind = {ds.attrs.get('kind')!r}); "
+                        "write one with: catenaria modes CASE.toml -o MODES.nc")
+    return ds
