@@ -262,3 +262,59 @@ def test_modes_count_validation():
         cat.modes(hanging(10), count=0)
     with pytest.raises(cat.CaseError, match="allowed 1..20"):
         cat.modes(hanging(10), count=21)
+
+
+def test_initial_mode_keys_validated():
+    base = {"ends": {"a": {"kind": "fixed", "position": [0, 0]}, "b": {"kind": "free"}}, "mesh": {"segments": 10}}
+    with pytest.raises(cat.CaseError, match="shape = 'static'"):
+        cat.load_case({**base, "initial": {"shape": "straight", "mode": {"number": 1, "amplitude": 0.01}}})
+    with pytest.raises(cat.CaseError, match="number"):
+        cat.load_case({**base, "initial": {"shape": "static", "mode": {"number": 0, "amplitude": 0.01}}})
+    from catenaria.initial import initial_positions
+
+    ramped = cat.load_case({**base, "gravity": {"ramp_time": 1.0},
+                            "initial": {"shape": "static", "velocity_mode": {"number": 1, "amplitude": 0.01}}})
+    with pytest.raises(cat.CaseError, match="ramp_time"):
+        initial_positions(ramped)
+
+
+def test_initial_mode_displacement_and_kept_length():
+    """Start = static + a phi_k (largest node displacement a): exact for the elastic string; the
+    redistribution start is rescaled to keep sum L = l, a correction of second order in a."""
+    from catenaria.initial import initial_positions
+
+    for model in ("elastic", "redistribution"):
+        errors = []
+        for a in (0.01, 0.005):
+            case = hanging(30, model=model, SE=1e3).updated({"initial.mode": {"number": 2, "amplitude": a}})
+            r, v, _ = initial_positions(case)
+            ds = cat.modes(case, count=2)
+            d = r - np.column_stack([ds.x.values, ds.z.values])
+            errors.append(np.max(np.abs(d - a * modal.mode_shape(ds, 2))))
+            assert not np.any(v)
+            if model == "redistribution":
+                assert abs(np.sum(np.linalg.norm(np.diff(r, axis=0), axis=1)) - 1.0) < 1e-12
+        if model == "elastic":
+            assert max(errors) < 1e-14
+        else:
+            assert 3.5 < errors[0] / errors[1] < 4.5, errors
+
+
+def test_cli_modes_writes_a_cf_file(tmp_path):
+    from catenaria.cli import main
+
+    case = tmp_path / "hang.toml"
+    case.write_text('[ends.a]\nkind = "fixed"\nposition = [0.0, 0.0]\n[ends.b]\nkind = "free"\n'
+                    '[string]\nstiffness = 1e6\n[mesh]\nsegments = 40\n')
+    out = tmp_path / "modes.nc"
+    assert main(["modes", str(case), "-o", str(out), "--count", "4"]) == 0
+    ds = modal.open_modes(out)
+    assert ds.attrs["Conventions"].startswith("CF-") and ds.attrs["kind"] == "modes"
+    assert ds.sizes["mode"] == 4 and ds.sizes["s"] == 41
+    for name in ("frequency", "angular_frequency", "decay_rate", "modal_mass", "shape_x", "shape_z"):
+        assert ds[name].attrs["units"] and ds[name].attrs["long_name"]
+    np.testing.assert_allclose(ds.angular_frequency.values[:2], bessel(2), rtol=2e-3)
+    assert main(["modes", str(case), "-o", str(out), "--count", "4"]) == 2  # exists, no --overwrite
+    assert main(["modes", str(case), "-o", str(tmp_path / "m2.nc"), "--count", "0"]) == 2
+    with pytest.raises(cat.CaseError, match="not a catenaria modes file"):
+        modal.open_modes(case)

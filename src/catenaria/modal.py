@@ -308,6 +308,22 @@ def _solve_family(lin: LinearisedChain, idx: np.ndarray, count: int, sigma: floa
     return w, V, lam, match
 
 
+def _frequency_order(omega2: np.ndarray, family: np.ndarray) -> np.ndarray:
+    """Increasing ``omega^2``; degenerate pairs (equal to 1e-9) in-plane first, whatever their round-off.
+
+    Without the tie rule mode numbers of a degenerate pair (a vertical
+    hanging chain in 3-D) would depend on round-off, i.e. on ``count``.
+    """
+    order = list(np.argsort(omega2, kind="stable"))
+    tol = 1e-9 * float(np.max(np.abs(omega2))) if omega2.size else 0.0
+    for i in range(1, len(order)):
+        j = i
+        while j > 0 and abs(omega2[order[j]] - omega2[order[j - 1]]) <= tol and family[order[j]] < family[order[j - 1]]:
+            order[j - 1], order[j] = order[j], order[j - 1]
+            j -= 1
+    return np.array(order, dtype=int)
+
+
 def _families(lin: LinearisedChain) -> list[tuple[str, np.ndarray]]:
     """``(label, local dof indices)`` of the decoupled families."""
     dim, nf = lin.dim, lin.free.size
@@ -402,7 +418,7 @@ def modes(case: Case, count: int = 6, *, time: float | None = None) -> xr.Datase
         omega2.append(w), lams.append(lam), matches.append(match), local.append(full)
         labels += [label] * w.size
     omega2 = np.concatenate(omega2)
-    order = np.argsort(omega2, kind="stable")[:count]
+    order = _frequency_order(omega2, np.array([lab != "in-plane" for lab in labels]))[:count]
     omega = np.sqrt(np.maximum(omega2[order], 0.0))
     lam = np.concatenate(lams)[order]
     match = np.concatenate(matches)[order]
