@@ -313,7 +313,10 @@ def test_cli_modes_writes_a_cf_file(tmp_path):
     assert ds.sizes["mode"] == 4 and ds.sizes["s"] == 41
     for name in ("frequency", "angular_frequency", "decay_rate", "modal_mass", "shape_x", "shape_z"):
         assert ds[name].attrs["units"] and ds[name].attrs["long_name"]
-    np.testing.assert_allclose(ds.angular_frequency.values[:2], bessel(2), rtol=2e-3)
+    api = cat.modes(cat.load_case(case), count=4)
+    for name in ("angular_frequency", "decay_rate", "shape_x", "shape_z", "x", "z"):
+        np.testing.assert_array_equal(ds[name].values, api[name].values)
+    assert list(ds.polarisation.values) == list(api.polarisation.values)
     assert main(["modes", str(case), "-o", str(out), "--count", "4"]) == 2  # exists, no --overwrite
     assert main(["modes", str(case), "-o", str(tmp_path / "m2.nc"), "--count", "0"]) == 2
     with pytest.raises(cat.CaseError, match="not a catenaria modes file"):
