@@ -215,7 +215,8 @@ def _undamped(K: sp.csr_matrix, m: np.ndarray, b: np.ndarray | None, k: int, sig
             Mb = sp.diags(np.r_[m, 0.0], format="csc")
         else:
             A, Mb = K.tocsc(), sp.diags(m, format="csc")
-        w, V = eigsh(A, k=k, M=Mb, sigma=sigma, which="LM")
+        v0 = np.random.default_rng(0).standard_normal(A.shape[0])  # fixed start: reproducible to the last bit
+        w, V = eigsh(A, k=k, M=Mb, sigma=sigma, which="LM", v0=v0)
         order = np.argsort(w)
         w, V = w[order], V[:n, order]
     V = V / np.sqrt(np.einsum("i,ij,ij->j", m, V, V))[None, :]
