@@ -319,5 +319,9 @@ def test_cli_modes_writes_a_cf_file(tmp_path):
     assert list(ds.polarisation.values) == list(api.polarisation.values)
     assert main(["modes", str(case), "-o", str(out), "--count", "4"]) == 2  # exists, no --overwrite
     assert main(["modes", str(case), "-o", str(tmp_path / "m2.nc"), "--count", "0"]) == 2
+    static = tmp_path / "static.nc"
+    assert main(["statics", str(case), "-o", str(static)]) == 0
     with pytest.raises(cat.CaseError, match="not a catenaria modes file"):
+        modal.open_modes(static)
+    with pytest.raises(cat.CaseError, match="not a readable netCDF"):
         modal.open_modes(case)
