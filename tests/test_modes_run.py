@@ -47,3 +47,31 @@ def test_run_from_a_mode_rings_and_decays_as_predicted(model, dim, initial, numb
     assert float(others.max()) < 1e-3 * float(q.sel(mode=number))
     if model == "redistribution":
         assert float(np.abs(ds.length_error).max()) < 1e-9
+
+
+@pytest.mark.slow
+def test_report_shows_measured_against_predicted(tmp_path):
+    from PIL import Image
+
+    from catenaria.cli import main
+    from catenaria.report import REPORT_FILES
+
+    case = _case("elastic", 2, {"mode": {"number": 1, "amplitude": 1e-4}}).updated(
+        {"mesh.segments": 10, "run.t_end": 8.0, "run.output_interval": 0.05})
+    run = tmp_path / "run.nc"
+    cat.simulate(case, run, progress=False)
+    modes_path = tmp_path / "modes.nc"
+    cat.write_modes(cat.modes(case, count=4), modes_path)
+    out = tmp_path / "report"
+    assert main(["report", str(run), "-o", str(out), "--modes", str(modes_path), "--no-animation"]) == 0
+    text = (out / "summary.md").read_text()
+    assert "## Modes" in text
+    row = next(line for line in text.splitlines() if line.startswith("| 1 |"))
+    cells = [c.strip() for c in row.strip("|").split("|")]
+    assert abs(float(cells[3])) < 5e-3 and abs(float(cells[6])) < 5e-3  # frequency and decay errors
+    assert not any(line.startswith("| 2 |") for line in text.splitlines())  # mode 2 not excited
+    with Image.open(out / REPORT_FILES["modes"]) as im:
+        assert im.size == (1100, 450)
+    # without --modes the report computes them: same table
+    assert main(["report", str(run), "-o", str(out), "--no-animation", "--overwrite"]) == 0
+    assert row in (out / "summary.md").read_text()

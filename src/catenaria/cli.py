@@ -140,7 +140,8 @@ def cmd_report(args: argparse.Namespace) -> int:
     run = Path(args.run)
     out = Path(args.output) if args.output else run.with_name(f"{run.stem}_report")
     summary = write_report(run, out, tolerance=args.tolerance, static=args.static, variable=args.variable,
-                           s=args.s, animation=not args.no_animation, overwrite=args.overwrite)
+                           s=args.s, animation=not args.no_animation, overwrite=args.overwrite,
+                           modes=args.modes)
     print(f"{args.run}: report -> {summary}")
     return 0
 
@@ -291,6 +292,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--s", type=float, nargs="+", metavar="S",
                    help="arc length(s) of the node(s) of the frequency fit (default: the node that moves most)")
     p.add_argument("--no-animation", action="store_true", help="skip animation.gif")
+    p.add_argument("--modes", metavar="MODES.nc",
+                   help="natural modes (catenaria modes) to compare the run with (default: computed for the run's case)")
     p.set_defaults(func=cmd_report)
 
     p = sub.add_parser("modes", help="natural frequencies, decay rates and mode shapes about the static state",

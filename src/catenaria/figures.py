@@ -29,7 +29,7 @@ from .output import case_of
 from .statics.solution import StaticSolution
 
 __all__ = ["DPI", "SIZES", "save", "shape_snapshots", "field_maps", "energy_figure",
-           "distance_figure", "paper_panels", "animate"]
+           "distance_figure", "paper_panels", "animate", "mode_shapes"]
 
 #: resolution of the PNG files (pixels per inch)
 DPI = 100
@@ -41,6 +41,7 @@ SIZES: dict[str, tuple[float, float]] = {
     "distance": (7.0, 4.5),
     "paper": (13.0, 4.5),
     "animation": (6.0, 4.0),
+    "modes": (11.0, 4.5),
 }
 #: resolution of the GIF frames: small files, still readable
 ANIMATION_DPI = 80
@@ -418,3 +419,49 @@ def animate(ds: xr.Dataset, path: str | Path, static: str | StaticSolution | Non
     frames[0].save(path, format="GIF", save_all=True, append_images=frames[1:],
                    duration=int(round(1000 / fps)), loop=0, optimize=False)
     return path
+
+
+def mode_shapes(modes: xr.Dataset | None, n: int = 6, *, scale: float = 0.1, note: str = "") -> Figure:
+    """The static state and the first ``n`` mode shapes drawn on it.
+
+    Parameters
+    ----------
+    modes : xarray.Dataset or None
+        The result of :func:`catenaria.modes` (or a MODES.nc file); None
+        draws an empty panel with ``note`` (why there are no modes).
+    n : int
+        Number of modes drawn.
+    scale : float
+        Largest drawn displacement as a fraction of the static state's extent.
+    """
+    fig = _figure("modes")
+    if modes is None:
+        ax = fig.subplots()
+        ax.set_axis_off()
+        ax.text(0.02, 0.5, f"no modes: {note}"[:120], transform=ax.transAxes, fontsize="small")
+        return fig
+    views = _views(modes)
+    axes = fig.subplots(1, len(views), squeeze=False)[0]
+    names = [c for c in ("x", "y", "z") if c in modes.variables]
+    static = np.column_stack([modes[c].values for c in names])
+    extent = float(np.max(np.ptp(static, axis=0))) or 1.0
+    numbers = modes["mode"].values[:n]
+    colours = cm.tab10(np.arange(numbers.size) % 10)
+    for ax, (h, _) in zip(axes, views):
+        ax.plot(modes[h].values, modes["z"].values, "k-", lw=2.0, label="static state")
+        for colour, k in zip(colours, numbers):
+            m = modes.sel(mode=k)
+            phi = np.column_stack([m[f"shape_{c}"].values for c in names])
+            amp = scale * extent / max(float(np.max(np.linalg.norm(phi, axis=1))), 1e-300)
+            label = (f"mode {int(k)}: {float(m.frequency):.4g} Hz, {str(m.polarisation.values)}"
+                     + (f", {m.symmetry.values}" if str(m.symmetry.values) != "none" else ""))
+            ax.plot(modes[h].values + amp * m[f"shape_{h}"].values, modes["z"].values + amp * m["shape_z"].values,
+                    color=colour, lw=1.2, label=label)
+        ax.set_aspect("equal", adjustable="datalim")
+        ax.set_xlabel(_label(modes[h], h))
+        ax.set_ylabel(_label(modes["z"], "z"))
+        ax.grid(alpha=0.3)
+        ax.set_title(f"({h}, z) view" if len(views) > 1 else "", fontsize="medium")
+    axes[-1].legend(loc="center left", bbox_to_anchor=(1.02, 0.5), fontsize="small")
+    fig.suptitle(f"{_title(modes)}: mode shapes (largest displacement {scale:g} x extent)", fontsize="medium")
+    return fig

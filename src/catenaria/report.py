@@ -8,8 +8,12 @@
 * ``distance.png``: distance to static (log scale), decay fit, settle time;
 * ``paper.png``: the final state over the closed-form statics;
 * ``animation.gif``: the run, at most 100 frames;
+* ``modes.png``: the natural mode shapes about the static state (from
+  ``modes=`` / ``--modes MODES.nc``, or computed for the run's case);
 * ``summary.md``: case, solver statistics, settling, distance to static,
-  decay rates, frequency, energy balance, peak tension, end forces.
+  decay rates, frequency, energy balance, peak tension, end forces, and
+  the modes the run excites: measured (damped-sinusoid fit of the modal
+  coordinate) against predicted frequency and decay rate.
 
 Like every output of catenaria, existing report files are not replaced
 unless ``overwrite=True``.
@@ -40,8 +44,14 @@ REPORT_FILES = {
     "distance": "distance.png",
     "paper": "paper.png",
     "animation": "animation.gif",
+    "modes": "modes.png",
     "summary": "summary.md",
 }
+
+#: modes computed for a report when none are given, and the share of the largest
+#: modal amplitude above which a mode counts as excited (and is fitted)
+REPORT_MODES = 6
+EXCITED_SHARE = 0.05
 
 
 def _num(value: float, fmt: str = ".4g") -> str:
@@ -64,8 +74,51 @@ def _closed_form_distance(ds: xr.Dataset) -> tuple[xr.Dataset | None, str]:
         return None, str(err)
 
 
+def _modal_comparison(ds: xr.Dataset, modes: xr.Dataset) -> tuple[xr.Dataset | None, str]:
+    """Measured against predicted frequency and decay of the excited modes, or why there is none."""
+    try:
+        q = np.abs(an.modal_amplitudes(ds, modes)).max("time")
+    except CatenariaError as err:
+        return None, str(err)
+    excited = [int(k) for k in q["mode"].values if float(q.sel(mode=k)) >= EXCITED_SHARE * float(q.max())]
+    fits, notes = [], []
+    for k in excited:
+        try:
+            fits.append(an.modal_fit(ds, modes, k))
+        except ValueError as err:
+            notes.append(f"mode {k}: {err}")
+    if not fits:
+        return None, "; ".join(notes) or "no mode is excited"
+    return xr.concat(fits, dim="mode"), "; ".join(notes)
+
+
+def _modal_lines(modal: xr.Dataset | None, note: str) -> list[str]:
+    lines = ["", "## Modes", ""]
+    if modal is None:
+        return lines + [f"No modal comparison: {note}."]
+    lines += [
+        "| mode | predicted f (Hz) | measured f (Hz) | error | predicted decay (s-1) | measured decay (s-1) "
+        "| error | fit residual |",
+        "| --- | --- | --- | --- | --- | --- | --- | --- |",
+    ]
+    for k in modal["mode"].values:
+        m = modal.sel(mode=k)
+        lines.append(
+            f"| {int(k)} | {_num(m.predicted_frequency, '.6g')} | {_num(m.measured_frequency, '.6g')} "
+            f"| {_num(m.frequency_error, '.2e')} | {_num(m.predicted_decay_rate, '.6g')} "
+            f"| {_num(m.measured_decay_rate, '.6g')} | {_num(m.decay_rate_error, '.2e')} "
+            f"| {_num(m.relative_residual, '.2e')} |")
+    lines += ["", "Modes whose modal coordinate reaches 5 % of the largest one are fitted (damped sinusoid); "
+              "the prediction is the damped eigenvalue of the chain linearised about its static state "
+              "(`catenaria modes`). A large fit residual means the coordinate is not a single decaying "
+              "oscillation (nonlinear or overdamped motion), and the comparison does not apply."]
+    if note:
+        lines += ["", f"Notes: {note}"]
+    return lines
+
+
 def _summary(ds: xr.Dataset, run_path: Path, metrics: xr.Dataset, files: dict[str, Path],
-             variable: str | None) -> str:
+             variable: str | None, modal: xr.Dataset | None = None, modal_note: str = "") -> str:
     a = ds.attrs
     case = case_of(ds)
     names = components(dimension_of(ds))
@@ -137,6 +190,7 @@ def _summary(ds: xr.Dataset, run_path: Path, metrics: xr.Dataset, files: dict[st
     notes = str(metrics.attrs.get("notes", ""))
     if notes:
         lines += ["", f"Notes: {notes}"]
+    lines += _modal_lines(modal, modal_note)
     lines += [
         "",
         "Decay rates are log-linear least-squares fits on the envelope (peaks) of the decaying part; "
@@ -146,7 +200,7 @@ def _summary(ds: xr.Dataset, run_path: Path, metrics: xr.Dataset, files: dict[st
         "## Figures",
         "",
     ]
-    for role in ("shapes", "fields", "energy", "distance", "paper", "animation"):
+    for role in ("shapes", "fields", "energy", "distance", "paper", "animation", "modes"):
         if role in files:
             lines.append(f"![{role}]({files[role].name})")
             lines.append("")
@@ -156,7 +210,7 @@ def _summary(ds: xr.Dataset, run_path: Path, metrics: xr.Dataset, files: dict[st
 def write_report(run_path: str | Path, out_dir: str | Path, *, tolerance: float | None = None,
                  static: str | StaticSolution = "discrete", variable: str | None = None,
                  s: float | Sequence[float] | None = None, animation: bool = True,
-                 overwrite: bool = False) -> Path:
+                 overwrite: bool = False, modes: str | Path | xr.Dataset | None = None) -> Path:
     """Write the figures and the Markdown summary of a run.
 
     Parameters
@@ -179,6 +233,9 @@ def write_report(run_path: str | Path, out_dir: str | Path, *, tolerance: float 
     overwrite : bool
         Replace existing report files; otherwise an existing one is an error,
         raised before anything is written.
+    modes : path-like or xarray.Dataset, optional
+        The run's natural modes (a MODES.nc file or :func:`catenaria.modes`);
+        by default they are computed for the run's case.
 
     Returns
     -------
@@ -220,6 +277,27 @@ def write_report(run_path: str | Path, out_dir: str | Path, *, tolerance: float 
         written[role] = fg.save(build(), paths[role])
     if animation:
         written["animation"] = fg.animate(ds, paths["animation"], static)
+    modal, modal_note, mds = None, "", None
+    try:
+        if modes is None:
+            from .modal import modes as compute_modes
+
+            mds = compute_modes(case_of(ds), count=min(REPORT_MODES, ds.sizes["s"] - 2))
+        elif isinstance(modes, xr.Dataset):
+            mds = modes
+        else:
+            from .modal import open_modes
+
+            with open_modes(modes) as f:
+                mds = f.load()
+    except CatenariaError as err:
+        if modes is not None:
+            raise
+        modal_note = f"the modes could not be computed ({err})"
+    if mds is not None:
+        modal, modal_note = _modal_comparison(ds, mds)
+    written["modes"] = fg.save(fg.mode_shapes(mds, note=modal_note), paths["modes"])
     summary = paths["summary"]
-    summary.write_text(_summary(ds, run_path, metrics, written, variable) + "\n", encoding="utf-8")
+    summary.write_text(_summary(ds, run_path, metrics, written, variable, modal, modal_note) + "\n",
+                       encoding="utf-8")
     return summary
