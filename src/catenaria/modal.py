@@ -90,6 +90,10 @@ class LinearisedChain:
     frame : ndarray, shape (dim, dim)
         Columns: the in-plane horizontal direction, the vertical, and (3-D)
         the out-of-plane direction, in world components.
+    nodes : int
+        ``N + 1``.
+    node_mass : ndarray, shape (N+1,)
+        Masses of all nodes (held ones included).
     """
 
     static: StaticSolution
@@ -118,7 +122,7 @@ def _chain_at_rest(case: Case, static: StaticSolution):
     chain = Chain(case, held=(case.ends.a.kind == "fixed", case.ends.b.kind == "fixed"))
     r = np.asarray(static.position, float)
     y, _ = chain.consistent_state(0.0, r, np.zeros_like(r))
-    if chain.redistribution:
+    if case.string.model == "redistribution":  # the static multiplier, not the consistent-start estimate
         chain.layout.blocks(y)[:, chain.layout.theta] = static.theta
     return chain, y
 
@@ -163,7 +167,7 @@ def linearise(case: Case, time: float | None = None) -> LinearisedChain:
     frozen = case.at_time(t)
     static = discrete_static(frozen)
     chain, y = _chain_at_rest(frozen, static)
-    lay, dim = chain.layout, chain.dim
+    lay, dim = chain.layout, frozen.dimension
     held = (frozen.ends.a.kind == "fixed", frozen.ends.b.kind == "fixed")
     nodes = lay.nodes
     free = np.array([i for i in range(nodes) if not ((i == 0 and held[0]) or (i == nodes - 1 and held[1]))])
@@ -176,7 +180,7 @@ def linearise(case: Case, time: float | None = None) -> LinearisedChain:
     K = Jv[:, r_idx]
     C = Jv[:, v_idx]
     b = None
-    if chain.redistribution:
+    if frozen.string.model == "redistribution":
         b = np.asarray(Jv[:, np.arange(nodes) * p + lay.theta].sum(axis=1)).ravel()
     # at rest the springs' stiffness and the viscous terms are symmetric; check, then symmetrise round-off
     for name, A in (("stiffness", K), ("damping", C)):
