@@ -21,6 +21,7 @@ from scipy.special import jn_zeros
 
 import catenaria as cat
 from catenaria import modal
+from catenaria.discretisation.mesh import Mesh
 
 UNDAMPED = {"drag": 0.0, "internal": 0.0, "transverse": 0.0}
 
@@ -275,7 +276,7 @@ def test_initial_mode_keys_validated():
     ramped = cat.load_case({**base, "gravity": {"ramp_time": 1.0},
                             "initial": {"shape": "static", "velocity_mode": {"number": 1, "amplitude": 0.01}}})
     with pytest.raises(cat.CaseError, match="ramp_time"):
-        initial_positions(ramped)
+        initial_positions(ramped, Mesh.from_case(ramped))
 
 
 def test_initial_mode_displacement_and_kept_length():
@@ -287,7 +288,7 @@ def test_initial_mode_displacement_and_kept_length():
         errors = []
         for a in (0.01, 0.005):
             case = hanging(30, model=model, SE=1e3).updated({"initial.mode": {"number": 2, "amplitude": a}})
-            r, v, _ = initial_positions(case)
+            r, v, _ = initial_positions(case, Mesh.from_case(case))
             ds = cat.modes(case, count=2)
             d = r - np.column_stack([ds.x.values, ds.z.values])
             errors.append(np.max(np.abs(d - a * modal.mode_shape(ds, 2))))

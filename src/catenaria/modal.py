@@ -111,15 +111,15 @@ class LinearisedChain:
         return self.frame.shape[0]
 
 
-def _chain_at_rest(case: Case, static: StaticSolution):
-    """The run's :class:`Chain` for ``case`` and its state at rest in ``static``.
+def _chain_at_rest(case: Case, mesh, static: StaticSolution):
+    """The run's :class:`Chain` for ``case`` on ``mesh`` and its state at rest in ``static``.
 
-    The only place this module builds a chain; the modes use nothing of
-    it but ``layout``, ``mass``, ``consistent_state`` and the Jacobian.
+    The only place this module builds a chain; the modes use nothing of it
+    but ``layout``, ``mass``, ``held``, ``consistent_state`` and the Jacobian.
     """
     from .discretisation.chain import Chain
 
-    chain = Chain(case, held=(case.ends.a.kind == "fixed", case.ends.b.kind == "fixed"))
+    chain = Chain.from_case(case, mesh)
     r = np.asarray(static.position, float)
     y, _ = chain.consistent_state(0.0, r, np.zeros_like(r))
     if case.string.model == "redistribution":  # the static multiplier, not the consistent-start estimate
@@ -161,14 +161,16 @@ def linearise(case: Case, time: float | None = None) -> LinearisedChain:
     NoEquilibrium
         The discrete static solve failed.
     """
+    from .discretisation.mesh import Mesh
     from .discretisation.static_solve import discrete_static
 
     t = _default_time(case) if time is None else float(time)
+    mesh = Mesh.from_case(case)  # the run's mesh (built from the case before freezing it, as the run does)
+    static = discrete_static(case, t, mesh=mesh)
     frozen = case.at_time(t)
-    static = discrete_static(frozen)
-    chain, y = _chain_at_rest(frozen, static)
+    chain, y = _chain_at_rest(frozen, mesh, static)
     lay, dim = chain.layout, frozen.dimension
-    held = (frozen.ends.a.kind == "fixed", frozen.ends.b.kind == "fixed")
+    held = tuple(bool(h) for h in chain.held)
     nodes = lay.nodes
     free = np.array([i for i in range(nodes) if not ((i == 0 and held[0]) or (i == nodes - 1 and held[1]))])
     p = lay.per_node
