@@ -326,3 +326,22 @@ def test_cli_modes_writes_a_cf_file(tmp_path):
         modal.open_modes(static)
     with pytest.raises(cat.CaseError, match="not a readable netCDF"):
         modal.open_modes(case)
+
+
+def test_mode_figures(tmp_path):
+    """The mode-shape and frequency-sweep figures render at their nominal size."""
+    from PIL import Image
+
+    from catenaria import figures
+
+    cases = [taut(20, stretch=st, damping={"drag": 0.1, "internal": 0.0, "transverse": 0.0}) for st in (1.01, 1.04)]
+    runs = [cat.modes(c, count=4) for c in cases]
+    for name, fig in (("modes", figures.mode_shapes(runs[0])),
+                      ("frequency_sweep", figures.frequency_sweep(runs, [1.01, 1.04], "chord / l"))):
+        path = figures.save(fig, tmp_path / f"{name}.png")
+        with Image.open(path) as im:
+            w, h = figures.SIZES[name]
+            assert im.size == (round(w * figures.DPI), round(h * figures.DPI))
+    # the taut string's transverse frequencies grow with the tension: sqrt(T / stretch) ~ sqrt((st - 1) / st)
+    ratio = float(runs[1].frequency[0] / runs[0].frequency[0])
+    assert ratio == pytest.approx(np.sqrt((0.04 / 1.04) / (0.01 / 1.01)), rel=1e-9)

@@ -29,7 +29,7 @@ from .output import case_of
 from .statics.solution import StaticSolution
 
 __all__ = ["DPI", "SIZES", "save", "shape_snapshots", "field_maps", "energy_figure",
-           "distance_figure", "paper_panels", "animate", "mode_shapes"]
+           "distance_figure", "paper_panels", "animate", "mode_shapes", "frequency_sweep"]
 
 #: resolution of the PNG files (pixels per inch)
 DPI = 100
@@ -42,6 +42,7 @@ SIZES: dict[str, tuple[float, float]] = {
     "paper": (13.0, 4.5),
     "animation": (6.0, 4.0),
     "modes": (11.0, 4.5),
+    "frequency_sweep": (7.0, 4.5),
 }
 #: resolution of the GIF frames: small files, still readable
 ANIMATION_DPI = 80
@@ -464,4 +465,37 @@ def mode_shapes(modes: xr.Dataset | None, n: int = 6, *, scale: float = 0.1, not
         ax.set_title(f"({h}, z) view" if len(views) > 1 else "", fontsize="medium")
     axes[-1].legend(loc="center left", bbox_to_anchor=(1.02, 0.5), fontsize="small")
     fig.suptitle(f"{_title(modes)}: mode shapes (largest displacement {scale:g} x extent)", fontsize="medium")
+    return fig
+
+
+def frequency_sweep(modes: Sequence[xr.Dataset], values: Sequence[float], parameter: str, *,
+                    n: int = 6, units: str = "") -> Figure:
+    """Undamped frequencies (lines) and decay rates (dashed, right axis) of modes 1..n against a swept parameter.
+
+    Parameters
+    ----------
+    modes : sequence of xarray.Dataset
+        :func:`catenaria.modes` of each case of the sweep.
+    values : sequence of float
+        The parameter value of each case.
+    parameter : str
+        Its name (axis label), e.g. ``"string.stiffness"``.
+    """
+    fig = _figure("frequency_sweep")
+    ax = fig.subplots()
+    twin = ax.twinx()
+    x = np.asarray(values, float)
+    order = np.argsort(x)
+    count = min(n, min(m.sizes["mode"] for m in modes))
+    for k in range(count):
+        f = np.array([float(m.frequency.isel(mode=k)) for m in modes])[order]
+        d = np.array([float(m.decay_rate.isel(mode=k)) for m in modes])[order]
+        (line,) = ax.plot(x[order], f, "o-", ms=3, label=f"mode {k + 1}")
+        twin.plot(x[order], d, "--", color=line.get_color(), lw=0.8)
+    ax.set_xlabel(f"{parameter} [{units}]" if units else parameter)
+    ax.set_ylabel(_label(modes[0]["frequency"], "undamped frequency"))
+    twin.set_ylabel(_label(modes[0]["decay_rate"], "decay rate (dashed)"))
+    ax.grid(alpha=0.3)
+    ax.legend(loc="best", fontsize="small")
+    fig.suptitle(f"{modes[0].attrs.get('title', '')}: modes against {parameter}", fontsize="medium")
     return fig
