@@ -693,7 +693,7 @@ def modal_amplitudes(ds: xr.Dataset, modes: xr.Dataset, *, velocity: bool = Fals
     xarray.DataArray
         Over ``(time, mode)``, units ``kg1/2 m`` (``kg1/2 m s-1``).
     """
-    _require_run(ds, "modal_amplitudes")
+    require_run(ds, "modal_amplitudes")
     names = components(dimension_of(ds))
     if ds.sizes["s"] != modes.sizes["s"] or not np.allclose(ds["s"].values, modes["s"].values, rtol=0,
                                                                 atol=1e-12 * float(ds["s"].values[-1])):
