@@ -9,6 +9,7 @@ discrete_static         equilibrium of the discrete chain (Newton)
 simulate, RunResult     dynamic run with SUNDIALS IDA, streamed to netCDF
 open_output             open a catenaria netCDF file as an xarray.Dataset
 write_report            figures and a Markdown summary of a run
+sweep                   a parameter sweep on dask.distributed, one xarray.Dataset out
 
 The heavy parts (scipy, xarray, SUNDIALS) are imported on first use, so
 ``import catenaria`` and the command line start quickly.
@@ -35,6 +36,7 @@ _LAZY = {
     "RunResult": ".integrate",
     "open_output": ".output",
     "write_report": ".report",
+    "sweep": ".sweeps",
 }
 
 

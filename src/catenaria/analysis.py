@@ -55,6 +55,7 @@ __all__ = [
     "energy_budget",
     "end_forces",
     "peak_tension",
+    "sag",
     "relaxation_metrics",
 ]
 
@@ -573,6 +574,21 @@ def peak_tension(ds: xr.Dataset) -> xr.DataArray:
     ten = ds["tension"]
     idx = ten.fillna(-np.inf).argmax(dim=["time", "s"])
     return ten.isel(idx).load().assign_attrs(long_name="peak nodal tension")
+
+
+def sag(ds: xr.Dataset) -> xr.DataArray:
+    """Depth of the lowest node below the lower end, ``min(z_a, z_b) - min_s z``.
+
+    Works on run files (the last output time) and static files alike.
+
+    Returns
+    -------
+    xarray.DataArray
+        0-d, in m.
+    """
+    z = ds["z"].isel(time=-1, drop=True) if "time" in ds["z"].dims else ds["z"]
+    depth = np.minimum(z.isel(s=0, drop=True), z.isel(s=-1, drop=True)) - z.min("s")
+    return depth.assign_attrs(units="m", long_name="sag: depth of the lowest node below the lower end")
 
 
 def relaxation_metrics(ds: xr.Dataset, *, tolerance: float | None = None,

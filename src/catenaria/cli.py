@@ -145,6 +145,32 @@ def cmd_report(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_sweep(args: argparse.Namespace) -> int:
+    """``catenaria sweep``: every point of a parameter grid as one dask task, one dataset out."""
+    from .sweeps import load_sweep, run_sweep
+
+    if args.workers is not None and args.scheduler is not None:
+        raise CaseError("--workers sizes the local cluster; a --scheduler has its own workers (give one of them)")
+    if args.workers is not None and args.workers < 1:
+        raise CaseError(f"--workers {args.workers}: must be >= 1")
+    spec = load_sweep(args.sweep, overrides=list(args.set or []))
+    out = Path(args.output)
+    print(f"{args.sweep}: {len(spec.points)} points ({spec.kind}) -> {out}")
+    try:
+        ds = run_sweep(spec, out, scheduler=args.scheduler, workers=args.workers, resume=args.resume,
+                       progress=not args.quiet, echo=print)
+    except KeyboardInterrupt:
+        done = len(list((out / "runs").glob("*.nc")))
+        print(f"catenaria: sweep interrupted; {done} point file(s) kept in {out / 'runs'}, "
+              "continue with --resume", file=sys.stderr)
+        return 130
+    failed = int(ds.attrs["n_failed"])
+    print(f"{len(spec.points) - failed} of {len(spec.points)} points ok -> {out / 'sweep.nc'}, {out / 'summary.md'}")
+    if failed:
+        print(f"{failed} point(s) failed (see {out / 'summary.md'})", file=sys.stderr)
+    return 3 if failed else 0
+
+
 def cmd_info(args: argparse.Namespace) -> int:
     """``catenaria info``: summary of an output file."""
     from .output import dimension_of, open_output
@@ -272,6 +298,21 @@ def build_parser() -> argparse.ArgumentParser:
                    help="arc length(s) of the node(s) of the frequency fit (default: the node that moves most)")
     p.add_argument("--no-animation", action="store_true", help="skip animation.gif")
     p.set_defaults(func=cmd_report)
+
+    p = sub.add_parser("sweep", help="run a parameter grid on dask.distributed, one dataset out",
+                       description="Run every point of a sweep file (a [grid] of dotted case keys or [[points]] "
+                                   "override sets) as one dask.distributed task; write DIR/runs/<id>.nc per "
+                                   "point, DIR/sweep.nc, DIR/summary.md and figures. Exit 3 if a point failed.")
+    p.add_argument("sweep", metavar="SWEEP.toml", help="sweep file (TOML: base, kind, [grid] or [[points]])")
+    p.add_argument("-o", "--output", required=True, metavar="DIR", help="sweep directory")
+    p.add_argument("--scheduler", metavar="ADDRESS",
+                   help="a running dask scheduler, e.g. tcp://10.0.0.5:8786 (default: a local cluster)")
+    p.add_argument("--workers", type=int, metavar="N", help="worker processes of the local cluster (default: CPUs)")
+    p.add_argument("--resume", action="store_true", help="continue a sweep in DIR: complete points are not rerun")
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
+                   help="override a value of the base case for every point (TOML literal; repeatable)")
+    p.set_defaults(func=cmd_sweep)
     return parser
 
 

@@ -192,6 +192,10 @@ def write_report(run_path: str | Path, out_dir: str | Path, *, tolerance: float 
     """
     run_path = Path(run_path)
     out_dir = Path(out_dir)
+    from .sweeps import is_sweep_file, write_sweep_report
+
+    if is_sweep_file(run_path):  # a sweep's sweep.nc: its summary and metric figures
+        return write_sweep_report(run_path, out_dir, overwrite=overwrite)
     if out_dir.exists() and not out_dir.is_dir():
         raise CaseError(f"report directory {str(out_dir)!r} is a file")
     out_dir.mkdir(parents=True, exist_ok=True)
