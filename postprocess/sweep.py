@@ -1,32 +1,24 @@
 #!/usr/bin/env python3
-"""Many runs at once: vary one case parameter, open the runs as one dataset, plot the relaxation.
+"""Vary one case parameter, plot the relaxation against it (a one-key :func:`catenaria.sweep`).
 
-Runs (or takes existing) run files that differ in one parameter, opens them
-together along a new dimension ``case`` whose coordinate is the varied
-parameter (``xarray.open_mfdataset(..., combine="nested", concat_dim="case")``
-with a ``preprocess`` that reads the value from each file's ``case``
-attribute), computes the relaxation metrics of every case
-(:func:`catenaria.analysis.relaxation_metrics`) and plots settle time,
-decay rate and final distance to static against the parameter::
+Runs the points with :func:`catenaria.sweep` (a dask LocalCluster; the
+run files, ``sweep.nc`` and ``summary.md`` land in ``OUT``), then plots
+settle time, decay rate and final distance to static against the
+parameter, and every settled state over its closed form::
 
     python postprocess/sweep.py                      # 4 stiffnesses, N = 50, a few seconds
     python postprocess/sweep.py --param damping.drag --values 0.5 1 2 4
     python postprocess/sweep.py --case cases/sag/default.toml --set mesh.segments=40
-    python postprocess/sweep.py --runs out/a.nc out/b.nc --param string.stiffness
 
 Writes ``OUT/sweep.png``, ``OUT/sweep_paper.png`` (every settled state over
 its closed form) and ``OUT/sweep_metrics.nc`` (the metrics over ``case``)
-next to the run files.
-
-``open_mfdataset`` needs dask; without it the same preprocess is applied
-to each file and the datasets are joined with ``xarray.concat`` (identical
-result, loaded eagerly).
+next to the sweep's own outputs. For grids of several keys, explicit
+points, clusters and resuming use ``catenaria sweep`` itself.
 """
 
 from __future__ import annotations
 
 import argparse
-import importlib.util
 import math
 import sys
 from pathlib import Path
@@ -35,12 +27,12 @@ from typing import Any, Sequence
 import numpy as np
 import xarray as xr
 
-from catenaria.analysis import relaxation_metrics
+import catenaria
 from catenaria.case import load_case
-from catenaria.errors import CaseError, CatenariaError
+from catenaria.errors import CatenariaError
 from catenaria.figures import paper_panels, save
-from catenaria.integrate import simulate
-from catenaria.output import case_of, open_output
+from catenaria.output import check_writable, open_output
+from catenaria.sweeps.assemble import dim_name
 
 #: the default sweep: the settling sag of the analysis tests on a finer mesh
 DEFAULT_CASE: dict[str, Any] = {
@@ -54,82 +46,18 @@ DEFAULT_CASE: dict[str, Any] = {
 DEFAULT_PARAM = "string.stiffness"
 DEFAULT_VALUES = (1.5, 3.0, 6.0, 12.0)
 
-#: units of the parameters one is likely to sweep (the case file holds bare numbers)
-PARAM_UNITS = {
-    "string.stiffness": "N", "string.length": "m", "string.density": "kg m-1", "gravity.g": "m s-2",
-    "damping.drag": "s-1", "damping.internal": "s", "damping.transverse": "N s", "mesh.segments": "1",
-}
+#: the relaxation figures of the sweep dataset this script plots and keeps
+METRICS = ("settle_time", "solver_settle_time", "final_max_distance", "final_rms_distance",
+           "distance_decay_rate", "distance_decay_rate_uncertainty", "kinetic_decay_rate",
+           "kinetic_decay_rate_uncertainty", "frequency", "frequency_uncertainty", "peak_tension", "status")
 
 
-def parameter_of(ds: xr.Dataset, param: str) -> float:
-    """The value of the dotted case key ``param`` recorded in a file's ``case`` attribute."""
-    node: Any = case_of(ds).to_dict()
-    for part in param.split("."):
-        if not isinstance(node, dict) or part not in node:
-            raise CaseError(f"--param {param!r}: the case has no such key")
-        node = node[part]
-    try:
-        return float(node)
-    except (TypeError, ValueError):
-        raise CaseError(f"--param {param!r}: value {node!r} is not a number") from None
-
-
-def make_preprocess(param: str):
-    """A ``preprocess`` for open_mfdataset giving each file its ``case`` coordinate.
-
-    The per-file global attributes that differ between runs (the case text,
-    status, the solver's settle time) become coordinates along ``case``,
-    since concatenation keeps only one set of global attributes.
-    """
-    def preprocess(ds: xr.Dataset) -> xr.Dataset:
-        value = parameter_of(ds, param)
-        ds = ds.expand_dims(case=[value])
-        ds["case"].attrs.update(long_name=param, units=PARAM_UNITS.get(param, ""))
-        return ds.assign_coords(
-            case_text=("case", [str(ds.attrs["case"])], {"long_name": "resolved case (TOML)"}),
-            status=("case", [str(ds.attrs.get("status", ""))], {"long_name": "run status"}),
-            solver_settle_time=("case", [float(ds.attrs.get("settle_time", math.nan))],
-                                {"units": "s", "long_name": "settle time by the solver's criterion"}),
-        )
-    return preprocess
-
-
-def open_sweep(paths: Sequence[Path], param: str) -> xr.Dataset:
-    """The run files as one dataset along ``case`` (the varied parameter), sorted by it.
-
-    Runs that stop at different times are joined on the union of their
-    output times; a run's missing times are NaN.
-    """
-    pre = make_preprocess(param)
-    opts = dict(combine="nested", concat_dim="case", join="outer", data_vars="all", coords="different",
-                compat="equals", combine_attrs="drop_conflicts")
-    if importlib.util.find_spec("dask") is not None:  # open_mfdataset's chunk manager
-        ds = xr.open_mfdataset([str(p) for p in paths], preprocess=pre, engine="netcdf4",
-                               decode_times=False, **opts)
-    else:
-        parts = []
-        for p in paths:
-            with open_output(p) as one:
-                parts.append(pre(one.load()))
-        ds = xr.concat(parts, dim="case", **{k: v for k, v in opts.items() if k not in ("combine", "concat_dim")})
-    return ds.sortby("case")
-
-
-def case_run(sweep: xr.Dataset, i: int) -> xr.Dataset:
-    """Case ``i`` of a sweep as a stand-alone run dataset (its own times and attributes)."""
-    one = sweep.isel(case=i).dropna("time", how="all", subset=["kinetic"]).load()
-    attrs = dict(sweep.attrs)
-    attrs.update(kind="run", case=str(one["case_text"].values), status=str(one["status"].values),
-                 settle_time=float(one["solver_settle_time"]))
-    return one.drop_vars(["case", "case_text", "status", "solver_settle_time"]).assign_attrs(attrs)
-
-
-def sweep_metrics(sweep: xr.Dataset, tolerance: float | None = None) -> xr.Dataset:
-    """:func:`relaxation_metrics` of every case, along ``case``."""
-    rows = [relaxation_metrics(case_run(sweep, i), tolerance=tolerance) for i in range(sweep.sizes["case"])]
-    out = xr.concat(rows, dim=sweep["case"].drop_vars(["case_text", "status", "solver_settle_time"]),
-                    combine_attrs="drop_conflicts")
-    out["solver_settle_time"] = sweep["solver_settle_time"].reset_coords(drop=True)
+def sweep_metrics(sweep: xr.Dataset, param: str) -> xr.Dataset:
+    """The relaxation figures of a one-key sweep dataset, along ``case`` (the parameter)."""
+    dim = dim_name(param)
+    out = sweep[[m for m in METRICS if m in sweep]].rename({dim: "case"})
+    out["case"].attrs.update(long_name=param)
+    out.attrs = {"tolerance": sweep["settle_time"].attrs.get("tolerance", math.nan), "param": param}
     return out
 
 
@@ -177,17 +105,16 @@ def plot_sweep(metrics: xr.Dataset, path: Path) -> Path:
 
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of this script."""
-    p = argparse.ArgumentParser(description="Run (or take) runs varying one parameter; plot their relaxation.")
+    p = argparse.ArgumentParser(description="Run runs varying one parameter; plot their relaxation.")
     p.add_argument("--case", metavar="CASE.toml", help="base case (default: a small settling sag, N = 50)")
     p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help="override of the base case")
     p.add_argument("--param", default=DEFAULT_PARAM, help=f"dotted case key to vary (default {DEFAULT_PARAM})")
     p.add_argument("--values", type=float, nargs="+", default=list(DEFAULT_VALUES),
                    help=f"values of the parameter (default {' '.join(map(str, DEFAULT_VALUES))})")
-    p.add_argument("--runs", nargs="+", metavar="RUN.nc", help="take these run files instead of running")
     p.add_argument("-o", "--output", default="out/sweep", metavar="DIR", help="directory (default out/sweep)")
-    p.add_argument("--reuse", action="store_true", help="keep run files that already exist instead of rerunning")
-    p.add_argument("--overwrite", action="store_true", help="replace existing run files and figures")
-    p.add_argument("--tolerance", type=float, help="settle tolerance on the distance to static, m (default 1e-6 l)")
+    p.add_argument("--reuse", action="store_true", help="continue an earlier sweep in DIR (its complete runs are kept)")
+    p.add_argument("--overwrite", action="store_true", help="replace this script's figures and metrics file")
+    p.add_argument("--workers", type=int, help="worker processes (default: CPUs)")
     return p
 
 
@@ -195,34 +122,22 @@ def run_sweep(args: argparse.Namespace) -> tuple[Path, Path]:
     """Do the sweep described by parsed arguments; returns (figure, metrics file)."""
     out = Path(args.output)
     out.mkdir(parents=True, exist_ok=True)
-    if args.runs:
-        paths = [Path(p) for p in args.runs]
-    else:
-        base = load_case(args.case or DEFAULT_CASE, overrides=list(args.set))
-        paths = []
-        for value in args.values:
-            v: Any = int(value) if args.param == "mesh.segments" else value
-            case = base.updated({args.param: v})
-            path = out / f"{args.param.replace('.', '_')}_{value:g}.nc"
-            if not (args.reuse and path.exists()):
-                result = simulate(case, path, overwrite=args.overwrite, progress=False)
-                print(f"{args.param} = {value:g}: {result.status}, {result.message} -> {path}")
-            paths.append(path)
-    sweep = open_sweep(paths, args.param)
-    metrics = sweep_metrics(sweep, args.tolerance)
-    fig_path = out / "sweep.png"
-    paper_path = out / "sweep_paper.png"
-    nc_path = out / "sweep_metrics.nc"
+    fig_path, paper_path, nc_path = out / "sweep.png", out / "sweep_paper.png", out / "sweep_metrics.nc"
     for path in (fig_path, paper_path, nc_path):
-        if path.exists() and not args.overwrite:
-            raise CaseError(f"{str(path)!r} already exists; pass --overwrite to replace it")
+        check_writable(path, args.overwrite)
+    base = load_case(args.case or DEFAULT_CASE, overrides=list(args.set))
+    values = [int(v) if args.param == "mesh.segments" else v for v in args.values]
+    sweep = catenaria.sweep(base, {args.param: values}, out, resume=args.reuse, workers=args.workers)
+    metrics = sweep_metrics(sweep, args.param)
     plot_sweep(metrics, fig_path)
     # the settled states of every case over their closed forms, in one set of panels
-    runs = [case_run(sweep, i) for i in range(sweep.sizes["case"])]
-    labels = [f"{args.param} = {float(v):g}" for v in sweep["case"].values]
+    runs = []
+    for pid in sweep["id"].values:
+        with open_output(out / "runs" / f"{pid}.nc") as ds:
+            runs.append(ds.load())
+    labels = [f"{args.param} = {float(v):g}" for v in metrics["case"].values]
     save(paper_panels(runs, labels), paper_path)
     metrics.to_netcdf(nc_path)
-    sweep.close()
     return fig_path, nc_path
 
 
@@ -237,7 +152,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     with xr.open_dataset(nc_path) as m:
         for i in range(m.sizes["case"]):
             r = m.isel(case=i)
-            print(f"{args.param} = {float(r['case']):g}: settle {float(r['settle_time']):.4g} s, "
+            print(f"{args.param} = {float(r['case']):g}: {r['status'].values}, settle {float(r['settle_time']):.4g} s, "
                   f"decay {float(r['distance_decay_rate']):.4g} ± {float(r['distance_decay_rate_uncertainty']):.2g} s-1, "
                   f"final distance {float(r['final_max_distance']):.3e} m")
     print(f"-> {fig_path}, {fig_path.with_name('sweep_paper.png')}, {nc_path}")

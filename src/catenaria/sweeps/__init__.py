@@ -22,6 +22,7 @@ catenaria installed.
 from __future__ import annotations
 
 import importlib.util
+import logging
 import os
 import uuid
 from pathlib import Path
@@ -54,11 +55,16 @@ def _local_client(workers: int | None):
     """A LocalCluster of single-threaded worker processes (the solver holds the GIL) and its client."""
     from distributed import Client, LocalCluster
 
+    from .plugin import IgnoreInterrupt
+
     n = workers or os.cpu_count() or 1
     # no fixed dashboard port (several sweeps may share a machine); none at all without bokeh
     dashboard = ":0" if importlib.util.find_spec("bokeh") else None
-    cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True, dashboard_address=dashboard)
-    return Client(cluster), cluster
+    cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True, dashboard_address=dashboard,
+                           silence_logs=logging.ERROR)
+    client = Client(cluster)
+    client.register_plugin(IgnoreInterrupt())
+    return client, cluster
 
 
 def run_sweep(

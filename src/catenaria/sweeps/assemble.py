@@ -301,8 +301,8 @@ def metric_figures(ds: xr.Dataset, out_dir: Path, overwrite: bool) -> dict[str, 
 
     from ..figures import save
 
-    metrics = [(m, h, log) for m, h, log in METRICS
-               if m in ds and np.isfinite(np.asarray(ds[m].values, float)).any()]
+    metrics = [(m, h, log) for m, h, log in METRICS if m != "closed_form_sag"  # drawn dashed over "sag"
+               and m in ds and np.isfinite(np.asarray(ds[m].values, float)).any()]
     if not metrics:
         return {}
     layout_points = ds.attrs.get("sweep_layout") == "points"
@@ -330,7 +330,13 @@ def metric_figures(ds: xr.Dataset, out_dir: Path, overwrite: bool) -> dict[str, 
             for label, sel in series:
                 y = ds[m].values if layout_points else ds[m].isel(sel).values
                 ok = np.isfinite(y)
-                ax.plot(x[ok], y[ok], "o" if layout_points else "o-", label=label or None)
+                line, = ax.plot(x[ok], y[ok], "o" if layout_points else "o-", label=label or None)
+                if m == "sag" and "closed_form_sag" in ds:  # the closed form under each line
+                    yc = ds["closed_form_sag"].values if layout_points else ds["closed_form_sag"].isel(sel).values
+                    okc = np.isfinite(yc)
+                    ax.plot(x[okc], yc[okc], "x" if layout_points else "x--", color=line.get_color(), lw=1)
+            if m == "sag" and "closed_form_sag" in ds:
+                heading = "sag (x dashed: closed form)"
             if log and np.all(ds[m].values[np.isfinite(ds[m].values)] > 0):
                 ax.set_yscale("log")
             if ticks is not None:
