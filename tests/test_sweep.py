@@ -208,7 +208,11 @@ def test_interrupted_sweep_keeps_finished_points_and_resumes(tmp_path):
         nc.setncattr("status", "interrupted")
     kept[stale] = (runs / stale).stat().st_mtime_ns
     assert main(["sweep", str(spec), "-o", str(out), "--quiet"]) == 2  # an earlier sweep needs --resume
-    assert main(["sweep", str(spec), "-o", str(out), "--workers", "2", "--quiet", "--resume"]) == 0
+    # the rest on "a cluster": a scheduler address, as for a remote one
+    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
+                                  dashboard_address=None) as cluster:
+        assert main(["sweep", str(spec), "-o", str(out), "--quiet", "--resume",
+                     "--scheduler", cluster.scheduler_address]) == 0
     after = {p.name: p.stat().st_mtime_ns for p in runs.glob("*.nc")}
     assert len(after) == 8
     for name in done[1:]:

@@ -104,6 +104,9 @@ def test_cli_bad_point_exits_2_before_anything_runs(tmp_path, capsys):
     assert main(["sweep", str(path), "-o", str(out), "--workers", "2", "--scheduler", "tcp://x:1"]) == 2
     assert main(["sweep", str(path), "-o", str(out), "--workers", "0"]) == 2
     assert main(["sweep", str(tmp_path / "nope.toml"), "-o", str(out)]) == 2
+    ok = write(tmp_path, 'base = "base.toml"\n[grid]\n"string.stiffness" = [1.0]\n', "ok.toml")
+    assert main(["sweep", str(ok), "-o", str(out), "--scheduler", "no-port"]) == 2
+    assert "--scheduler 'no-port': cannot connect" in capsys.readouterr().err
 
 
 def test_an_earlier_sweep_is_not_overwritten_without_resume(tmp_path, capsys):

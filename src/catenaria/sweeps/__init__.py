@@ -123,7 +123,11 @@ def run_sweep(
     owned = []
     if client is None:
         if scheduler is not None:
-            client = Client(scheduler)
+            try:
+                client = Client(scheduler)
+            except (OSError, TimeoutError, ValueError, TypeError) as err:
+                raise CaseError(f"--scheduler {scheduler!r}: cannot connect to a dask scheduler there "
+                                f"({type(err).__name__}: {err})") from None
             owned = [client]
         else:
             client, cluster = _local_client(workers)

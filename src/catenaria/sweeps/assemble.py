@@ -298,6 +298,7 @@ def metric_figures(ds: xr.Dataset, out_dir: Path, overwrite: bool) -> dict[str, 
     """One PNG per swept dimension: every metric against it (one line per combination of the others)."""
     from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.figure import Figure
+    from matplotlib.ticker import NullFormatter
 
     from ..figures import save
 
@@ -315,7 +316,10 @@ def metric_figures(ds: xr.Dataset, out_dir: Path, overwrite: bool) -> dict[str, 
         path = check_writable(out_dir / f"{dim}.png", overwrite)
         cols = 3 if len(metrics) > 4 else len(metrics)
         rows = math.ceil(len(metrics) / cols)
-        fig = Figure(figsize=(4.2 * cols, 3.2 * rows), dpi=100, layout="constrained")
+        # fixed margins: a layout engine measures every tick label of every panel (seconds per figure)
+        fig = Figure(figsize=(4.2 * cols, 3.2 * rows), dpi=100)
+        fig.subplots_adjust(left=0.07, right=0.98, bottom=0.5 / (3.2 * rows), top=1 - 0.8 / (3.2 * rows),
+                            wspace=0.3, hspace=0.6)
         FigureCanvasAgg(fig)
         axes = np.atleast_1d(fig.subplots(rows, cols)).ravel()
         if layout_points:
@@ -337,12 +341,17 @@ def metric_figures(ds: xr.Dataset, out_dir: Path, overwrite: bool) -> dict[str, 
                     ax.plot(x[okc], yc[okc], "x" if layout_points else "x--", color=line.get_color(), lw=1)
             if m == "sag" and "closed_form_sag" in ds:
                 heading = "sag (x dashed: closed form)"
-            if log and np.all(ds[m].values[np.isfinite(ds[m].values)] > 0):
+            finite = ds[m].values[np.isfinite(ds[m].values)]
+            if log and np.all(finite > 0):
                 ax.set_yscale("log")
+                if finite.max() / finite.min() >= 10:  # whole decades labelled: the minor labels would collide
+                    ax.yaxis.set_minor_formatter(NullFormatter())
             if ticks is not None:
                 ax.set_xticks(x, ticks, rotation=20, fontsize="small")
             elif x.size > 1 and np.all(x > 0) and x.max() / x.min() >= 4:
-                ax.set_xscale("log")
+                ax.set_xscale("log")  # sweeps usually double a parameter: equal steps on a log axis
+                ax.xaxis.set_minor_formatter(NullFormatter())
+                ax.set_xticks(x, [f"{v:g}" for v in x], fontsize="small")
             unit = ds[m].attrs.get("units", "")
             ax.set_title(f"{heading}" + (f" [{unit}]" if unit else ""), fontsize="medium")
             xl = ds[dim].attrs.get("sweep_key", dim)
