@@ -23,6 +23,7 @@ import catenaria
 from catenaria import analysis as an
 from catenaria.cli import main
 from catenaria.output import open_output, static_dataset
+from catenaria.sweeps.assemble import observed_orders
 
 distributed = pytest.importorskip("distributed")
 
@@ -149,7 +150,7 @@ def test_a_killed_worker_is_retried_by_the_scheduler(tmp_path):
     runs = tmp_path / "out" / "runs"
     killed: list[int] = []
     with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
-                                  dashboard_address=None) as cluster, distributed.Client(cluster) as client:
+                                  dashboard_address=":0") as cluster, distributed.Client(cluster) as client:
         pids_before = client.run(os.getpid)
 
         def killer() -> None:
@@ -173,6 +174,8 @@ def test_a_killed_worker_is_retried_by_the_scheduler(tmp_path):
     err = abs(ds["sag"] - ds["closed_form_sag"])
     assert float(err.max()) < 2e-3
     assert (err.isel(mesh_segments=1) < err.isel(mesh_segments=0)).all()
+    for _, _, _, _, order in observed_orders(ds):  # the discrete chain is second order in h = l / N
+        assert 1.8 < order < 2.2
     with xr.open_dataset(tmp_path / "out" / "sweep.nc") as f:
         np.testing.assert_array_equal(f["sag"].values, ds["sag"].values)
 
@@ -210,7 +213,7 @@ def test_interrupted_sweep_keeps_finished_points_and_resumes(tmp_path):
     assert main(["sweep", str(spec), "-o", str(out), "--quiet"]) == 2  # an earlier sweep needs --resume
     # the rest on "a cluster": a scheduler address, as for a remote one
     with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
-                                  dashboard_address=None) as cluster:
+                                  dashboard_address=":0") as cluster:
         assert main(["sweep", str(spec), "-o", str(out), "--quiet", "--resume",
                      "--scheduler", cluster.scheduler_address]) == 0
     after = {p.name: p.stat().st_mtime_ns for p in runs.glob("*.nc")}

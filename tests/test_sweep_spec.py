@@ -150,7 +150,7 @@ def test_statics_sweep_in_a_threaded_client_balances_the_weight(tmp_path):
     base = tmp_path / "base.toml"
     base.write_text(BASE)
     grid = {"ends.b.position": [[0.4, 0.0], [0.7, -0.2]], "string.stiffness": [1.0, 4.0, math.inf]}
-    with distributed.Client(processes=False, n_workers=1, threads_per_worker=2, dashboard_address=None) as client:
+    with distributed.Client(processes=False, n_workers=1, threads_per_worker=2, dashboard_address=":0") as client:
         ds = catenaria.sweep(base, grid, tmp_path / "out", client=client, kind="statics")
         assert client.status == "running"  # a user's client is left open
     assert (ds["status"] == "complete").all() and ds.attrs["n_failed"] == 0

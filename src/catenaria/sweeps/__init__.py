@@ -58,9 +58,8 @@ def _local_client(workers: int | None):
     from .plugin import IgnoreInterrupt
 
     n = workers or os.cpu_count() or 1
-    # no fixed dashboard port (several sweeps may share a machine); none at all without bokeh
-    dashboard = ":0" if importlib.util.find_spec("bokeh") else None
-    cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True, dashboard_address=dashboard,
+    # a free port for the scheduler's HTTP server (several sweeps may share a machine; 8787 may be taken)
+    cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True, dashboard_address=":0",
                            silence_logs=logging.ERROR)
     client = Client(cluster)
     client.register_plugin(IgnoreInterrupt())

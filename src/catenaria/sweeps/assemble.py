@@ -289,7 +289,7 @@ def summary_text(ds: xr.Dataset, figures: dict[str, Path]) -> str:
 
 def _axis_values(ds: xr.Dataset, dim: str) -> tuple[np.ndarray, list[str] | None]:
     v = ds[dim].values
-    if f"{dim}_value" in ds or v.dtype.kind in "OUS":
+    if f"{dim}_value" in ds or v.dtype.kind in "OUS" or not np.isfinite(v).all():  # e.g. stiffness inf
         return np.arange(v.size, dtype=float), [_value_text(ds, dim, i) for i in range(v.size)]
     return v.astype(float), None
 
@@ -324,6 +324,7 @@ def metric_figures(ds: xr.Dataset, out_dir: Path, overwrite: bool) -> dict[str, 
         axes = np.atleast_1d(fig.subplots(rows, cols)).ravel()
         if layout_points:
             x, ticks = ds[dim].values.astype(float), None
+            x = np.where(np.isfinite(x), x, np.nan)  # an infinite value has no place on the axis
             series = [("", slice(None))]
         else:
             x, ticks = _axis_values(ds, dim)
@@ -348,10 +349,10 @@ def metric_figures(ds: xr.Dataset, out_dir: Path, overwrite: bool) -> dict[str, 
                     ax.yaxis.set_minor_formatter(NullFormatter())
             if ticks is not None:
                 ax.set_xticks(x, ticks, rotation=20, fontsize="small")
-            elif x.size > 1 and np.all(x > 0) and x.max() / x.min() >= 4:
+            elif x.size > 1 and np.all(x > 0) and np.nanmax(x) / np.nanmin(x) >= 4:
                 ax.set_xscale("log")  # sweeps usually double a parameter: equal steps on a log axis
                 ax.xaxis.set_minor_formatter(NullFormatter())
-                ax.set_xticks(x, [f"{v:g}" for v in x], fontsize="small")
+                ax.set_xticks(x[np.isfinite(x)], [f"{v:g}" for v in x[np.isfinite(x)]], fontsize="small")
             unit = ds[m].attrs.get("units", "")
             ax.set_title(f"{heading}" + (f" [{unit}]" if unit else ""), fontsize="medium")
             xl = ds[dim].attrs.get("sweep_key", dim)

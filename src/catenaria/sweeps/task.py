@@ -104,7 +104,7 @@ def _run_summary(ds: xr.Dataset, case: Case) -> tuple[dict[str, xr.DataArray], l
 
 
 def _static_summary(ds: xr.Dataset) -> dict[str, xr.DataArray]:
-    values = {"sag": _scalar(an.sag(ds)), "closed_form_sag": _scalar(an.sag(ds))}
+    values = {"sag": _scalar(an.sag(ds))}  # the file is the closed form: no separate closed-form figures
     # the file is the closed form itself: its peak tension is the largest nodal one
     values["peak_tension"] = _scalar(ds["tension"].max()).assign_attrs(long_name="peak nodal tension")
     names = components(dimension_of(ds))
