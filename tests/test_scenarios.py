@@ -13,7 +13,7 @@ import catenaria as cat
 from catenaria.cli import main
 
 CASES_DIR = Path(__file__).resolve().parent.parent / "cases"
-ALL_CASES = sorted(CASES_DIR.glob("*/*.toml"))
+ALL_CASES = sorted(p for p in CASES_DIR.glob("*/*.toml") if p.parent.name != "sweeps")  # sweeps/: sweep files
 SHORT = 0.2  # simulated time of the smoke runs (past every release)
 
 

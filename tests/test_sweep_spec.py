@@ -168,3 +168,11 @@ def test_statics_sweep_in_a_threaded_client_balances_the_weight(tmp_path):
         np.testing.assert_array_equal(f["sag"].values, ds["sag"].values)
     assert main(["report", str(tmp_path / "out" / "sweep.nc"), "-o", str(tmp_path / "rep")]) == 0
     assert "ends.b.position" in (tmp_path / "rep" / "summary.md").read_text()
+
+
+@pytest.mark.parametrize("path", sorted((Path(__file__).resolve().parents[1] / "cases" / "sweeps").glob("*.toml")),
+                         ids=lambda p: p.stem)
+def test_the_sweep_cases_validate(path):
+    spec = load_sweep(path)
+    assert len(spec.points) >= 4 and spec.keys
+    assert len({p.id for p in spec.points}) == len(spec.points)

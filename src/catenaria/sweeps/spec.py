@@ -201,6 +201,13 @@ def build_spec(
     CaseError
         Anything invalid, every bad point listed with its overrides.
     """
+    raw = {"points": list(grid)} if isinstance(grid, (list, tuple)) else {"grid": grid}
+    return _build(base, raw, kind=kind, title=title, overrides=overrides, where=where)
+
+
+def _build(base: str | Path | Mapping[str, Any] | Case, raw: Mapping[str, Any], *, kind: str,
+           title: str | None, overrides: Mapping[str, Any] | list[str] | None, where: str) -> SweepSpec:
+    """:func:`build_spec` with the sweep as the file's ``grid`` / ``points`` entries."""
     if kind not in KINDS:
         raise CaseError(f"{where}: kind = {kind!r}: must be one of {', '.join(map(repr, KINDS))}")
     if isinstance(overrides, list):
@@ -209,7 +216,6 @@ def build_spec(
         base_case = base.updated(overrides or {})
     else:
         base_case = load_case(base, overrides=overrides)
-    raw = {"points": list(grid)} if isinstance(grid, (list, tuple)) else {"grid": grid}
     layout, keys, values, combos = _points_of(raw, where)
     points, errors = [], []
     if kind == "run":
@@ -279,17 +285,8 @@ def load_sweep(path: str | Path, overrides: Mapping[str, Any] | list[str] | None
     title = data.get("title")
     if title is not None and not isinstance(title, str):
         raise CaseError(f"{where}: title = {title!r}: must be a string")
-    if "grid" in data and "points" in data:
-        raise CaseError(f"{where}: give either [grid] or [[points]], not both")
-    grid = data.get("points", data.get("grid"))
-    if grid is None:
-        raise CaseError(f"{where}: nothing to sweep; add a [grid] table of dotted keys or [[points]] tables")
-    if "grid" in data and not isinstance(grid, Mapping):
-        raise CaseError(f"{where}: grid must be a table of dotted keys")
-    if "points" in data and (not isinstance(grid, list) or not grid):
-        raise CaseError(f"{where}: points must be a non-empty list of [[points]] tables of dotted keys")
-    return build_spec(base_path, grid, kind=str(data.get("kind", "run")), title=title, overrides=fixed,
-                      where=where)
+    return _build(base_path, {k: data[k] for k in ("grid", "points") if k in data}, kind=str(data.get("kind", "run")),
+                  title=title, overrides=fixed, where=where)
 
 
 __all__ = ["KINDS", "SPEC_KEYS", "Point", "SweepSpec", "build_spec", "load_sweep", "point_id"]
