@@ -10,6 +10,7 @@ simulate, RunResult     dynamic run with SUNDIALS IDA, streamed to netCDF
 open_output             open a catenaria netCDF file as an xarray.Dataset
 write_report            figures and a Markdown summary of a run
 modes, write_modes      natural modes of the chain about its static state (MODES.nc)
+sweep                   a parameter sweep on dask.distributed, one xarray.Dataset out
 
 The heavy parts (scipy, xarray, SUNDIALS) are imported on first use, so
 ``import catenaria`` and the command line start quickly.
@@ -41,6 +42,7 @@ _LAZY = {
     "write_report": ".report",
     "modes": ".modal",
     "write_modes": ".modal",
+    "sweep": ".sweeps",
 }
 
 
