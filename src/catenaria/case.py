@@ -283,6 +283,13 @@ class RunSpec(_Section):
     settle_dwell: NonNegativeFloat = Field(
         1.0, description="the settle criteria must hold this long before the run stops"
     )
+    kernels: Literal["compiled", "numpy"] = Field(
+        "compiled",
+        description=(
+            "residual and Jacobian: 'compiled' (numba kernels, cached after the first run; numpy if "
+            "numba is missing) or 'numpy' (the vectorised reference implementation)"
+        ),
+    )
 
 
 class Case(BaseModel):

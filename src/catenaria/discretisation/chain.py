@@ -28,6 +28,11 @@ Pieces it is assembled from (the chain knows none of their details):
 * two :class:`~catenaria.physics.ends.EndCondition` -- held points or end loads;
 * a constraint add-on (:mod:`.constraint`): the redistribution model's
   length constraint (``sigma, rho, Theta, mu`` rows), or none.
+
+Two implementations of :meth:`Chain.residual` and :meth:`Chain.jacobian_blocks`
+(``kernels``): ``"numpy"``, the vectorised reference below, and
+``"compiled"``, the numba kernels of :mod:`.kernels` for the O(N) part with
+the end conditions added on top in Python (:meth:`Chain._end_rows`).
 """
 
 from __future__ import annotations
@@ -39,6 +44,7 @@ import numpy as np
 from ..case import Case, GravitySpec
 from ..physics.ends import EndCondition, ends_from_case
 from ..physics.laws import StringLaw, law_from_case
+from . import kernels as _kernels
 from .constraint import UNCONSTRAINED, LengthConstraint, Unconstrained, length_gradient
 from .layout import StateLayout
 from .mesh import Mesh
@@ -86,11 +92,15 @@ class Chain:
         Transverse relaxation time ``tau_t``.
     constraint : LengthConstraint, optional
         The redistribution model's length constraint (none: elastic string).
+    kernels : {"compiled", "numpy"}
+        Residual and Jacobian from the numba kernels (:mod:`.kernels`) or
+        from the numpy reference. Without numba, ``"compiled"`` falls back
+        to numpy (with a one-time warning).
     """
 
     def __init__(self, mesh: Mesh, law: StringLaw, ends: tuple[EndCondition, EndCondition],
                  gravity: GravitySpec, *, dim: int, drag: float = 0.0, transverse: float = 0.0,
-                 constraint: Unconstrained = UNCONSTRAINED) -> None:
+                 constraint: Unconstrained = UNCONSTRAINED, kernels: str = "compiled") -> None:
         self.mesh, self.law, self.gravity = mesh, law, gravity
         self.ends = tuple(ends)
         self.held = tuple(bool(e.held) for e in self.ends)
@@ -113,6 +123,12 @@ class Chain:
         self._index = self.layout.pattern_index()
         self.n_residual_calls = 0
         self.n_jacobian_calls = 0
+        self.kernels = _kernels.resolve(kernels)
+        if self.kernels == "compiled":
+            self._kidx = _kernels.layout_index(self.layout)
+            self._kmass = np.ascontiguousarray(self.mass, dtype=float)
+            self._kh = np.ascontiguousarray(self.h, dtype=float)
+            self._ktable = tuple(law.kernel_table())
 
     @classmethod
     def from_case(cls, case: Case, mesh: Mesh | None = None, t: float = 0.0) -> "Chain":
@@ -123,7 +139,7 @@ class Chain:
         d = case.damping
         return cls(mesh, law_from_case(case), tuple(e.active(t) for e in ends_from_case(case)),
                    case.gravity, dim=case.dimension, drag=d.drag, transverse=d.transverse,
-                   constraint=constraint)
+                   constraint=constraint, kernels=case.run.kernels)
 
     @property
     def length(self) -> float:
@@ -186,6 +202,12 @@ class Chain:
     def residual(self, t: float, y: np.ndarray, yp: np.ndarray, res: np.ndarray) -> None:
         """Fill ``res`` with ``F(t, y, y')`` (IDA's ``resfn``)."""
         self.n_residual_calls += 1
+        if self.kernels == "compiled":
+            net = _kernels.residual(y, yp, res, self._kidx, self._kmass, self._kh, self.drag, self.tau_t,
+                                    self.gravity.value(t), self.gravity.rate(t), float(self.constraint.length),
+                                    *self._ktable)
+            self._end_rows(t, y, res, net)
+            return
         lay = self.layout
         B, Bp = lay.blocks(y), lay.blocks(yp)
         R = lay.blocks(res)
@@ -217,12 +239,42 @@ class Chain:
         R[:, lay.W] = Bp[:, lay.W] - power
         self.constraint.residual(self, B, seg, R)
 
+    def _end_rows(self, t: float, y: np.ndarray, res: np.ndarray, net: np.ndarray) -> None:
+        """The end conditions on top of the compiled residual (``net`` = ``F + ext`` without end loads).
+
+        A loaded end adds its force, power and dissipation to its node's
+        rows; a held end replaces its ``r, v`` rows by the support's motion
+        and books the reaction's power, as in the numpy :meth:`residual`.
+        """
+        lay = self.layout
+        B, R = lay.blocks(y), lay.blocks(res)
+        for node, end in zip(self.end_nodes, self.ends):
+            r, v = B[node, lay.r], B[node, lay.v]
+            if end.held:
+                p, pv, pa = end.point(t)
+                R[node, lay.r] = r - p
+                R[node, lay.v] = v - pv
+                reaction = self.mass[node] * pa - net[node]
+                R[min(node, self.N - 1), lay.W] -= reaction @ v
+            else:
+                load = end.load(t, r, v)
+                R[node, lay.v] -= load.force
+                R[node, lay.D] -= load.dissipation
+                R[node, lay.W] -= load.power
+
     # -------------------------------------------------------------- Jacobian
     def jacobian_blocks(self, t: float, y: np.ndarray, cj: float) -> np.ndarray:
         """``dF/dy + cj dF/dy'`` as blocks ``J[i, k]`` = d res_i / d y_{i+k-1}.
 
         Shape ``(N+1, 3, p, p)`` with ``p`` unknowns per node.
         """
+        if self.kernels == "compiled":
+            J, K, C, net, g_theta = _kernels.jacobian(
+                y, self._kidx, self._kmass, self._kh, self.drag, self.tau_t, self.gravity.value(t),
+                self.gravity.rate(t), cj, *self._ktable)
+            r, v, _, _ = self.unpack(y)
+            self._end_jacobian(J, t, r, v, K, C, net, g_theta if self.redistribution else None)
+            return J
         lay, dim, N = self.layout, self.dim, self.N
         p = lay.per_node
         J = np.zeros((N + 1, 3, p, p))
@@ -283,19 +335,24 @@ class Chain:
         J[:, 1, lay.W, rs.start + dim - 1] -= self.gravity.rate(t) * m
         g_theta = self.theta_gradient(seg) if self.redistribution else None
         self.constraint.jacobian(self, J, seg, g_theta, Pm, Pdu, mu)
-        loads = self.end_loads(t, r, v)
-        for node, load in loads:
+        # the reactions of held ends need the net forces once (a held end has no load)
+        net = self.internal_forces(seg) + self.external_forces(t, r, v, []) if any(self.held) else None
+        self._end_jacobian(J, t, r, v, K, C, net, g_theta)
+        return J
+
+    def _end_jacobian(self, J, t, r, v, K, C, net, g_theta) -> None:
+        """Blocks of the end conditions: the loads' derivatives, the held nodes' rows."""
+        lay, eye = self.layout, np.eye(self.dim)
+        rs, vs = lay.r, lay.v
+        for node, load in self.end_loads(t, r, v):
             J[node, 1, vs, rs] -= load.force_dr * eye
             J[node, 1, vs, vs] -= load.force_dv * eye
             J[node, 1, lay.W, vs] -= load.power_dv
             J[node, 1, lay.W, rs] -= load.power_dr
             J[node, 1, lay.D, vs] -= load.dissipation_dv
-        if any(self.held):  # the reactions need the net forces once
-            F_ext = self.internal_forces(seg) + self.external_forces(t, r, v, loads)
         for node, end in zip(self.end_nodes, self.ends):
             if end.held:
-                self._held_node_jacobian(J, t, node, end, v, K, C, F_ext[node], g_theta)
-        return J
+                self._held_node_jacobian(J, t, node, end, v, K, C, net[node], g_theta)
 
     def theta_gradient(self, seg: SegmentState) -> np.ndarray:
         """``-df_j / dTheta_j`` for every segment (redistribution model).

@@ -33,6 +33,7 @@ elastic nor viscous, so a fully slack line falls freely.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from typing import NamedTuple
 
 import numpy as np
 
@@ -65,6 +66,26 @@ class LawState:
     taut: np.ndarray
 
 
+class LawTable(NamedTuple):
+    """A law as the compiled kernels see it (:mod:`catenaria.discretisation.kernels`).
+
+    One piecewise-linear strain-tension table, extrapolated linearly on both
+    sides with the first and the last slope, plus the scalars of
+    :meth:`StringLaw.evaluate`: ``T = tension[k] + slopes[k] (strain - strain[k])
+    - stiffness Theta + viscous d(lam)/dt``, all of it zero on a slack segment
+    of a tension-only law.
+    """
+
+    strain: np.ndarray
+    tension: np.ndarray
+    slopes: np.ndarray
+    #: ``-dT/dTheta``
+    stiffness: float
+    #: ``dT/d(d lam/dt)`` on a taut segment
+    viscous: float
+    slack: bool
+
+
 class StringLaw:
     """Interface of a tension law (vectorised over numpy arrays of stretch ``lam = |r_s|``).
 
@@ -84,6 +105,17 @@ class StringLaw:
 
     def _elastic(self, strain: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         raise NotImplementedError
+
+    def _table(self) -> tuple[np.ndarray, np.ndarray]:
+        """The strain-tension points whose piecewise-linear interpolant is :meth:`_elastic`."""
+        raise NotImplementedError
+
+    def kernel_table(self) -> LawTable:
+        """The law for the compiled kernels: its table and the scalars of :meth:`evaluate`."""
+        # copies: writable, contiguous arrays (a read-only table would be a second compiled signature)
+        strain, tension = (np.array(a, dtype=float) for a in self._table())
+        return LawTable(strain, tension, np.diff(tension) / np.diff(strain), float(self.stiffness),
+                        float(self.stiffness * self.internal), bool(self.slack))
 
     def evaluate(self, stretch: np.ndarray, stretch_rate: np.ndarray,
                  theta: np.ndarray | float = 0.0) -> LawState:
@@ -154,6 +186,10 @@ class LinearLaw(StringLaw):
     def _elastic(self, strain):
         return self.stiffness * strain, np.full_like(strain, self.stiffness)
 
+    def _table(self):
+        # 0 + SE (strain - 0) on the one interval, extrapolated both ways: SE strain to the last bit
+        return np.array([0.0, 1.0]), np.array([0.0, self.stiffness])
+
     def energy_density(self, stretch):
         strain = np.asarray(stretch, float) - 1.0
         if self.slack:
@@ -216,6 +252,9 @@ class TabulatedLaw(StringLaw):
         k = self._segment(strain)
         slope = self._slopes[k]
         return self.tension[k] + slope * (strain - self.strain[k]), slope
+
+    def _table(self):
+        return self.strain, self.tension
 
     def energy_density(self, stretch):
         strain = np.asarray(stretch, float) - 1.0

@@ -1,0 +1,369 @@
+"""Compiled (numba) kernels for the O(N) parts of :meth:`Chain.residual` and :meth:`Chain.jacobian_blocks`.
+
+The numpy code in :mod:`.chain` is the reference; these kernels compute the
+same expressions segment by segment in one pass, without the temporaries
+(the tests compare the two to 1e-12). They land on the seams of the chain:
+
+* :func:`law_point` -- the one law kernel: a piecewise-linear strain-tension
+  table extrapolated linearly on both sides, the slack flag and the viscous
+  coefficient (:meth:`StringLaw.kernel_table`; a :class:`LinearLaw` is the
+  two-point table ``[(0, 0), (1, SE)]``, bit for bit);
+* :func:`segment_kinematics` -- lengths, directions, rates and tensions of
+  every segment (:meth:`Chain.segments`);
+* :func:`node_residual` / :func:`node_jacobian` -- the ``r, v, D, W`` rows of
+  every node as if no end were held or loaded (the end conditions, O(1),
+  stay in Python on top, :meth:`Chain._end_rows`);
+* :func:`constraint_residual` / :func:`constraint_jacobian` -- the rows of
+  the length constraint (:class:`~.constraint.LengthConstraint`), compiled
+  too since they are O(N) and cheap.
+
+:func:`residual` and :func:`jacobian` chain them in one compiled call
+(a call from Python into numba costs microseconds; calls inside are free).
+
+``@njit(cache=True)``: the machine code is cached in ``__pycache__`` next to
+this file, so only the very first process compiles. Without numba,
+:data:`AVAILABLE` is false and the chain falls back to numpy.
+
+Layout indices are passed as one int array ``idx`` (:func:`layout_index`):
+``p, dim, r, v, D, W, sigma, rho, theta, mu`` (offsets inside a node block,
+``-1`` when absent) and whether the length constraint is active.
+"""
+
+from __future__ import annotations
+
+import math
+import warnings
+
+import numpy as np
+
+try:
+    from numba import njit as _njit
+except ImportError:  # pragma: no cover - exercised by monkeypatching AVAILABLE
+    AVAILABLE = False
+
+    def _jit(fn):
+        return fn
+else:
+    AVAILABLE = True
+
+    def _jit(fn):
+        # fastmath stays off: the kernels must round like the numpy reference
+        return _njit(cache=True, nogil=True)(fn)
+
+
+_noted = False
+
+
+def resolve(kernels: str) -> str:
+    """The kernels a chain can run: ``"compiled"`` falls back to ``"numpy"`` without numba (noted once)."""
+    global _noted
+    if kernels not in ("compiled", "numpy"):
+        raise ValueError(f"kernels must be 'compiled' or 'numpy', got {kernels!r}")
+    if kernels == "compiled" and not AVAILABLE:
+        if not _noted:
+            warnings.warn("numba is not installed: the chain uses the numpy kernels "
+                          "(pip install numba for the compiled ones)", RuntimeWarning, stacklevel=3)
+            _noted = True
+        return "numpy"
+    return kernels
+
+
+def layout_index(layout) -> np.ndarray:
+    """The int array of layout offsets the kernels read (see the module docstring)."""
+    red = layout.redistribution
+    return np.array([
+        layout.per_node, layout.dim, layout.r.start, layout.v.start, layout.D, layout.W,
+        layout.sigma if red else -1, layout.rho if red else -1,
+        layout.theta if red else -1, layout.mu if red else -1, int(red),
+    ], dtype=np.int64)
+
+
+@_jit
+def law_point(stretch, stretch_rate, theta, strain_tab, tension_tab, slopes, stiffness, viscous, slack):
+    """One segment's law: ``(tension, elastic, slope, viscous, theta_coefficient, taut)``.
+
+    The same arithmetic as :meth:`StringLaw.evaluate` (table interval by
+    ``searchsorted(side="right") - 1`` clipped to the table).
+    """
+    strain = stretch - 1.0
+    k = 0
+    last = slopes.size - 1
+    while k < last and strain_tab[k + 1] <= strain:
+        k += 1
+    slope = slopes[k]
+    elastic = tension_tab[k] + slope * (strain - strain_tab[k]) - stiffness * theta
+    theta_coef = -stiffness
+    visc = viscous
+    taut = elastic > 0.0
+    if slack and not taut:
+        elastic = 0.0
+        slope = 0.0
+        visc = 0.0
+        theta_coef = 0.0
+    return elastic + visc * stretch_rate, elastic, slope, visc, theta_coef, taut
+
+
+@_jit
+def segment_kinematics(y, idx, h, tau_t, strain_tab, tension_tab, slopes, stiffness, viscous, slack):
+    """Per segment: ``e, perp (N, dim)`` and ``L, rate, tension, slope, lag, taut, viscous, theta_coef (N,)``."""
+    p, dim, r0, v0 = idx[0], idx[1], idx[2], idx[3]
+    th = idx[8]
+    N = h.size
+    e = np.empty((N, dim))
+    perp = np.empty((N, dim))
+    sc = np.empty((8, N))  # L, rate, tension, slope, lag, taut, viscous, theta_coef
+    d = np.empty(dim)
+    du = np.empty(dim)
+    for j in range(N):
+        a, b = j * p, (j + 1) * p
+        LL = 0.0
+        for c in range(dim):
+            d[c] = y[b + r0 + c] - y[a + r0 + c]
+            du[c] = y[b + v0 + c] - y[a + v0 + c]
+            LL += d[c] * d[c]
+        L = math.sqrt(LL)
+        rate = 0.0
+        for c in range(dim):
+            e[j, c] = d[c] / L
+            rate += e[j, c] * du[c]
+        for c in range(dim):
+            perp[j, c] = du[c] - rate * e[j, c]
+        theta = y[a + th] if th >= 0 else 0.0
+        T, el, slope, visc, tc, taut = law_point(L / h[j], rate / h[j], theta, strain_tab, tension_tab,
+                                                 slopes, stiffness, viscous, slack)
+        sc[0, j] = L
+        sc[1, j] = rate
+        sc[2, j] = T
+        sc[3, j] = slope
+        sc[4, j] = tau_t * (el if taut else 0.0) / L
+        sc[5, j] = 1.0 if taut else 0.0
+        sc[6, j] = visc
+        sc[7, j] = tc
+    return e, perp, sc
+
+
+@_jit
+def internal_forces(e, perp, sc):
+    """Net segment force on every node, ``f_i - f_{i-1}`` with ``f_j = T_j e_j + lag_j perp_j``."""
+    N, dim = e.shape
+    F = np.zeros((N + 1, dim))
+    for j in range(N):
+        for c in range(dim):
+            f = sc[2, j] * e[j, c] + sc[4, j] * perp[j, c]
+            F[j, c] += f
+            F[j + 1, c] -= f
+    return F
+
+
+@_jit
+def net_force(y, idx, mass, drag, g, F):
+    """``F + ext`` per node: internal forces, drag and gravity (no end loads)."""
+    p, dim, v0 = idx[0], idx[1], idx[3]
+    net = np.empty_like(F)
+    for i in range(F.shape[0]):
+        for c in range(dim):
+            net[i, c] = F[i, c] - drag * mass[i] * y[i * p + v0 + c]
+        net[i, dim - 1] -= mass[i] * g
+    return net
+
+
+@_jit
+def node_residual(y, yp, res, idx, mass, h, drag, g, grate, e, perp, sc):
+    """``r, v, D, W`` rows of every node, no end held or loaded; returns the net force ``F + ext`` per node."""
+    p, dim, r0, v0, iD, iW, imu = idx[0], idx[1], idx[2], idx[3], idx[4], idx[5], idx[9]
+    N = h.size
+    F = internal_forces(e, perp, sc)
+    diss = np.zeros(N + 1)
+    for j in range(N):
+        pp = 0.0
+        for c in range(dim):
+            pp += perp[j, c] * perp[j, c]
+        diss[j] += sc[6, j] * sc[1, j] ** 2 / h[j] + sc[4, j] * pp
+    net = np.empty((N + 1, dim))
+    for i in range(N + 1):
+        a = i * p
+        m = mass[i]
+        mu = y[a + imu] if imu >= 0 else 0.0
+        vv = 0.0
+        for c in range(dim):
+            vc = y[a + v0 + c]
+            vv += vc * vc
+            ext = -drag * m * vc
+            if c == dim - 1:
+                ext -= m * g
+            net[i, c] = F[i, c] + ext
+            res[a + v0 + c] = m * yp[a + v0 + c] - F[i, c] - ext
+            rr = yp[a + r0 + c] - vc
+            if imu >= 0:  # GGL term -mu_i (e_{i-1} - e_i)
+                G = 0.0
+                if i > 0:
+                    G += e[i - 1, c]
+                if i < N:
+                    G -= e[i, c]
+                rr -= mu * G
+            res[a + r0 + c] = rr
+        res[a + iD] = yp[a + iD] - (drag * m * vv + diss[i])
+        res[a + iW] = yp[a + iW] - grate * m * y[a + r0 + dim - 1]
+    return net
+
+
+@_jit
+def constraint_residual(y, res, idx, length, sc):
+    """Rows of the length constraint: running sums, multiplier copies, ``sigma_N = l``, ``rho_N = 0``."""
+    p, isig, irho, ith, imu = idx[0], idx[6], idx[7], idx[8], idx[9]
+    N = sc.shape[1]
+    res[isig] = y[isig]
+    res[irho] = y[irho]
+    for i in range(1, N + 1):
+        a, b = i * p, (i - 1) * p
+        res[a + isig] = y[a + isig] - y[b + isig] - sc[0, i - 1]
+        res[a + irho] = y[a + irho] - y[b + irho] - sc[1, i - 1]
+    for i in range(N):
+        a, b = i * p, (i + 1) * p
+        res[a + ith] = y[a + ith] - y[b + ith]
+        res[a + imu] = y[a + imu] - y[b + imu]
+    res[N * p + ith] = y[N * p + irho]
+    res[N * p + imu] = y[N * p + isig] - length
+
+
+@_jit
+def residual(y, yp, res, idx, mass, h, drag, tau_t, g, grate, length,
+             strain_tab, tension_tab, slopes, stiffness, viscous, slack):
+    """The residual of every node as if no end were held or loaded (+ the constraint rows).
+
+    Returns the net force ``F + ext`` per node (the held ends' reactions need it).
+    """
+    e, perp, sc = segment_kinematics(y, idx, h, tau_t, strain_tab, tension_tab, slopes, stiffness, viscous, slack)
+    net = node_residual(y, yp, res, idx, mass, h, drag, g, grate, e, perp, sc)
+    if idx[10]:
+        constraint_residual(y, res, idx, length, sc)
+    return net
+
+
+@_jit
+def node_jacobian(J, y, idx, mass, h, drag, tau_t, grate, cj, e, perp, sc):
+    """Blocks of the ``r, v, D, W`` rows (no end held or loaded); returns the segment blocks ``K, C``.
+
+    ``K = df_j/dd_j`` and ``C = df_j/d(du_j)`` as in :meth:`Chain.jacobian_blocks`.
+    """
+    p, dim, r0, v0, iD, iW = idx[0], idx[1], idx[2], idx[3], idx[4], idx[5]
+    N = h.size
+    K = np.empty((N, dim, dim))
+    C = np.empty((N, dim, dim))
+    for j in range(N):
+        L, rate, T, slope, a, taut, visc = sc[0, j], sc[1, j], sc[2, j], sc[3, j], sc[4, j], sc[5, j], sc[6, j]
+        hj = h[j]
+        da_dL = (tau_t * (slope / hj if taut > 0.0 else 0.0) - a) / L
+        for c in range(dim):
+            for q in range(dim):
+                ee = e[j, c] * e[j, q]
+                Pm = (1.0 if c == q else 0.0) - ee
+                k = (slope / hj) * ee + (visc / (hj * L)) * e[j, c] * perp[j, q] + (T / L) * Pm
+                k += perp[j, c] * (da_dL * e[j, q]) - (a / L) * (rate * Pm + e[j, c] * perp[j, q])
+                K[j, c, q] = k
+                C[j, c, q] = (visc / hj) * ee + a * Pm
+        for c in range(dim):
+            for q in range(dim):
+                k, cc = K[j, c, q], C[j, c, q]
+                J[j, 2, v0 + c, r0 + q] -= k
+                J[j, 1, v0 + c, r0 + q] += k
+                J[j + 1, 1, v0 + c, r0 + q] += k
+                J[j + 1, 0, v0 + c, r0 + q] -= k
+                J[j, 2, v0 + c, v0 + q] -= cc
+                J[j, 1, v0 + c, v0 + q] += cc
+                J[j + 1, 1, v0 + c, v0 + q] += cc
+                J[j + 1, 0, v0 + c, v0 + q] -= cc
+        # dissipation of segment j (booked at node j): Kelvin-Voigt and transverse lag
+        kv = 2 * visc * rate / hj
+        pp = 0.0
+        for c in range(dim):
+            pp += perp[j, c] * perp[j, c]
+        for c in range(dim):
+            w = kv * e[j, c] + 2 * a * perp[j, c]
+            J[j, 1, iD, v0 + c] += w
+            J[j, 2, iD, v0 + c] -= w
+            dd = (kv / L) * perp[j, c] + (pp * da_dL) * e[j, c] - (2 * a * rate / L) * perp[j, c]
+            J[j, 2, iD, r0 + c] -= dd
+            J[j, 1, iD, r0 + c] += dd
+    for i in range(N + 1):
+        m = mass[i]
+        a = i * p
+        for c in range(dim):
+            J[i, 1, v0 + c, v0 + c] += (cj + drag) * m
+            J[i, 1, r0 + c, r0 + c] += cj
+            J[i, 1, r0 + c, v0 + c] -= 1.0
+            J[i, 1, iD, v0 + c] -= 2 * drag * m * y[a + v0 + c]
+        J[i, 1, iD, iD] = cj
+        J[i, 1, iW, iW] = cj
+        J[i, 1, iW, r0 + dim - 1] -= grate * m
+    return K, C
+
+
+@_jit
+def constraint_jacobian(J, y, idx, tau_t, e, perp, sc):
+    """Blocks of the length constraint (:meth:`LengthConstraint.jacobian`); returns ``g_theta = -df/dTheta``."""
+    p, dim, r0, v0, iD = idx[0], idx[1], idx[2], idx[3], idx[4]
+    isig, irho, ith, imu = idx[6], idx[7], idx[8], idx[9]
+    N = sc.shape[1]
+    gth = np.empty((N, dim))
+    for j in range(N):
+        L, taut, tc = sc[0, j], sc[5, j], sc[7, j]
+        mu_l, mu_r = y[j * p + imu], y[(j + 1) * p + imu]
+        pp = 0.0
+        for c in range(dim):
+            pp += perp[j, c] * perp[j, c]
+        for c in range(dim):
+            gc = -tc * (e[j, c] + (tau_t * taut / L) * perp[j, c])
+            gth[j, c] = gc
+            J[j, 1, v0 + c, ith] += gc
+            J[j + 1, 0, v0 + c, ith] -= gc
+            for q in range(dim):
+                Q = ((1.0 if c == q else 0.0) - e[j, c] * e[j, q]) / L
+                J[j, 1, r0 + c, r0 + q] -= mu_l * Q
+                J[j + 1, 1, r0 + c, r0 + q] -= mu_r * Q
+                J[j, 2, r0 + c, r0 + q] += mu_l * Q
+                J[j + 1, 0, r0 + c, r0 + q] += mu_r * Q
+            # d(sum L)/dr_i = e_{i-1} - e_i in the position rows' mu column
+            J[j, 1, r0 + c, imu] += e[j, c]
+            J[j + 1, 1, r0 + c, imu] -= e[j, c]
+            J[j + 1, 1, isig, r0 + c] = -e[j, c]
+            J[j + 1, 0, isig, r0 + c] = e[j, c]
+            J[j + 1, 1, irho, r0 + c] = -perp[j, c] / L
+            J[j + 1, 0, irho, r0 + c] = perp[j, c] / L
+            J[j + 1, 1, irho, v0 + c] = -e[j, c]
+            J[j + 1, 0, irho, v0 + c] = e[j, c]
+        J[j, 1, iD, ith] -= tau_t * taut * tc * pp / L
+    for i in range(N + 1):
+        J[i, 1, isig, isig] = 1.0
+        J[i, 1, irho, irho] = 1.0
+        if i > 0:
+            J[i, 0, isig, isig] = -1.0
+            J[i, 0, irho, irho] = -1.0
+        if i < N:
+            J[i, 1, ith, ith] = 1.0
+            J[i, 2, ith, ith] = -1.0
+            J[i, 1, imu, imu] = 1.0
+            J[i, 2, imu, imu] = -1.0
+    J[N, 1, ith, irho] = 1.0
+    J[N, 1, imu, isig] = 1.0
+    return gth
+
+
+@_jit
+def jacobian(y, idx, mass, h, drag, tau_t, g, grate, cj, strain_tab, tension_tab, slopes, stiffness, viscous, slack):
+    """``dF/dy + cj dF/dy'`` blocks ``(N+1, 3, p, p)`` as if no end were held or loaded.
+
+    Returns ``J, K, C, net, g_theta`` (the end conditions' rows need the
+    segment blocks, the net force per node and ``-df/dTheta``).
+    """
+    p, dim = idx[0], idx[1]
+    N = h.size
+    e, perp, sc = segment_kinematics(y, idx, h, tau_t, strain_tab, tension_tab, slopes, stiffness, viscous, slack)
+    J = np.zeros((N + 1, 3, p, p))
+    K, C = node_jacobian(J, y, idx, mass, h, drag, tau_t, grate, cj, e, perp, sc)
+    if idx[10]:
+        gth = constraint_jacobian(J, y, idx, tau_t, e, perp, sc)
+    else:
+        gth = np.zeros((N, dim))
+    net = net_force(y, idx, mass, drag, g, internal_forces(e, perp, sc))
+    return J, K, C, net, gth
