@@ -14,6 +14,9 @@ Part 1  elastic both-ends-fixed catenary (l = 1, supports (0, 0) and (0.5, 0),
         exponent in N (least squares over all N and per consecutive pair).
 Part 2  the same for the redistribution model (SE = 0.4, figure 7 of the
         paper) and the cost ratio redistribution / elastic per N.
+Kernels  ``--kernels numpy compiled`` runs parts 1-2 with both ``run.kernels``
+        interleaved (same repeats, same process) and prints the ratio
+        numpy / compiled per model and N (wall, CPU, one call of each).
 Part 3  IDA against scipy ``solve_ivp(method="BDF", jac_sparsity=...)`` on the
         same semi-discrete elastic system (right-hand side built from the
         Chain's own force functions), over the span IDA needed to settle.
@@ -24,6 +27,7 @@ Run::
     .venv/bin/python bench/bench_settle.py --quick    # N = 50..400
     .venv/bin/python bench/bench_settle.py --sizes 100 200 --repeats 5
     .venv/bin/python bench/bench_settle.py --profile 400   # cProfile breakdown only
+    .venv/bin/python bench/bench_settle.py --quick --kernels numpy compiled --ivp-sizes   # kernel ratio
 """
 
 from __future__ import annotations
@@ -63,6 +67,7 @@ IVP_CAP = 120.0  # seconds
 
 # --------------------------------------------------------------------- cases
 LINSOLVER = "auto"  # set from --linsolver
+KERNELS = "compiled"  # run.kernels of make_case (measure_settling sets it per run)
 
 
 def make_case(N: int, model: str, t_end: float = 100.0, settle: bool = True) -> Case:
@@ -74,7 +79,8 @@ def make_case(N: int, model: str, t_end: float = 100.0, settle: bool = True) -> 
                  "b": {"kind": "fixed", "position": [0.5, 0.0]}},
         "mesh": {"segments": N},
         "initial": {"shape": "parabola"},
-        "run": {"t_end": t_end, "output_interval": 1.0, "stop_when_settled": settle, "linsolver": LINSOLVER},
+        "run": {"t_end": t_end, "output_interval": 1.0, "stop_when_settled": settle, "linsolver": LINSOLVER,
+                "kernels": KERNELS},
     })
 
 
@@ -248,7 +254,8 @@ def header(args, sizes) -> None:
     print("=" * 100)
     print("case     : l = 1, lam = 1, g = 1, supports (0,0) and (0.5,0), default damping (drag 2, tau 0.2, eta 0.01),")
     print("           initial parabola, run.stop_when_settled = true, t_end = 100, output_interval = 1.0,")
-    print(f"           rtol 1e-6, atol 1e-9 (scaled per variable), {LINSOLVER} linear solver, analytic Jacobian")
+    print(f"           rtol 1e-6, atol 1e-9 (scaled per variable), {LINSOLVER} linear solver, analytic Jacobian,")
+    print(f"           run.kernels = {' and '.join(dict.fromkeys(args.kernels))}")
     print("           elastic SE = 2 ; redistribution SE = 0.4 (paper fig. 7)")
     print("measured : wall = time of simulate() (IDA + callbacks + settle checks + netCDF output), median over repeats;")
     print("           cpu = process CPU time of simulate() (all threads), median; wall/res us = wall / residual calls")
@@ -303,39 +310,57 @@ def table(model: str, sizes, rows: dict) -> None:
 
 
 # --------------------------------------------------------------------- parts
-def measure_settling(sizes, args, workdir: Path) -> dict:
-    # warm-up: first calls pay imports, netCDF/HDF5 initialisation, caches
-    for model in MODELS:
-        run_ida(make_case(50, model), workdir / f"warm_{model}.nc")
+def measure_settling(sizes, args, workdir: Path, kernel_choices=("compiled",)) -> dict:
+    """Settling runs per kernels choice, model and N: ``results[kernels][model][N]``."""
+    global KERNELS
+    # warm-up: first calls pay imports, netCDF/HDF5 initialisation, caches (and numba's cache load)
+    for KERNELS in kernel_choices:
+        for model in MODELS:
+            run_ida(make_case(50, model), workdir / f"warm_{model}.nc")
     repeats = {N: args.repeats or (3 if N <= 400 else 1) for N in sizes}
-    runs = {(m, N): [] for m in MODELS for N in sizes}
-    # repeat loop outermost, models interleaved: slow drift of the machine's load
-    # then spreads over all N and both models instead of biasing the N trend
+    runs = {(k, m, N): [] for k in kernel_choices for m in MODELS for N in sizes}
+    # repeat loop outermost, models and kernels interleaved: slow drift of the machine's load
+    # then spreads over all N, both models and both kernels instead of biasing a trend or a ratio
     for rep in range(max(repeats.values())):
         for N in sizes:
             if rep >= repeats[N]:
                 continue
-            for model in MODELS:
-                runs[model, N].append(run_ida(make_case(N, model), workdir / f"{model}_{N}.nc"))
-            print(f"  [repeat {rep + 1}, N = {N}: elastic {runs['elastic', N][-1]['wall']:.2f} s, "
-                  f"redistribution {runs['redistribution', N][-1]['wall']:.2f} s]", flush=True)
-    results = {m: {} for m in MODELS}
-    for N in sizes:
-        for model in MODELS:
-            rs = runs[model, N]
-            row = {k: statistics.median(r[k] for r in rs)
-                   for k in ("wall", "cpu", "solver_wall", "steps", "res_calls", "jac_calls", "t_final")}
-            for k in ("steps", "res_calls", "jac_calls"):
-                row[k] = int(round(row[k]))
-            row["wall_min"] = min(r["wall"] for r in rs)
-            row["varied"] = len({(r["steps"], r["res_calls"], r["jac_calls"]) for r in rs}) > 1
-            row["status"] = "/".join(sorted({r["status"] for r in rs}))
-            row["repeats"] = repeats[N]
-            row["path"] = rs[-1]["path"]
-            row["res_us"], row["jac_us"] = time_kernels(make_case(N, model))
-            results[model][N] = row
+            for KERNELS in kernel_choices:
+                for model in MODELS:
+                    runs[KERNELS, model, N].append(run_ida(make_case(N, model), workdir / f"{KERNELS}_{model}_{N}.nc"))
+                print(f"  [repeat {rep + 1}, N = {N}, {KERNELS}: elastic {runs[KERNELS, 'elastic', N][-1]['wall']:.2f} s, "
+                      f"redistribution {runs[KERNELS, 'redistribution', N][-1]['wall']:.2f} s]", flush=True)
+    results = {k: {m: {} for m in MODELS} for k in kernel_choices}
+    for (KERNELS, model, N), rs in runs.items():
+        row = {k: statistics.median(r[k] for r in rs)
+               for k in ("wall", "cpu", "solver_wall", "steps", "res_calls", "jac_calls", "t_final")}
+        for k in ("steps", "res_calls", "jac_calls"):
+            row[k] = int(round(row[k]))
+        row["wall_min"] = min(r["wall"] for r in rs)
+        row["varied"] = len({(r["steps"], r["res_calls"], r["jac_calls"]) for r in rs}) > 1
+        row["status"] = "/".join(sorted({r["status"] for r in rs}))
+        row["repeats"] = repeats[N]
+        row["path"] = rs[-1]["path"]
+        row["res_us"], row["jac_us"] = time_kernels(make_case(N, model))
+        results[KERNELS][model][N] = row
+    KERNELS = kernel_choices[-1]
     print()
     return results
+
+
+def kernels_ratio_table(sizes, results) -> None:
+    """numpy / compiled per model and N (the same runs, interleaved)."""
+    a, b = results["numpy"], results["compiled"]
+    print("--- kernels: numpy / compiled (same case, same process, runs interleaved) " + "-" * 26)
+    print(f"{'model':>15} {'N':>5} {'wall np':>8} {'wall cp':>8} {'wall':>6} {'cpu':>6} {'res us':>7} {'jac us':>7} "
+          f"{'steps np/cp':>12} {'status':>18}")
+    for model in MODELS:
+        for N in sizes:
+            x, y = a[model][N], b[model][N]
+            print(f"{model:>15} {N:>5} {x['wall']:>8.3f} {y['wall']:>8.3f} {x['wall'] / y['wall']:>6.2f} "
+                  f"{x['cpu'] / y['cpu']:>6.2f} {x['res_us'] / y['res_us']:>7.2f} {x['jac_us'] / y['jac_us']:>7.2f} "
+                  f"{x['steps']:>6}/{y['steps']:<5} {x['status'] + '/' + y['status']:>18}")
+    print()
 
 
 def ratio_table(sizes, results) -> None:
@@ -479,11 +504,14 @@ def main(argv=None) -> int:
     ap.add_argument("--ivp-cap", type=float, default=IVP_CAP, help="seconds before solve_ivp is stopped")
     ap.add_argument("--linsolver", choices=["auto", "band", "sparse"], default="auto",
                     help="run.linsolver of the IDA runs (default auto, the case default: band up to 5000 unknowns)")
+    ap.add_argument("--kernels", nargs="+", choices=["numpy", "compiled"], default=["compiled"],
+                    help="run.kernels of the settling runs; both (numpy compiled) also prints their ratio")
     ap.add_argument("--profile", type=int, metavar="N", help="only cProfile one settling run at this N")
     ap.add_argument("--profile-model", choices=list(MODELS), default="elastic")
     args = ap.parse_args(argv)
-    global LINSOLVER
+    global LINSOLVER, KERNELS
     LINSOLVER = args.linsolver
+    KERNELS = args.kernels[-1]
     sizes = tuple(sorted(set(args.sizes))) if args.sizes else (QUICK_SIZES if args.quick else DEFAULT_SIZES)
 
     workdir = Path(tempfile.mkdtemp(prefix="bench_settle_"))
@@ -493,10 +521,15 @@ def main(argv=None) -> int:
             profile(args.profile, args.profile_model, workdir)
             return 0
         header(args, sizes)
-        results = measure_settling(sizes, args, workdir)
-        for model in MODELS:
-            table(model, sizes, results[model])
-        ratio_table(sizes, results)
+        kernel_choices = tuple(dict.fromkeys(args.kernels))
+        by_kernels = measure_settling(sizes, args, workdir, kernel_choices)
+        for kern, results in by_kernels.items():
+            print(f"=== run.kernels = {kern} " + "=" * 76)
+            for model in MODELS:
+                table(model, sizes, results[model])
+            ratio_table(sizes, results)
+        if len(kernel_choices) == 2:
+            kernels_ratio_table(sizes, by_kernels)
         if args.ivp_sizes:
             compare_ivp(args.ivp_sizes, args, workdir)
     finally:

@@ -129,6 +129,7 @@ class Chain:
             self._kmass = np.ascontiguousarray(self.mass, dtype=float)
             self._kh = np.ascontiguousarray(self.h, dtype=float)
             self._ktable = tuple(law.kernel_table())
+            self._no_theta = np.zeros((self.N, dim))
 
     @classmethod
     def from_case(cls, case: Case, mesh: Mesh | None = None, t: float = 0.0) -> "Chain":
@@ -351,7 +352,14 @@ class Chain:
             J[node, 1, lay.W, rs] -= load.power_dr
             J[node, 1, lay.D, vs] -= load.dissipation_dv
         for node, end in zip(self.end_nodes, self.ends):
-            if end.held:
+            if not end.held:
+                continue
+            if self.kernels == "compiled":
+                _kernels.held_node_jacobian(J, node, np.ascontiguousarray(v[node]),
+                                            np.asarray(end.point(t)[2], float), self._kidx, self._kmass,
+                                            self.drag, K, C, net,
+                                            g_theta if g_theta is not None else self._no_theta)
+            else:
                 self._held_node_jacobian(J, t, node, end, v, K, C, net[node], g_theta)
 
     def theta_gradient(self, seg: SegmentState) -> np.ndarray:

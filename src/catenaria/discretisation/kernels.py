@@ -367,3 +367,62 @@ def jacobian(y, idx, mass, h, drag, tau_t, g, grate, cj, strain_tab, tension_tab
         gth = np.zeros((N, dim))
     net = net_force(y, idx, mass, drag, g, internal_forces(e, perp, sc))
     return J, K, C, net, gth
+
+
+@_jit
+def held_node_jacobian(J, node, vn, pa, idx, mass, drag, K, C, net, gth):
+    """Rows of a held node (:meth:`Chain._held_node_jacobian`): ``r = p, v = p'`` and the reaction power.
+
+    ``vn`` the node's velocity, ``pa`` the support's acceleration (the end
+    condition is evaluated in Python; only the row assembly is compiled).
+    """
+    p, dim, r0, v0, iW, ith = idx[0], idx[1], idx[2], idx[3], idx[5], idx[8]
+    N = K.shape[0]
+    for k in range(3):
+        for c in range(dim):
+            for b in range(p):
+                J[node, k, r0 + c, b] = 0.0
+                J[node, k, v0 + c, b] = 0.0
+    for c in range(dim):
+        J[node, 1, r0 + c, r0 + c] = 1.0
+        J[node, 1, v0 + c, v0 + c] = 1.0
+    m = mass[node]
+    # W' - R.v with R = m p'' - F - ext: d(R.v) = R dv + v^T dR; dR/dy = the velocity rows' blocks
+    jr = np.zeros((3, p))
+    for c in range(dim):
+        jr[1, v0 + c] -= m * pa[c] - net[node, c]
+    dR_dr = np.zeros((3, dim, dim))
+    dR_dv = np.zeros((3, dim, dim))
+    for c in range(dim):
+        for q in range(dim):
+            if node < N:  # segment `node` to the right
+                dR_dr[2, c, q] -= K[node, c, q]
+                dR_dr[1, c, q] += K[node, c, q]
+                dR_dv[2, c, q] -= C[node, c, q]
+                dR_dv[1, c, q] += C[node, c, q]
+            if node > 0:  # segment node-1 to the left
+                dR_dr[1, c, q] += K[node - 1, c, q]
+                dR_dr[0, c, q] -= K[node - 1, c, q]
+                dR_dv[1, c, q] += C[node - 1, c, q]
+                dR_dv[0, c, q] -= C[node - 1, c, q]
+        dR_dv[1, c, c] += drag * m
+    for k in range(3):
+        for q in range(dim):
+            sr = 0.0
+            sv = 0.0
+            for c in range(dim):
+                sr += vn[c] * dR_dr[k, c, q]
+                sv += vn[c] * dR_dv[k, c, q]
+            jr[k, r0 + q] -= sr
+            jr[k, v0 + q] -= sv
+    if ith >= 0:
+        if node < N:
+            jr[1, ith] -= np.dot(gth[node], vn)
+        if node > 0:
+            jr[0, ith] += np.dot(gth[node - 1], vn)
+    # booked on the W row of node min(node, N-1); node N has no right neighbour (block 2 is zero)
+    row = min(node, N - 1)
+    shift = node - row
+    for k in range(3 - shift):
+        for b in range(p):
+            J[row, k + shift, iW, b] += jr[k, b]
