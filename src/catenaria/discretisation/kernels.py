@@ -47,8 +47,9 @@ else:
     AVAILABLE = True
 
     def _jit(fn):
-        # fastmath stays off: the kernels must round like the numpy reference
-        return _njit(cache=True, nogil=True)(fn)
+        # fastmath stays off: the kernels must round like the numpy reference; numpy's error
+        # model (x / 0 = inf, as in the reference) spares a zero test at every division
+        return _njit(cache=True, nogil=True, error_model="numpy")(fn)
 
 
 _noted = False
@@ -66,6 +67,11 @@ def resolve(kernels: str) -> str:
             _noted = True
         return "numpy"
     return kernels
+
+
+#: loops over components run to this constant bound (and stop at ``dim``): a fixed trip count
+#: lets LLVM unroll them, which the run-time ``dim`` (2 or 3) does not (~1.5x on the kernels)
+MAXDIM = 3
 
 
 def layout_index(layout) -> np.ndarray:
@@ -117,16 +123,22 @@ def segment_kinematics(y, idx, h, tau_t, strain_tab, tension_tab, slopes, stiffn
     for j in range(N):
         a, b = j * p, (j + 1) * p
         LL = 0.0
-        for c in range(dim):
+        for c in range(MAXDIM):
+            if c == dim:
+                break
             d[c] = y[b + r0 + c] - y[a + r0 + c]
             du[c] = y[b + v0 + c] - y[a + v0 + c]
             LL += d[c] * d[c]
         L = math.sqrt(LL)
         rate = 0.0
-        for c in range(dim):
+        for c in range(MAXDIM):
+            if c == dim:
+                break
             e[j, c] = d[c] / L
             rate += e[j, c] * du[c]
-        for c in range(dim):
+        for c in range(MAXDIM):
+            if c == dim:
+                break
             perp[j, c] = du[c] - rate * e[j, c]
         theta = y[a + th] if th >= 0 else 0.0
         T, el, slope, visc, tc, taut = law_point(L / h[j], rate / h[j], theta, strain_tab, tension_tab,
@@ -148,7 +160,9 @@ def internal_forces(e, perp, sc):
     N, dim = e.shape
     F = np.zeros((N + 1, dim))
     for j in range(N):
-        for c in range(dim):
+        for c in range(MAXDIM):
+            if c == dim:
+                break
             f = sc[2, j] * e[j, c] + sc[4, j] * perp[j, c]
             F[j, c] += f
             F[j + 1, c] -= f
@@ -161,7 +175,9 @@ def net_force(y, idx, mass, drag, g, F):
     p, dim, v0 = idx[0], idx[1], idx[3]
     net = np.empty_like(F)
     for i in range(F.shape[0]):
-        for c in range(dim):
+        for c in range(MAXDIM):
+            if c == dim:
+                break
             net[i, c] = F[i, c] - drag * mass[i] * y[i * p + v0 + c]
         net[i, dim - 1] -= mass[i] * g
     return net
@@ -176,7 +192,9 @@ def node_residual(y, yp, res, idx, mass, h, drag, g, grate, e, perp, sc):
     diss = np.zeros(N + 1)
     for j in range(N):
         pp = 0.0
-        for c in range(dim):
+        for c in range(MAXDIM):
+            if c == dim:
+                break
             pp += perp[j, c] * perp[j, c]
         diss[j] += sc[6, j] * sc[1, j] ** 2 / h[j] + sc[4, j] * pp
     net = np.empty((N + 1, dim))
@@ -185,7 +203,9 @@ def node_residual(y, yp, res, idx, mass, h, drag, g, grate, e, perp, sc):
         m = mass[i]
         mu = y[a + imu] if imu >= 0 else 0.0
         vv = 0.0
-        for c in range(dim):
+        for c in range(MAXDIM):
+            if c == dim:
+                break
             vc = y[a + v0 + c]
             vv += vc * vc
             ext = -drag * m * vc
@@ -254,16 +274,24 @@ def node_jacobian(J, y, idx, mass, h, drag, tau_t, grate, cj, e, perp, sc):
         L, rate, T, slope, a, taut, visc = sc[0, j], sc[1, j], sc[2, j], sc[3, j], sc[4, j], sc[5, j], sc[6, j]
         hj = h[j]
         da_dL = (tau_t * (slope / hj if taut > 0.0 else 0.0) - a) / L
-        for c in range(dim):
-            for q in range(dim):
+        for c in range(MAXDIM):
+            if c == dim:
+                break
+            for q in range(MAXDIM):
+                if q == dim:
+                    break
                 ee = e[j, c] * e[j, q]
                 Pm = (1.0 if c == q else 0.0) - ee
                 k = (slope / hj) * ee + (visc / (hj * L)) * e[j, c] * perp[j, q] + (T / L) * Pm
                 k += perp[j, c] * (da_dL * e[j, q]) - (a / L) * (rate * Pm + e[j, c] * perp[j, q])
                 K[j, c, q] = k
                 C[j, c, q] = (visc / hj) * ee + a * Pm
-        for c in range(dim):
-            for q in range(dim):
+        for c in range(MAXDIM):
+            if c == dim:
+                break
+            for q in range(MAXDIM):
+                if q == dim:
+                    break
                 k, cc = K[j, c, q], C[j, c, q]
                 J[j, 2, v0 + c, r0 + q] -= k
                 J[j, 1, v0 + c, r0 + q] += k
@@ -276,9 +304,13 @@ def node_jacobian(J, y, idx, mass, h, drag, tau_t, grate, cj, e, perp, sc):
         # dissipation of segment j (booked at node j): Kelvin-Voigt and transverse lag
         kv = 2 * visc * rate / hj
         pp = 0.0
-        for c in range(dim):
+        for c in range(MAXDIM):
+            if c == dim:
+                break
             pp += perp[j, c] * perp[j, c]
-        for c in range(dim):
+        for c in range(MAXDIM):
+            if c == dim:
+                break
             w = kv * e[j, c] + 2 * a * perp[j, c]
             J[j, 1, iD, v0 + c] += w
             J[j, 2, iD, v0 + c] -= w
@@ -288,7 +320,9 @@ def node_jacobian(J, y, idx, mass, h, drag, tau_t, grate, cj, e, perp, sc):
     for i in range(N + 1):
         m = mass[i]
         a = i * p
-        for c in range(dim):
+        for c in range(MAXDIM):
+            if c == dim:
+                break
             J[i, 1, v0 + c, v0 + c] += (cj + drag) * m
             J[i, 1, r0 + c, r0 + c] += cj
             J[i, 1, r0 + c, v0 + c] -= 1.0
@@ -310,14 +344,20 @@ def constraint_jacobian(J, y, idx, tau_t, e, perp, sc):
         L, taut, tc = sc[0, j], sc[5, j], sc[7, j]
         mu_l, mu_r = y[j * p + imu], y[(j + 1) * p + imu]
         pp = 0.0
-        for c in range(dim):
+        for c in range(MAXDIM):
+            if c == dim:
+                break
             pp += perp[j, c] * perp[j, c]
-        for c in range(dim):
+        for c in range(MAXDIM):
+            if c == dim:
+                break
             gc = -tc * (e[j, c] + (tau_t * taut / L) * perp[j, c])
             gth[j, c] = gc
             J[j, 1, v0 + c, ith] += gc
             J[j + 1, 0, v0 + c, ith] -= gc
-            for q in range(dim):
+            for q in range(MAXDIM):
+                if q == dim:
+                    break
                 Q = ((1.0 if c == q else 0.0) - e[j, c] * e[j, q]) / L
                 J[j, 1, r0 + c, r0 + q] -= mu_l * Q
                 J[j + 1, 1, r0 + c, r0 + q] -= mu_r * Q
@@ -379,22 +419,32 @@ def held_node_jacobian(J, node, vn, pa, idx, mass, drag, K, C, net, gth):
     p, dim, r0, v0, iW, ith = idx[0], idx[1], idx[2], idx[3], idx[5], idx[8]
     N = K.shape[0]
     for k in range(3):
-        for c in range(dim):
+        for c in range(MAXDIM):
+            if c == dim:
+                break
             for b in range(p):
                 J[node, k, r0 + c, b] = 0.0
                 J[node, k, v0 + c, b] = 0.0
-    for c in range(dim):
+    for c in range(MAXDIM):
+        if c == dim:
+            break
         J[node, 1, r0 + c, r0 + c] = 1.0
         J[node, 1, v0 + c, v0 + c] = 1.0
     m = mass[node]
     # W' - R.v with R = m p'' - F - ext: d(R.v) = R dv + v^T dR; dR/dy = the velocity rows' blocks
     jr = np.zeros((3, p))
-    for c in range(dim):
+    for c in range(MAXDIM):
+        if c == dim:
+            break
         jr[1, v0 + c] -= m * pa[c] - net[node, c]
     dR_dr = np.zeros((3, dim, dim))
     dR_dv = np.zeros((3, dim, dim))
-    for c in range(dim):
-        for q in range(dim):
+    for c in range(MAXDIM):
+        if c == dim:
+            break
+        for q in range(MAXDIM):
+            if q == dim:
+                break
             if node < N:  # segment `node` to the right
                 dR_dr[2, c, q] -= K[node, c, q]
                 dR_dr[1, c, q] += K[node, c, q]
@@ -407,10 +457,14 @@ def held_node_jacobian(J, node, vn, pa, idx, mass, drag, K, C, net, gth):
                 dR_dv[0, c, q] -= C[node - 1, c, q]
         dR_dv[1, c, c] += drag * m
     for k in range(3):
-        for q in range(dim):
+        for q in range(MAXDIM):
+            if q == dim:
+                break
             sr = 0.0
             sv = 0.0
-            for c in range(dim):
+            for c in range(MAXDIM):
+                if c == dim:
+                    break
                 sr += vn[c] * dR_dr[k, c, q]
                 sv += vn[c] * dR_dv[k, c, q]
             jr[k, r0 + q] -= sr
