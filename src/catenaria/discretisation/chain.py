@@ -130,6 +130,13 @@ class Chain:
             self._kh = np.ascontiguousarray(self.h, dtype=float)
             self._ktable = tuple(law.kernel_table())
             self._no_theta = np.zeros((self.N, dim))
+            # per end: flat slices of its node's r and v, its D row, the W row its power is booked on
+            p = self.layout.per_node
+            self._end_index = [
+                (end, node, slice(node * p + self.layout.r.start, node * p + self.layout.r.stop),
+                 slice(node * p + self.layout.v.start, node * p + self.layout.v.stop), node * p + self.layout.D,
+                 (min(node, self.N - 1) if end.held else node) * p + self.layout.W)
+                for node, end in zip(self.end_nodes, self.ends)]
 
     @classmethod
     def from_case(cls, case: Case, mesh: Mesh | None = None, t: float = 0.0) -> "Chain":
@@ -247,21 +254,19 @@ class Chain:
         rows; a held end replaces its ``r, v`` rows by the support's motion
         and books the reaction's power, as in the numpy :meth:`residual`.
         """
-        lay = self.layout
-        B, R = lay.blocks(y), lay.blocks(res)
-        for node, end in zip(self.end_nodes, self.ends):
-            r, v = B[node, lay.r], B[node, lay.v]
+        for end, node, rs, vs, iD, iW in self._end_index:
+            r, v = y[rs], y[vs]
             if end.held:
                 p, pv, pa = end.point(t)
-                R[node, lay.r] = r - p
-                R[node, lay.v] = v - pv
-                reaction = self.mass[node] * pa - net[node]
-                R[min(node, self.N - 1), lay.W] -= reaction @ v
+                np.subtract(r, p, out=res[rs])
+                np.subtract(v, pv, out=res[vs])
+                # the reaction m p'' - F - ext, its power booked on the W row of node min(node, N-1)
+                res[iW] -= np.dot(self.mass[node] * pa - net[node], v)
             else:
                 load = end.load(t, r, v)
-                R[node, lay.v] -= load.force
-                R[node, lay.D] -= load.dissipation
-                R[node, lay.W] -= load.power
+                res[vs] -= load.force
+                res[iD] -= load.dissipation
+                res[iW] -= load.power
 
     # -------------------------------------------------------------- Jacobian
     def jacobian_blocks(self, t: float, y: np.ndarray, cj: float) -> np.ndarray:
