@@ -9,6 +9,8 @@ material, so that neither knows which law it runs:
 * :meth:`StringLaw.energy_density` -- stored energy per unit rest length;
 * :meth:`StringLaw.stretch_of_tension` and :meth:`StringLaw.compliance` --
   the statics (``|r_s| = stretch(|N|)`` along the end-force family).
+* :meth:`StringLaw.kernel_table` -- the law as one piecewise-linear table
+  for the compiled kernels (:mod:`catenaria.discretisation.kernels`).
 
 Two laws:
 
