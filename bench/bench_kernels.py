@@ -8,9 +8,10 @@ Part 1  median CPU microseconds of one ``Chain.residual`` and one
         process, on the same state, for the elastic and the redistribution
         model (both ends fixed, the case of ``bench_settle.py``) and a spring
         end with a tension table.
-Part 2  first-call cost in fresh processes: import, the first residual and
-        the first Jacobian, with an empty numba cache (compiles) and then
-        with the cache that run wrote (loads). ``NUMBA_CACHE_DIR`` points to a
+Part 2  first-call cost in fresh processes: import (numba, and the kernels'
+        load or compile at import), the first residual and the first
+        Jacobian, with an empty numba cache (compiles) and then with the
+        cache that run wrote (loads). ``NUMBA_CACHE_DIR`` points to a
         temporary directory so the package's own cache is not touched.
 
 Run::
@@ -130,8 +131,9 @@ def part2() -> None:
                                      capture_output=True, text=True, check=True)
                 m = json.loads(out.stdout.strip().splitlines()[-1])
                 print(f"{variant:>15} {label:>6} {m['imports']:>8.3f} {m['residual']:>8.3f} {m['jacobian']:>8.3f}")
-    print("  (numba compiles each signature once; the elastic and redistribution chains share one, so the")
-    print("   second variant's 'empty' row already finds most of the cache the first wrote)")
+    print("  imports = numpy, catenaria.case and .chain, which imports numba and loads every kernel (compiling")
+    print("  them if the cache is empty); all chains share one signature, so the second variant's 'empty' row")
+    print("  already finds the cache the first wrote")
     print()
 
 

@@ -129,6 +129,8 @@ class Chain:
             self._kmass = np.ascontiguousarray(self.mass, dtype=float)
             self._kh = np.ascontiguousarray(self.h, dtype=float)
             self._ktable = tuple(law.kernel_table())
+            # Python floats whatever the case gave: an int would be a new signature (a compile)
+            self._kdamp = (float(drag), float(transverse))
             self._no_theta = np.zeros((self.N, dim))
             # per end: flat slices of its node's r and v, its D row, the W row its power is booked on
             p = self.layout.per_node
@@ -211,9 +213,9 @@ class Chain:
         """Fill ``res`` with ``F(t, y, y')`` (IDA's ``resfn``)."""
         self.n_residual_calls += 1
         if self.kernels == "compiled":
-            net = _kernels.residual(y, yp, res, self._kidx, self._kmass, self._kh, self.drag, self.tau_t,
-                                    self.gravity.value(t), self.gravity.rate(t), float(self.constraint.length),
-                                    *self._ktable)
+            net = _kernels.residual(y, yp, res, self._kidx, self._kmass, self._kh, *self._kdamp,
+                                    float(self.gravity.value(t)), float(self.gravity.rate(t)),
+                                    float(self.constraint.length), *self._ktable)
             self._end_rows(t, y, res, net)
             return
         lay = self.layout
@@ -276,8 +278,8 @@ class Chain:
         """
         if self.kernels == "compiled":
             J, K, C, net, g_theta = _kernels.jacobian(
-                y, self._kidx, self._kmass, self._kh, self.drag, self.tau_t, self.gravity.value(t),
-                self.gravity.rate(t), cj, *self._ktable)
+                y, self._kidx, self._kmass, self._kh, *self._kdamp, float(self.gravity.value(t)),
+                float(self.gravity.rate(t)), float(cj), *self._ktable)
             r, v, _, _ = self.unpack(y)
             self._end_jacobian(J, t, r, v, K, C, net, g_theta if self.redistribution else None)
             return J
@@ -362,7 +364,7 @@ class Chain:
             if self.kernels == "compiled":
                 _kernels.held_node_jacobian(J, node, np.ascontiguousarray(v[node]),
                                             np.asarray(end.point(t)[2], float), self._kidx, self._kmass,
-                                            self.drag, K, C, net,
+                                            self._kdamp[0], K, C, net,
                                             g_theta if g_theta is not None else self._no_theta)
             else:
                 self._held_node_jacobian(J, t, node, end, v, K, C, net[node], g_theta)

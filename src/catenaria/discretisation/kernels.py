@@ -21,8 +21,11 @@ same expressions segment by segment in one pass, without the temporaries
 (a call from Python into numba costs microseconds; calls inside are free).
 
 ``@njit(cache=True)``: the machine code is cached in ``__pycache__`` next to
-this file, so only the very first process compiles. Without numba,
-:data:`AVAILABLE` is false and the chain falls back to numpy.
+this file (or numba's user cache when that is read-only), so only the very
+first process compiles (~20 s). Importing this module loads every kernel
+(:func:`_warm_up`, ~0.5 s from the cache): a run's first residual is then
+as fast as its others. Without numba, :data:`AVAILABLE` is false and the
+chain falls back to numpy.
 
 Layout indices are passed as one int array ``idx`` (:func:`layout_index`):
 ``p, dim, r, v, D, W, sigma, rho, theta, mu`` (offsets inside a node block,
@@ -480,3 +483,27 @@ def held_node_jacobian(J, node, vn, pa, idx, mass, drag, K, C, net, gth):
     for k in range(3 - shift):
         for b in range(p):
             J[row, k + shift, iW, b] += jr[k, b]
+
+
+def _warm_up() -> None:
+    """Load (the first time ever: compile) every kernel with the argument types the chain passes.
+
+    Done at import, before a run opens its output file: the first call of a
+    numba function in a process costs ~0.5 s even from the cache, which a
+    run should not spend after its output has appeared.
+    """
+    N, p = 2, 6
+    from types import SimpleNamespace
+    idx = layout_index(SimpleNamespace(per_node=p, dim=2, r=slice(0, 2), v=slice(2, 4), D=4, W=5,
+                                       redistribution=False))
+    y = np.zeros((N + 1) * p)
+    y[p::p] = np.arange(1, N + 1)  # nodes along x: segments of length 1
+    mass, h = np.ones(N + 1), np.ones(N)
+    table = (np.array([0.0, 1.0]), np.array([0.0, 1.0]), np.array([1.0]), 1.0, 0.0, False)
+    residual(y, y.copy(), np.empty_like(y), idx, mass, h, 0.0, 0.0, 1.0, 0.0, math.nan, *table)
+    J, K, C, net, gth = jacobian(y, idx, mass, h, 0.0, 0.0, 1.0, 0.0, 1.0, *table)
+    held_node_jacobian(J, 0, np.zeros(2), np.zeros(2), idx, mass, 0.0, K, C, net, gth)
+
+
+if AVAILABLE:
+    _warm_up()
