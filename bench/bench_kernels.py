@@ -99,7 +99,10 @@ def part1(sizes) -> None:
 
 
 FRESH = r"""
-import json, sys, time
+import json, sys, time, warnings
+if sys.argv[3] == "none":  # numba made unimportable: the numpy fallback
+    sys.modules["numba"] = None
+    warnings.simplefilter("ignore")
 t0 = time.perf_counter()
 import numpy as np
 from catenaria.case import load_case
@@ -108,6 +111,7 @@ t1 = time.perf_counter()
 sys.path.insert(0, sys.argv[1])
 from bench_kernels import make_case, state
 chain = Chain.from_case(make_case(200, sys.argv[2], "compiled"))
+assert chain.kernels == ("numpy" if sys.argv[3] == "none" else "compiled")
 y, yp = state(chain)
 res = np.empty_like(y)
 t2 = time.perf_counter()
@@ -120,17 +124,19 @@ print(json.dumps(dict(imports=t1 - t0, residual=t3 - t2, jacobian=t4 - t3)))
 
 
 def part2() -> None:
-    print("--- first call in a fresh process (wall s), N = 200 " + "-" * 45)
-    print(f"{'variant':>15} {'cache':>6} {'imports':>8} {'1st res':>8} {'1st jac':>8}")
+    print("--- first call in a fresh process (wall), N = 200 " + "-" * 47)
+    print(f"{'variant':>15} {'cache':>6} {'imports s':>9} {'1st res ms':>10} {'1st jac ms':>10}")
     here = os.path.dirname(os.path.abspath(__file__))
     with tempfile.TemporaryDirectory(prefix="numba_cache_") as cache:
         env = dict(os.environ, NUMBA_CACHE_DIR=cache)
         for variant in ("elastic", "redistribution"):
-            for label in ("empty", "warm", "warm"):
-                out = subprocess.run([sys.executable, "-c", FRESH, here, variant], env=env,
+            for label in ("none", "empty", "warm", "warm"):
+                out = subprocess.run([sys.executable, "-c", FRESH, here, variant, label], env=env,
                                      capture_output=True, text=True, check=True)
                 m = json.loads(out.stdout.strip().splitlines()[-1])
-                print(f"{variant:>15} {label:>6} {m['imports']:>8.3f} {m['residual']:>8.3f} {m['jacobian']:>8.3f}")
+                print(f"{variant:>15} {label:>6} {m['imports']:>9.3f} {1e3 * m['residual']:>10.2f} "
+                      f"{1e3 * m['jacobian']:>10.2f}")
+    print("  cache 'none': numba not importable, the chain falls back to numpy (the baseline import time)")
     print("  imports = numpy, catenaria.case and .chain, which imports numba and loads every kernel (compiling")
     print("  them if the cache is empty); all chains share one signature, so the second variant's 'empty' row")
     print("  already finds the cache the first wrote")
