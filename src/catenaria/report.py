@@ -249,9 +249,10 @@ def write_report(run_path: str | Path, out_dir: str | Path, *, tolerance: float 
     """
     run_path = Path(run_path)
     out_dir = Path(out_dir)
+    from .paths import input_file
     from .sweeps import is_sweep_file, write_sweep_report
 
-    if is_sweep_file(run_path):  # a sweep's sweep.nc: its summary and metric figures
+    if is_sweep_file(input_file(run_path, "run file")):  # a sweep's sweep.nc: its summary and metric figures
         return write_sweep_report(run_path, out_dir, overwrite=overwrite)
 
     # the input first: a damaged or foreign file creates no report directory

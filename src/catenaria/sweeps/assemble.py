@@ -32,7 +32,8 @@ import numpy as np
 import xarray as xr
 
 from ..errors import CaseError
-from ..output import _global_attrs, check_writable, configuration_of, partial_path
+from ..output import _global_attrs, check_writable, partial_path
+from ..physics.ends import configuration, ends_from_case
 from .spec import SweepSpec
 
 #: units of the case keys one is likely to sweep (the case file holds bare numbers)
@@ -160,7 +161,7 @@ def combine(spec: SweepSpec, records: Sequence[xr.Dataset]) -> xr.Dataset:
     data_vars["notes"] = (dims, notes, {"long_name": "why a metric of the point is missing"})
     ds = xr.Dataset(data_vars, coords=coords)
     status = np.asarray(ds["status"].values, dtype=str).ravel()
-    ds.attrs = _global_attrs(spec.base, kind="sweep", configuration=configuration_of(spec.base), method=spec.kind)
+    ds.attrs = _global_attrs(spec.base, kind="sweep", configuration=configuration(*ends_from_case(spec.base)), method=spec.kind)
     ds.attrs.update(title=spec.title, sweep_kind=spec.kind, sweep_layout=spec.layout,
                     sweep_keys="\n".join(spec.keys), sweep_dims="\n".join(dims), n_points=len(spec.points),
                     n_failed=int(sum(s not in OK_STATUSES for s in status)))
