@@ -203,10 +203,7 @@ class Chain:
         """Positions, velocities and the multipliers ``Theta`` (per segment) and ``mu``."""
         B = self.layout.blocks(y)
         lay = self.layout
-        r, v = B[:, lay.r], B[:, lay.v]
-        if self.redistribution:
-            return r, v, B[:-1, lay.theta], B[:, lay.mu]
-        return r, v, 0.0, None
+        return (B[:, lay.r], B[:, lay.v], *self.constraint.multipliers(B, lay))
 
     # -------------------------------------------------------------- residual
     def residual(self, t: float, y: np.ndarray, yp: np.ndarray, res: np.ndarray) -> None:
@@ -520,7 +517,7 @@ class Chain:
             else:
                 forces.append(by_node[node].force)
         g = self.gravity.value(t)
-        th = float(B[0, lay.theta]) if self.redistribution else 0.0
+        th = float(np.ravel(theta)[0])  # Theta is uniform: its copies are equal
         # held nodes are written where their supports are (IDA solves r = p(t) only to round-off)
         position, velocity = r.copy(), v.copy()
         for node, end in zip(self.end_nodes, self.ends):

@@ -45,8 +45,9 @@ class Unconstrained:
     #: held to by :meth:`Chain.length_defect` (nothing to hold)
     length = np.nan
 
-    def theta(self, B: np.ndarray, lay) -> float:
-        return 0.0
+    def multipliers(self, B: np.ndarray, lay) -> tuple:
+        """``Theta`` per segment and ``mu`` per node of a state's blocks (0 and None here)."""
+        return 0.0, None
 
     def position_rows(self, R, lay, seg, mu) -> None:
         pass
@@ -84,8 +85,8 @@ class LengthConstraint(Unconstrained):
     def __init__(self, length: float) -> None:
         self.length = length
 
-    def theta(self, B, lay):
-        return B[:-1, lay.theta]
+    def multipliers(self, B, lay):
+        return B[:-1, lay.theta], B[:, lay.mu]
 
     def position_rows(self, R, lay, seg, mu):
         R[:, lay.r] -= mu[:, None] * length_gradient(seg.e)
