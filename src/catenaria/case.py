@@ -14,6 +14,8 @@ from __future__ import annotations
 
 import copy
 import math
+import re
+import sys
 from pathlib import Path
 from typing import Annotated, Any, Literal, Mapping, Union
 
@@ -58,11 +60,11 @@ class StringSpec(_Section):
         if isinstance(v, str):
             if v.strip().lower() in {"inf", "+inf", "infinity"}:
                 return math.inf
-            raise ValueError(f"must be a positive number or 'inf', got the string {v!r}")
+            raise ValueError("must be a positive number or 'inf'")
         if isinstance(v, bool) or not isinstance(v, (int, float)):
-            raise ValueError(f"must be a positive number or 'inf', got {v!r}")
+            raise ValueError("must be a positive number or 'inf'")
         if math.isnan(v) or v <= 0:
-            raise ValueError(f"must be a positive number or 'inf', got {v!r}")
+            raise ValueError("must be a positive number or 'inf'")
         return float(v)
 
     @property
@@ -251,19 +253,29 @@ class Case(BaseModel):
     @model_validator(mode="after")
     def _consistency(self) -> "Case":
         a, b = self.ends.a, self.ends.b
-        dims = {d for d in (a.dimension(), b.dimension()) if d is not None}
+        # every vector of the case, by its field name: they must agree on 2 (x, z) or 3 (x, y, z)
+        vectors: dict[str, int] = {}
         for end_name, end in (("a", a), ("b", b)):
+            if end.position is not None:
+                vectors[f"ends.{end_name}.position"] = len(end.position)
+            if end.force is not None:
+                vectors[f"ends.{end_name}.force"] = end.force_function.vector_length()
             if end.motion is not None:
-                dims.add(end.motion.vector_length())
+                vectors[f"ends.{end_name}.motion"] = end.motion.vector_length()
         if self.initial.direction is not None:
-            dims.add(len(self.initial.direction))
+            vectors["initial.direction"] = len(self.initial.direction)
         if self.initial.perturbation is not None:
-            dims.add(len(self.initial.perturbation.amplitude))
-        if len(dims) > 1:
-            raise ValueError(
-                "positions, forces, motions, direction and perturbation must all have the same "
-                f"number of components (2 for (x, z), 3 for (x, y, z)); got {sorted(dims)}"
-            )
+            vectors["initial.perturbation.amplitude"] = len(self.initial.perturbation.amplitude)
+        for name, n in vectors.items():
+            if n not in (2, 3):
+                raise ValueError(f"{name} has {n} components; vectors have 2 (x, z) or 3 (x, y, z)")
+        first = next(iter(vectors.items()), None)
+        for name, n in vectors.items():
+            if first is not None and n != first[1]:
+                raise ValueError(
+                    f"{first[0]} has {first[1]} components, {name} has {n}; all vectors of a case "
+                    "must have 2 (x, z) or all 3 (x, y, z) components"
+                )
         if a.kind != "fixed" and b.kind != "fixed":
             raise ValueError(
                 f"at least one end must be fixed; got ends.a.kind = '{a.kind}', ends.b.kind = '{b.kind}'"
@@ -361,16 +373,87 @@ def _toml_ready(obj: Any) -> Any:
 def _set_dotted(data: dict[str, Any], key: str, value: Any) -> None:
     parts = key.split(".")
     if not all(parts):
-        raise CaseError(f"override key {key!r}: empty component in dotted key")
+        raise CaseError(f"override key {_short(key)}: empty component in dotted key")
     node = data
     for part in parts[:-1]:
         child = node.get(part)
         if child is None:
             child = node[part] = {}
         elif not isinstance(child, dict):
-            raise CaseError(f"override key {key!r}: '{part}' holds a value, not a table")
+            raise CaseError(f"override key {_short(key)}: '{part}' holds a value, not a table")
         node = child
     node[parts[-1]] = value
+
+
+#: longest echo of an offending value in an error message
+ECHO_LIMIT = 80
+
+
+def _short(value: Any) -> str:
+    """``repr(value)``, cut to :data:`ECHO_LIMIT` characters with an ellipsis."""
+    text = repr(value)
+    return text if len(text) <= ECHO_LIMIT else text[: ECHO_LIMIT - 3] + "..."
+
+
+def _line_of(text: str, index: int) -> int:
+    return text.count("\n", 0, index) + 1
+
+
+def _deepest_line(text: str) -> tuple[int, int]:
+    """Nesting depth of ``[`` / ``{`` and the line where it is deepest (brackets in strings count too:
+    this only locates the culprit of a RecursionError for the message)."""
+    depth = best = 0
+    where = 0
+    for i, ch in enumerate(text):
+        if ch in "[{":
+            depth += 1
+            if depth > best:
+                best, where = depth, i
+        elif ch in "]}":
+            depth -= 1
+    return best, _line_of(text, where)
+
+
+def parse_toml(data: bytes | str, origin: str) -> dict[str, Any]:
+    """Parse TOML text; every failure to decode or parse becomes one :class:`CaseError`.
+
+    This is the single reader of case text (files and ``--set`` literals):
+    invalid UTF-8, TOML syntax errors, integer literals beyond Python's digit
+    limit and nesting too deep for the parser all give a one-line message
+    naming ``origin`` and the line.
+
+    Parameters
+    ----------
+    data : bytes or str
+        The TOML document (bytes are decoded as UTF-8, as TOML requires).
+    origin : str
+        What the text is, for the message (``"case file 'x.toml'"``, ``"--set 'a=b'"``).
+    """
+    if isinstance(data, bytes):
+        try:
+            text = data.decode("utf-8")
+        except UnicodeDecodeError as err:
+            line = data.count(b"\n", 0, err.start) + 1
+            raise CaseError(
+                f"{origin}: not valid UTF-8 (TOML files are UTF-8 text): byte "
+                f"{data[err.start:err.start + 1]!r} at line {line}"
+            ) from None
+    else:
+        text = data
+    try:
+        return tomllib.loads(text)
+    except tomllib.TOMLDecodeError as err:
+        raise CaseError(f"{origin}: not valid TOML: {err}") from None
+    except RecursionError:
+        depth, line = _deepest_line(text)
+        raise CaseError(
+            f"{origin}: arrays or tables nested {depth} deep at line {line}; too deep to read "
+            "(a case needs at most 3 levels)"
+        ) from None
+    except ValueError as err:  # int() beyond sys.get_int_max_str_digits()
+        match = re.search(r"[0-9][0-9_]{%d,}" % (getattr(sys, "get_int_max_str_digits", lambda: 4300)() or 4300), text)
+        where = f" at line {_line_of(text, match.start())}" if match else ""
+        raise CaseError(f"{origin}: a number literal{where} cannot be read: {str(err).split(';')[0]}") from None
 
 
 def parse_override(text: str) -> tuple[str, Any]:
@@ -384,16 +467,18 @@ def parse_override(text: str) -> tuple[str, Any]:
     ('string.model', 'redistribution')
     """
     if "=" not in text:
-        raise CaseError(f"--set {text!r}: expected dotted.key=value")
+        raise CaseError(f"--set {_short(text)}: expected dotted.key=value")
     key, raw = text.split("=", 1)
     key, raw = key.strip(), raw.strip()
     if not key:
-        raise CaseError(f"--set {text!r}: missing key before '='")
+        raise CaseError(f"--set {_short(text)}: missing key before '='")
+    origin = f"--set {_short(text)}"
     try:
-        value = tomllib.loads(f"v = {raw}")["v"]
-    except tomllib.TOMLDecodeError:
-        value = raw  # a bare word such as redistribution or fixed
-    return key, value
+        return key, parse_toml(f"v = {raw}", origin)["v"]
+    except CaseError:
+        if not raw or raw[0] in "[{\"'+-.0123456789":
+            raise  # meant as an array, table, string or number: the TOML error says what is wrong
+        return key, raw  # a bare word such as redistribution or fixed
 
 
 def _format_validation_error(err: ValidationError, model: type[BaseModel]) -> str:
@@ -427,7 +512,7 @@ def _format_validation_error(err: ValidationError, model: type[BaseModel]) -> st
         elif isinstance(e.get("input"), dict) or e.get("input") is None:
             lines.append(f"{field}: {msg}")
         else:
-            lines.append(f"{field} = {e['input']!r}: {msg}")
+            lines.append(f"{field} = {_short(e['input'])}: {msg}")
     return "invalid case:\n  " + "\n  ".join(dict.fromkeys(lines))
 
 
@@ -452,6 +537,8 @@ def case_from_dict(data: Mapping[str, Any]) -> Case:
         return Case.model_validate(copy.deepcopy(dict(data)))
     except ValidationError as err:
         raise CaseError(_format_validation_error(err, Case)) from None
+    except RecursionError:
+        raise CaseError("invalid case: values nested too deep to validate (a case needs at most 3 levels)") from None
 
 
 def load_case(
@@ -479,17 +566,17 @@ def load_case(
         The file cannot be read, is not TOML, or a field is invalid.
     """
     if isinstance(source, Mapping):
-        data: dict[str, Any] = copy.deepcopy(dict(source))
+        try:
+            data: dict[str, Any] = copy.deepcopy(dict(source))
+        except RecursionError:
+            raise CaseError("invalid case: values nested too deep to read (a case needs at most 3 levels)") from None
     else:
         path = Path(source)
         try:
-            text = path.read_text()
+            raw = path.read_bytes()
         except OSError as err:
             raise CaseError(f"case file {str(path)!r}: cannot be read ({err.strerror})") from None
-        try:
-            data = tomllib.loads(text)
-        except tomllib.TOMLDecodeError as err:
-            raise CaseError(f"case file {str(path)!r}: not valid TOML: {err}") from None
+        data = parse_toml(raw, f"case file {str(path)!r}")
     if isinstance(overrides, list):
         overrides = dict(parse_override(o) for o in overrides)
     for key, value in (overrides or {}).items():
