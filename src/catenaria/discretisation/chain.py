@@ -402,8 +402,13 @@ class Chain:
 
         The second derivative is piecewise affine in ``Theta`` (affine but for
         segments whose tension changes sign, which switches their transverse
-        relaxation on or off): a secant from ``Theta = 0, 1``, then Newton
-        steps on the branch, exact in a few iterations.
+        relaxation on or off): a secant from ``Theta = 0`` and a probe, then
+        secant steps between successive iterates, exact on an affine branch.
+        The probe starts at 1 and is widened until it moves the constraint
+        well above its round-off: the slope is ~ SE / (lam h^2) against a
+        constraint ~ g / h, so the scale of ``Theta`` is ~ w l / SE, and a
+        unit probe on a heavy, soft wire (w l / SE ~ 1e15) changes nothing
+        in floating point.
         """
 
         def lddot(theta: float) -> float:
@@ -411,14 +416,24 @@ class Chain:
             da = np.diff(self.accelerations(t, r, v, theta), axis=0)
             return float(np.sum(np.einsum("ij,ij->i", seg.e, da) + np.einsum("ij,ij->i", seg.perp, seg.perp) / seg.length))
 
-        f0, f1 = lddot(0.0), lddot(1.0)
-        theta = -f0 / (f1 - f0)
-        for _ in range(30):
+        f_prev = lddot(0.0)
+        if f_prev == 0.0:
+            return 0.0
+        theta_prev, theta = 0.0, 1.0
+        f = lddot(theta)
+        while abs(f - f_prev) <= 1e-6 * abs(f_prev):
+            if theta > 1e300:  # Theta does not move the constraint: any value is consistent
+                return 0.0
+            theta *= 1e3
             f = lddot(theta)
-            delta = 1e-7 * (1.0 + abs(theta))
-            step = f * delta / (lddot(theta + delta) - f)
+        for _ in range(60):
+            if f == f_prev or f == 0.0:
+                break
+            step = f * (theta - theta_prev) / (f - f_prev)
+            theta_prev, f_prev = theta, f
             theta -= step
-            if abs(step) <= 1e-14 * (1.0 + abs(theta)):
+            f = lddot(theta)
+            if abs(step) <= 1e-14 * abs(theta):
                 break
         return theta
 
