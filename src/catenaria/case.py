@@ -187,7 +187,13 @@ class PerturbationSpec(_Section):
 class InitialSpec(_Section):
     """``[initial]``: the starting shape (at rest unless velocity is given)."""
 
-    shape: Literal["straight", "parabola", "static", "file"] = "parabola"
+    shape: Literal["straight", "parabola", "static", "file"] | None = Field(
+        None,
+        description=(
+            "default: what fits the ends, 'parabola' between two supports closer than the length, "
+            "else 'straight' (taut between two supports; hanging down from the one fixed end)"
+        ),
+    )
     file: str | None = Field(None, description="netCDF output whose last state starts the run")
     direction: Vector | None = Field(
         None, description="for 'straight' with a free or forced end: direction from end a"
@@ -280,6 +286,8 @@ class Case(BaseModel):
             raise ValueError(
                 f"at least one end must be fixed; got ends.a.kind = '{a.kind}', ends.b.kind = '{b.kind}'"
             )
+        if self.initial.shape is None:
+            self._default_shape()
         if self.string.model == "redistribution":
             if self.string.compression != "spring":
                 raise ValueError(
@@ -295,6 +303,19 @@ class Case(BaseModel):
                         "the wire cannot reach (the chord must be <= length)"
                     )
         return self
+
+    def _default_shape(self) -> None:
+        """Resolve an unset ``initial.shape`` to the shape that fits the ends (written to the output)."""
+        a, b, init = self.ends.a, self.ends.b, self.initial
+        if a.kind == "fixed" and b.kind == "fixed":
+            chord = math.dist(a.position, b.position)  # type: ignore[arg-type]
+            init.shape = "parabola" if chord < self.string.length else "straight"
+            return
+        init.shape = "straight"
+        if init.direction is None:  # hang from the fixed end; direction points from end a to end b
+            down = [0.0] * self.dimension
+            down[-1] = -1.0 if a.kind == "fixed" else 1.0
+            init.direction = down
 
     # ------------------------------------------------------------------ helpers
     @property

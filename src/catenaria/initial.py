@@ -20,8 +20,14 @@ from .discretisation.mesh import mesh_nodes
 from .supports import Support
 
 
-def _unit(v: np.ndarray) -> np.ndarray:
-    return v / np.linalg.norm(v)
+def _unit(v: np.ndarray, field: str = "vector") -> np.ndarray:
+    """``v / |v|``, scaled by its largest component first so that tiny or huge vectors
+    (``[1e-300, 0, 0]``, whose squared norm underflows) still give their direction."""
+    big = float(np.max(np.abs(v))) if v.size else 0.0
+    if not (big > 0 and math.isfinite(big)):
+        raise CaseError(f"{field} = {list(map(float, v))}: must be a nonzero, finite vector (it is normalised)")
+    w = v / big
+    return w / np.linalg.norm(w)
 
 
 def _down(dim: int) -> np.ndarray:
@@ -167,7 +173,7 @@ def initial_positions(case: Case, t0: float = 0.0) -> tuple[np.ndarray, np.ndarr
             r = straight(a, b, fractions)
         else:
             direction = case.initial.direction
-            d = _unit(np.asarray(direction, float)) if direction is not None else np.eye(dim)[0]
+            d = _unit(np.asarray(direction, float), "initial.direction") if direction is not None else np.eye(dim)[0]
             if a is not None:
                 r = straight(a, a + l * d, fractions)
             else:
