@@ -149,6 +149,9 @@ def initial_positions(case: Case, t0: float = 0.0) -> tuple[np.ndarray, np.ndarr
     if shape == "static":
         from .discretisation.static_solve import discrete_static
 
+        if redis:
+            _check_static_exists(case)
+
         r = discrete_static(case).position.copy()
         notes.append("initial shape: discrete static equilibrium")
         return _perturbed(case, r, both, sa.kind == "fixed", notes), v, notes
@@ -179,6 +182,27 @@ def initial_positions(case: Case, t0: float = 0.0) -> tuple[np.ndarray, np.ndarr
             else:
                 r = straight(b - l * d, b, fractions)
     return _perturbed(case, r, both, sa.kind == "fixed", notes), v, notes
+
+
+def _check_static_exists(case: Case) -> None:
+    """A redistribution wire below its existence threshold has no static state to start from.
+
+    The discrete Newton would otherwise start from a fallback guess and
+    wander into coincident nodes; the closed-form statics decide existence.
+    """
+    from .errors import NoEquilibrium
+    from .statics import solve_static, threshold
+
+    advice = "start from shape = 'parabola' or 'straight' instead"
+    thr = float(threshold(case))
+    if case.string.stiffness < thr:
+        raise NoEquilibrium(
+            f"initial.shape = 'static': string.stiffness = {case.string.stiffness:.6g} is below the static "
+            f"existence threshold SE = {thr:.6g} of this redistribution wire; {advice}", thr)
+    try:
+        solve_static(case)
+    except NoEquilibrium as err:
+        raise NoEquilibrium(f"initial.shape = 'static': {err}; {advice}", err.threshold) from None
 
 
 def _perturbed(case: Case, r: np.ndarray, both: bool, a_fixed: bool, notes: list[str]) -> np.ndarray:
