@@ -32,6 +32,7 @@ from tqdm.auto import tqdm
 
 from .case import Case
 from .discretisation.chain import Chain
+from .discretisation.layout import StateLayout
 from .discretisation.mesh import mesh_nodes
 from .errors import CaseError, EventStop, SolverFailure
 from .initial import initial_positions
@@ -41,6 +42,8 @@ from .supports import Support
 STRETCH_FLOOR = 1e-3
 #: linsolver = "auto" uses the band solver up to this many unknowns (its dense template is NEQ^2 doubles)
 BAND_LIMIT = 5000
+#: linsolver = "band" is refused when scikit-sundae's dense NEQ x NEQ template would exceed this (bytes)
+BAND_MEMORY_LIMIT = 2**30
 #: the chord event fires this (relative) short of l: a wire pulled straight has unbounded tension,
 #: and closer than this the rings are thrown along the wire (the stretch event would fire first)
 CHORD_MARGIN = 5e-3
@@ -101,6 +104,15 @@ def check_runnable(case: Case, t0: float = 0.0) -> None:
         raise CaseError(
             f"run.output_interval = {run.output_interval}: must be <= run.t_end = {run.t_end}"
         )
+    if run.linsolver == "band":
+        neq = StateLayout(case.mesh.segments, case.dimension, case.string.model == "redistribution").size
+        need = 8.0 * neq * neq
+        if need > BAND_MEMORY_LIMIT:
+            raise CaseError(
+                f"run.linsolver = 'band' at mesh.segments = {case.mesh.segments}: scikit-sundae's band solver "
+                f"keeps a dense {neq} x {neq} template, {need / 2**30:.3g} GiB (limit "
+                f"{BAND_MEMORY_LIMIT / 2**30:g} GiB); use run.linsolver = 'sparse' (O(N) memory) or 'auto'"
+            )
     for name, end in (("a", case.ends.a), ("b", case.ends.b)):
         if end.release_time is not None and not (t0 < end.release_time < run.t_end):
             raise CaseError(
@@ -455,9 +467,12 @@ class _Run:
                 raise SolverFailure(
                     f"IDA could not reach the next output time {target:.6g} in run.max_num_steps = "
                     f"{run.max_num_steps} steps (at t = {res.t:.6g}, last step {float(res.t - self.t):.3g}; "
-                    f"steps {st['solver_steps']}); the output holds the run up to the last completed output time"
+                    f"steps {st['solver_steps']}; {_step_note(self.case, chain, float(res.t - self.t))}); "
+                    "the output holds the run up to the last completed output time"
                 )
             st["solver_last_step"] = float(res.t - self.t)
+            if steps_since_output % 200 == 199:  # no output for a while: say how small the steps are
+                self.bar.set_postfix_str(_step_note(self.case, chain, st["solver_last_step"], False), refresh=False)
             self.bar.update(float(res.t - self.t))
             self.t, y = float(res.t), res.y
             if res.status == 2:  # IDA_ROOT_RETURN
@@ -536,3 +551,16 @@ def _event_message(case: Case, chain: Chain, t: float, y: np.ndarray, names: lis
         f"t = {t:.6g}: the supports pull the chord to {chord:.6g}, within {CHORD_MARGIN:g} (relative) of "
         f"string.length = {chain.length:g}; the inextensible wire cannot follow (run stopped)"
     )
+
+
+def _step_note(case: Case, chain: Chain, step: float, advice: bool = True) -> str:
+    """Why a run is slow: its step size against the output interval and the chain's fastest time scale."""
+    interval = case.run.output_interval
+    wave = float(np.min(chain.h)) * math.sqrt(case.string.density / chain.stiffness)
+    if step >= 1e-6 * interval:
+        return f"step {step:.2g}"
+    if not advice:
+        return f"step {step:.2g}: collapsed (axial wave time {wave:.2g})"
+    return (f"the step size collapsed to {step:.2g} = {step / interval:.1g} x run.output_interval (the axial "
+            f"wave crosses a segment in {wave:.2g}; IDA resolves time scales the damping does not remove: "
+            "raise damping.internal, lower string.stiffness or mesh.segments, or loosen run.rtol)")
