@@ -522,6 +522,8 @@ def _format_validation_error(err: ValidationError, model: type[BaseModel]) -> st
         if union_fields and len(loc) > 1 and loc[-2] in {"constant", "ramp", "sine", "table"}:
             loc.pop(-2)
         field = ".".join(loc) or "<case>"
+        if len(field) > ECHO_LIMIT:  # an unknown key can be any length
+            field = field[: ECHO_LIMIT - 3] + "..."
         msg = e["msg"]
         if msg.startswith("Value error, "):
             msg = msg[len("Value error, "):]
@@ -531,10 +533,11 @@ def _format_validation_error(err: ValidationError, model: type[BaseModel]) -> st
         elif e["type"] == "missing":
             lines.append(f"{field}: required field is missing")
         elif isinstance(e.get("input"), dict) or e.get("input") is None:
-            lines.append(f"{field}: {msg}")
+            lines.append(f"{field}: {msg}" if loc else msg)  # a whole-case check names its fields itself
         else:
             lines.append(f"{field} = {_short(e['input'])}: {msg}")
-    return "invalid case:\n  " + "\n  ".join(dict.fromkeys(lines))
+    # one line (the CLI prints one line per error), one clause per field
+    return "invalid case: " + "; ".join(dict.fromkeys(line.replace("\n", " ") for line in lines))
 
 
 def _known_keys(model: type[BaseModel], loc: list[str]) -> list[str]:
