@@ -5,7 +5,7 @@ BIN     := $(VENV)/bin
 STAMP   := $(VENV)/.installed
 OUT     ?= out
 
-.PHONY: demo test bench figures clean
+.PHONY: demo test fuzz bench figures clean
 
 $(STAMP): pyproject.toml
 	$(PY) -m venv $(VENV)
@@ -20,6 +20,11 @@ demo: $(STAMP)
 
 test: $(STAMP)
 	$(BIN)/python -m pytest -q -n 2 --dist loadfile tests
+
+# property tests of every input path with 25x the examples of `make test` (>= 5000), wider magnitudes;
+# prints the count of each outcome and every defect found
+fuzz: $(STAMP)
+	CATENARIA_FUZZ=1 $(BIN)/python -m pytest -q -s -p no:cacheprovider tests/test_properties.py
 
 bench: $(STAMP)
 	$(BIN)/python bench/bench_settle.py

@@ -208,9 +208,14 @@ class InitialSpec(_Section):
             raise ValueError("shape = 'file' needs 'file' (path of a catenaria netCDF output)")
         if self.shape != "file" and self.file is not None:
             raise ValueError("'file' is only used with shape = 'file'")
-        if self.direction is not None and not any(self.direction):
-            raise ValueError("'direction' must not be the zero vector")
         return self
+
+    @field_validator("direction")
+    @classmethod
+    def _nonzero(cls, v: list[float] | None) -> list[float] | None:
+        if v is not None and not any(v):
+            raise ValueError("must not be the zero vector (it gives the direction, normalised)")
+        return v
 
 
 class RunSpec(_Section):
@@ -620,6 +625,7 @@ __all__ = [
     "load_case",
     "case_from_dict",
     "parse_override",
+    "parse_toml",
     "Constant",
     "FiniteFloat",
 ]

@@ -1,0 +1,432 @@
+"""Property tests of every input path: no traceback and no silent wrong answer.
+
+Generated case dicts, TOML documents (valid, extreme, invalid, damaged
+bytes) and ``--set`` overrides go through :func:`load_case`, the CLI,
+:func:`solve_static` and short runs. The property: either a clear error of
+the project's own types (:mod:`catenaria.errors`; from the CLI exit 2 or 3
+and one line, no traceback) or a valid result that satisfies its own
+boundary conditions (fixed ends on their supports, global force balance of
+a static solution, finite states).
+
+``make test`` runs ~200 examples in all (derandomised, deterministic);
+``make fuzz`` (``CATENARIA_FUZZ=1``) runs 25 times as many over wider
+magnitudes and prints the count of each outcome per input path. There a
+defect (any other exception, or a result that fails its checks) is
+collected instead of stopping the search, all of them are printed, and
+the test fails at the end if there was one.
+
+The issue's examples (#11) are pinned below the properties.
+"""
+
+from __future__ import annotations
+
+import collections
+import math
+import traceback
+from pathlib import Path
+
+import numpy as np
+import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+from catenaria.case import ECHO_LIMIT, load_case, parse_override, parse_toml
+from catenaria.cli import main
+from catenaria.errors import CaseError, CatenariaError, NoEquilibrium
+from catenaria.supports import Support
+
+from strategies import FUZZ, case_dicts, examples, invalid_case_dicts, overrides, toml_bytes, toml_documents
+
+#: outcome counts per input path, printed by ``make fuzz``
+OUTCOMES: dict[str, collections.Counter] = collections.defaultdict(collections.Counter)
+#: defects found under ``make fuzz``: (path, summary) -> (count, one example input)
+DEFECTS: dict[tuple[str, str], list] = {}
+
+SETTINGS = dict(deadline=None, derandomize=not FUZZ, database=None if not FUZZ else settings.default.database,
+                suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large,
+                                       HealthCheck.filter_too_much, HealthCheck.function_scoped_fixture])
+#: longest line an error message may have (values are echoed at most ECHO_LIMIT characters each)
+MAX_LINE = 600
+
+
+class Defect(AssertionError):
+    """A result that fails its own checks."""
+
+
+def _check_message(err: CatenariaError) -> None:
+    message = str(err)
+    if not message or "\n" in message or len(message) > MAX_LINE:
+        raise Defect(f"unclear {type(err).__name__} message ({len(message)} chars): {message[:300]!r}")
+
+
+def outcome(path: str, example, fn):
+    """Run ``fn``; count its outcome under ``path``. Returns its result, or None on a project error.
+
+    Any other exception is a defect: raised at once in the test suite (so
+    that hypothesis shrinks it), collected under ``make fuzz``.
+    """
+    try:
+        result = fn()
+    except CatenariaError as err:
+        _check_message(err)
+        OUTCOMES[path][type(err).__name__] += 1
+        return None
+    except Exception as err:
+        if not FUZZ:
+            raise
+        frame = traceback.extract_tb(err.__traceback__)[-1]
+        key = (path, f"{type(err).__name__}: {str(err)[:120]} ({Path(frame.filename).name}:{frame.lineno})")
+        entry = DEFECTS.setdefault(key, [0, example])
+        entry[0] += 1
+        OUTCOMES[path]["defect"] += 1
+        return None
+    OUTCOMES[path]["valid"] += 1
+    return result
+
+
+@pytest.fixture(scope="module", autouse=True)
+def _report_outcomes():
+    yield
+    if not FUZZ:
+        return
+    total = sum(sum(c.values()) for c in OUTCOMES.values())
+    print(f"\n\nfuzz outcomes ({total} examples):")
+    for path, counts in OUTCOMES.items():
+        print(f"  {path:<18} " + ", ".join(f"{k} {v}" for k, v in counts.most_common()))
+    print(f"defects: {sum(v[0] for v in DEFECTS.values())} ({len(DEFECTS)} distinct)")
+    for (path, summary), (count, example) in DEFECTS.items():
+        print(f"  [{path}] x{count} {summary}\n      example: {str(example)[:400]}")
+
+
+def _fail_on_defects(path: str) -> None:
+    found = [k for k in DEFECTS if k[0] == path]
+    assert not found, f"{len(found)} distinct defects on {path}: {found}"
+
+
+# ------------------------------------------------------------------ checks of valid results
+def _scale(case) -> float:
+    pos = [np.abs(e.position).max() for e in (case.ends.a, case.ends.b) if e.position is not None]
+    return max([case.string.length] + pos)
+
+
+def _check_static(case, sol) -> None:
+    """A static solution satisfies its boundary conditions and the global force balance."""
+    r = np.asarray(sol.position, float)
+    if not np.all(np.isfinite(r)):
+        raise Defect("non-finite static positions")
+    tol = 1e-8 * _scale(case)
+    for name, node, force in (("a", 0, sol.force_a), ("b", -1, sol.force_b)):
+        end = getattr(case.ends, name)
+        if end.kind == "fixed" and np.max(np.abs(r[node] - np.asarray(end.position))) > tol:
+            raise Defect(f"end {name} at {r[node].tolist()}, its support at {end.position} (tolerance {tol:.3g})")
+        if end.kind == "free" and np.max(np.abs(force)) > 0:
+            raise Defect(f"free end {name} carries the force {list(force)}")
+        if end.kind == "force":
+            applied = end.force_function.value(0.0)
+            if np.max(np.abs(np.asarray(force) - applied)) > 1e-8 * max(1.0, np.max(np.abs(applied))):
+                raise Defect(f"forced end {name}: force {list(force)}, applied {applied.tolist()}")
+    # the forces on the string and its weight balance: F_a + F_b - w l e_z = 0
+    w_l = case.weight_per_length * case.string.length
+    net = np.asarray(sol.force_a, float) + np.asarray(sol.force_b, float)
+    net[-1] -= w_l
+    size = w_l + np.max(np.abs(sol.force_a)) + np.max(np.abs(sol.force_b))
+    if np.max(np.abs(net)) > 1e-7 * size:
+        raise Defect(f"end forces and weight do not balance: net {net.tolist()} against {size:.3g}")
+
+
+def _check_run(case, result) -> None:
+    """A run that returns ended normally, with finite states and its held ends on their supports."""
+    if result.status not in ("complete", "settled"):
+        raise Defect(f"status {result.status!r} returned instead of raised")
+    ds = result.dataset()
+    names = ["x", "y", "z"] if case.dimension == 3 else ["x", "z"]
+    r = np.stack([ds[n].values[-1] for n in names], axis=-1)
+    if not np.all(np.isfinite(r)):
+        raise Defect("non-finite positions in the final state")
+    t = float(ds.time.values[-1])
+    for name, node in (("a", 0), ("b", -1)):
+        sup = Support.from_spec(getattr(case.ends, name))
+        if sup.held(t) and np.max(np.abs(r[node] - sup.point(t)[0])) > 1e-8 * _scale(case):
+            raise Defect(f"held end {name} at {r[node].tolist()}, its support at {sup.point(t)[0].tolist()}")
+
+
+# ------------------------------------------------------------------ properties
+@settings(max_examples=examples(60), **SETTINGS)
+@given(st.one_of(case_dicts(), invalid_case_dicts()))
+def test_case_dicts_validate_or_say_why(data):
+    """Any case dict gives a Case (that survives its own TOML round trip) or one CaseError."""
+
+    def check():
+        case = load_case(data)
+        if load_case(parse_toml(case.to_toml(), "round trip")) != case:
+            raise Defect("the case's own TOML does not load back to the same case")
+        return case
+
+    outcome("load_case(dict)", data, check)
+    _fail_on_defects("load_case(dict)")
+
+
+@settings(max_examples=examples(50), **SETTINGS)
+@given(toml_documents())
+def test_toml_files_load_or_name_the_file(tmp_path_factory, document):
+    """Bytes of any case file load or give one CaseError naming the file."""
+    path = tmp_path_factory.mktemp("toml") / "case.toml"
+    path.write_bytes(document)
+
+    def check():
+        try:
+            return load_case(path)
+        except CaseError as err:
+            if str(path) not in str(err) and "invalid case" not in str(err):
+                raise Defect(f"the message names neither the file nor a field: {str(err)[:200]}")
+            raise
+
+    outcome("load_case(file)", document[:300], check)
+    _fail_on_defects("load_case(file)")
+
+
+@settings(max_examples=examples(30), **SETTINGS)
+@given(st.lists(overrides(), min_size=1, max_size=3))
+def test_overrides_apply_or_say_why(sets):
+    """``--set`` literals of any kind apply or give one CaseError."""
+    base = {"ends": {"a": {"kind": "fixed", "position": [0.0, 0.0]}, "b": {"kind": "fixed", "position": [0.5, 0.0]}},
+            "mesh": {"segments": 8}}
+    outcome("--set", sets, lambda: load_case(base, sets))
+    _fail_on_defects("--set")
+
+
+@settings(max_examples=examples(20), **SETTINGS)
+@given(toml_documents())
+def test_cli_statics_exits_2_or_3_with_one_line(tmp_path_factory, capsys, document):
+    """``catenaria statics`` on any case file: exit 0, or exit 2 / 3 with one line and no traceback."""
+    folder = tmp_path_factory.mktemp("cli")
+    (folder / "case.toml").write_bytes(document)
+
+    def check():
+        capsys.readouterr()
+        rc = main(["statics", str(folder / "case.toml"), "-o", str(folder / "out.nc")])
+        err = capsys.readouterr().err
+        if rc not in (0, 2, 3):
+            raise Defect(f"exit {rc}: {err[:300]!r}")
+        lines = [ln for ln in err.splitlines() if ln.strip()]
+        if rc != 0 and (len(lines) != 1 or not lines[0].startswith("catenaria: error: ")):
+            raise Defect(f"exit {rc} with {len(lines)} lines on stderr: {err[:300]!r}")
+        if rc != 0:
+            raise CaseError(lines[0]) if rc == 2 else NoEquilibrium(lines[0])
+        return rc
+
+    outcome("cli statics", document[:300], check)
+    _fail_on_defects("cli statics")
+
+
+@settings(max_examples=examples(40), **SETTINGS)
+@given(case_dicts(dynamic=False, max_segments=40))
+def test_statics_verified_or_no_equilibrium(data):
+    """solve_static gives a solution on its supports in force balance, or a project error."""
+    from catenaria.statics import solve_static
+
+    def check():
+        case = load_case(data)
+        sol = solve_static(case)
+        _check_static(case, sol)
+        return sol
+
+    outcome("solve_static", data, check)
+    _fail_on_defects("solve_static")
+
+
+@pytest.mark.slow
+@settings(max_examples=examples(20), **SETTINGS)
+@given(case_dicts(max_segments=5))
+def test_short_runs_end_cleanly(data):
+    """A short run at tiny N ends complete or settled with its ends on their supports, or raises a project error."""
+    from catenaria.integrate import simulate
+
+    def check():
+        case = load_case(data)
+        result = simulate(case, None, progress=False)
+        _check_run(case, result)
+        return result
+
+    outcome("run", data, check)
+    _fail_on_defects("run")
+
+
+# ------------------------------------------------------------------ the examples of issue #11
+TWO_SUPPORTS = {"ends": {"a": {"kind": "fixed", "position": [0.0, 0.0]}, "b": {"kind": "fixed", "position": [0.5, 0.0]}},
+                "mesh": {"segments": 8}}
+
+
+@pytest.mark.parametrize("content, fragments", [
+    pytest.param(b"[mesh]\nsegments = " + b"1" * 5000 + b"\n", ["line 2", "4300 digits"], id="5000-digit-int"),
+    pytest.param(b'title = "ok"\n[string]\nmodel = "\xff"\n', ["not valid UTF-8", "line 3"], id="not-utf8"),
+    pytest.param(b"[initial]\ndirection = " + b"[" * 3000 + b"]" * 3000, ["nested 3000 deep", "line 2"],
+                 id="deep-nesting"),
+    pytest.param(b"[mesh\n", ["not valid TOML", "line 1"], id="syntax"),
+])
+def test_unreadable_case_file_names_file_and_line(tmp_path, content, fragments):
+    path = tmp_path / "bad.toml"
+    path.write_bytes(content)
+    with pytest.raises(CaseError) as info:
+        load_case(path)
+    message = str(info.value)
+    assert str(path) in message and "\n" not in message
+    for fragment in fragments:
+        assert fragment in message
+
+
+@pytest.mark.parametrize("text, fragment", [
+    ("mesh.segments=" + "1" * 5000, "4300 digits"),
+    ("initial.direction=" + "[" * 3000 + "]" * 3000, "nested 3000 deep"),
+    ("ends.b.position=[0.7,0", "not valid TOML"),
+])
+def test_unreadable_override_is_a_case_error(text, fragment):
+    with pytest.raises(CaseError) as info:
+        parse_override(text)
+    assert fragment in str(info.value) and str(info.value).startswith("--set '")
+    assert len(str(info.value)) < 300
+
+
+def test_bare_word_override_is_a_string():
+    assert parse_override("string.model=redistribution") == ("string.model", "redistribution")
+    assert parse_override("title=a sagging string") == ("title", "a sagging string")
+
+
+@pytest.mark.parametrize("ends, names", [
+    ({"a": {"kind": "fixed", "position": [0, 0]}, "b": {"kind": "force", "force": [0, 0, 1]}},
+     ["ends.a.position has 2 components", "ends.b.force has 3"]),
+    ({"a": {"kind": "fixed", "position": [0, 0, 0]}, "b": {"kind": "fixed", "position": [0.5, 0]}},
+     ["ends.a.position has 3 components", "ends.b.position has 2"]),
+])
+def test_mixed_dimensions_name_the_fields(ends, names):
+    with pytest.raises(CaseError) as info:
+        load_case({"ends": ends})
+    for name in names:
+        assert name in str(info.value)
+
+
+def test_long_values_are_echoed_truncated():
+    with pytest.raises(CaseError) as info:
+        load_case({"string": {"length": "x" * 5000}, "title": ["y" * 5000], "z" * 500: 1})
+    message = str(info.value)
+    assert "string.length = 'xxx" in message and "..." in message
+    assert "x" * (ECHO_LIMIT + 1) not in message and "y" * (ECHO_LIMIT + 1) not in message
+    assert "z" * (ECHO_LIMIT + 1) not in message
+    assert len(message) < 600
+
+
+def _hanging(direction=None, **initial):
+    ini = dict(initial)
+    if direction is not None:
+        ini["direction"] = direction
+    return {"ends": {"a": {"kind": "fixed", "position": [0.0, 0.0, 0.0]}, "b": {"kind": "free"}},
+            "mesh": {"segments": 4}, "initial": ini, "run": {"t_end": 0.2, "output_interval": 0.1}}
+
+
+def test_tiny_direction_is_normalised():
+    from catenaria.initial import initial_positions
+
+    case = load_case(_hanging([1e-300, 0.0, 0.0], shape="straight"))
+    r, _, _ = initial_positions(case)
+    np.testing.assert_allclose(r[-1], [1.0, 0.0, 0.0], rtol=0, atol=1e-15)  # l = 1 along +x
+    case = load_case(_hanging([5e-324, 0.0, -5e-324], shape="straight"))
+    r, _, _ = initial_positions(case)
+    np.testing.assert_allclose(r[-1], [math.sqrt(0.5), 0.0, -math.sqrt(0.5)], rtol=0, atol=1e-15)
+
+
+def test_zero_direction_names_the_field():
+    with pytest.raises(CaseError, match="initial.direction"):
+        load_case(_hanging([0.0, 0.0, 0.0], shape="straight"))
+
+
+@pytest.mark.parametrize("ends, shape, end_of_b", [
+    ({"a": {"kind": "fixed", "position": [0.0, 0.0]}, "b": {"kind": "free"}}, "straight", [0.0, -1.0]),
+    ({"a": {"kind": "force", "force": [0.0, 0.1]}, "b": {"kind": "fixed", "position": [0.0, 2.0]}}, "straight",
+     [0.0, 2.0]),
+    ({"a": {"kind": "fixed", "position": [0.0, 0.0]}, "b": {"kind": "fixed", "position": [0.6, 0.0]}}, "parabola",
+     [0.6, 0.0]),
+    ({"a": {"kind": "fixed", "position": [0.0, 0.0]}, "b": {"kind": "fixed", "position": [1.5, 0.0]}}, "straight",
+     [1.5, 0.0]),
+])
+def test_default_shape_fits_the_ends(ends, shape, end_of_b):
+    """No initial.shape: a parabola between close supports, else straight (taut, or hanging from the fixed end)."""
+    from catenaria.initial import initial_positions
+
+    case = load_case({"ends": ends, "mesh": {"segments": 4}})
+    assert case.initial.shape == shape
+    r, _, _ = initial_positions(case)
+    np.testing.assert_allclose(r[-1], end_of_b, atol=1e-12)
+    if ends["a"]["kind"] != "fixed":  # hanging from end b: end a one length below it
+        np.testing.assert_allclose(r[0], [0.0, 1.0], atol=1e-12)
+
+
+def test_default_shape_runs_a_forced_end():
+    from catenaria.integrate import simulate
+
+    case = load_case({"ends": {"a": {"kind": "fixed", "position": [0.0, 0.0]},
+                               "b": {"kind": "force", "force": [0.2, 0.0]}},
+                      "mesh": {"segments": 4}, "run": {"t_end": 0.2, "output_interval": 0.1}})
+    assert simulate(case, None, progress=False).status == "complete"
+
+
+@pytest.mark.parametrize("density", [1e12, 1e15, 1e18])
+def test_consistent_theta_scales_with_w_l_over_se(density):
+    """Theta of a heavy, soft wire: the acceleration constraint holds and Theta SE / (w l) is scale-free.
+
+    Multiplying the density by k multiplies every force but the springs by k:
+    the Theta solving the constraint is k times larger (Theta SE / (w l)
+    invariant, to the extent that SE (lambda - 1) is negligible). Before the
+    fix, density >= 1e15 gave ZeroDivisionError (a unit secant probe below round-off).
+    """
+    from catenaria.discretisation.chain import Chain
+    from catenaria.initial import initial_positions
+
+    case = load_case({**TWO_SUPPORTS, "string": {"model": "redistribution", "density": density, "stiffness": 1.0}})
+    chain = Chain(case, (True, True))
+    r, v, _ = initial_positions(case)
+    theta = chain.consistent_theta(0.0, r, v)
+    ref = load_case({**TWO_SUPPORTS, "string": {"model": "redistribution", "density": 1e9, "stiffness": 1.0}})
+    theta_ref = Chain(ref, (True, True)).consistent_theta(0.0, r, v)
+    np.testing.assert_allclose(theta / density, theta_ref / 1e9, rtol=1e-6)
+    # the constraint d^2/dt^2 sum L = 0 through the accelerations: sum e_j . (a_{j+1} - a_j) = 0 at rest
+    seg = chain.segments(r, v, theta)
+    acc = chain.accelerations(0.0, r, v, theta)
+    lddot = np.einsum("ij,ij->i", seg.e, np.diff(acc, axis=0))
+    assert abs(lddot.sum()) <= 1e-8 * np.abs(lddot).sum()
+
+
+def test_static_start_below_threshold_is_no_equilibrium(tmp_path, capsys):
+    """A redistribution static start below its threshold: exit 3 naming the threshold (was an AssertionError)."""
+    case = tmp_path / "case.toml"
+    case.write_bytes(toml_bytes({**TWO_SUPPORTS, "string": {"model": "redistribution", "density": 1e12,
+                                                              "stiffness": 20.0},
+                                 "initial": {"shape": "static"}, "run": {"t_end": 1.0, "output_interval": 0.5}}))
+    rc = main(["run", str(case), "-o", str(tmp_path / "run.nc"), "--quiet"])
+    err = capsys.readouterr().err
+    assert rc == 3 and "existence threshold" in err and "initial.shape = 'static'" in err
+    assert len(err.strip().splitlines()) == 1
+
+
+def test_band_solver_memory_is_estimated_up_front(tmp_path):
+    from catenaria.integrate import check_runnable
+
+    case = load_case(Path(__file__).resolve().parents[1] / "cases/sag/default.toml",
+                     ["mesh.segments=8000", "run.linsolver=band"])
+    with pytest.raises(CaseError) as info:
+        check_runnable(case)
+    # elastic 2-D: 6 unknowns per node, 48006 x 48006 doubles = 17.2 GiB
+    assert "48006 x 48006" in str(info.value) and "17.2 GiB" in str(info.value) and "'sparse'" in str(info.value)
+    check_runnable(case.updated({"run.linsolver": "sparse"}))
+
+
+def test_collapsed_step_is_named_in_the_failure():
+    from catenaria.errors import SolverFailure
+    from catenaria.integrate import simulate
+
+    # undamped, stiff and light: the axial wave crosses a segment in 2e-8
+    case = load_case({**TWO_SUPPORTS, "string": {"stiffness": 1e9, "density": 1e-3},
+                      "damping": {"internal": 0.0, "transverse": 0.0, "drag": 0.0},
+                      "run": {"t_end": 1.0, "output_interval": 1.0, "max_num_steps": 300}})
+    with pytest.raises(SolverFailure) as info:
+        simulate(case, None, progress=False)
+    assert "the step size collapsed" in str(info.value) and "axial wave" in str(info.value)
