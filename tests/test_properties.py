@@ -151,11 +151,11 @@ def _check_run(case, result) -> None:
 
 
 # ------------------------------------------------------------------ properties
+# Each property is a hypothesis function called by its test, which then fails on the defects collected
+# under `make fuzz` (there the search goes on past a defect, to count every outcome).
 @settings(max_examples=examples(60), **SETTINGS)
 @given(st.one_of(case_dicts(), invalid_case_dicts()))
-def test_case_dicts_validate_or_say_why(data):
-    """Any case dict gives a Case (that survives its own TOML round trip) or one CaseError."""
-
+def _case_dicts(data):
     def check():
         case = load_case(data)
         if load_case(parse_toml(case.to_toml(), "round trip")) != case:
@@ -163,14 +163,18 @@ def test_case_dicts_validate_or_say_why(data):
         return case
 
     outcome("load_case(dict)", data, check)
+
+
+def test_case_dicts_validate_or_say_why():
+    """Any case dict gives a Case (that survives its own TOML round trip) or one CaseError."""
+    _case_dicts()
     _fail_on_defects("load_case(dict)")
 
 
 @settings(max_examples=examples(50), **SETTINGS)
-@given(toml_documents())
-def test_toml_files_load_or_name_the_file(tmp_path_factory, document):
-    """Bytes of any case file load or give one CaseError naming the file."""
-    path = tmp_path_factory.mktemp("toml") / "case.toml"
+@given(document=toml_documents())
+def _toml_files(folder, document):
+    path = folder / "case.toml"
     path.write_bytes(document)
 
     def check():
@@ -178,51 +182,62 @@ def test_toml_files_load_or_name_the_file(tmp_path_factory, document):
             return load_case(path)
         except CaseError as err:
             if str(path) not in str(err) and "invalid case" not in str(err):
-                raise Defect(f"the message names neither the file nor a field: {str(err)[:200]}")
+                raise Defect(f"the message names neither the file nor a field: {str(err)[:200]}") from None
             raise
 
     outcome("load_case(file)", document[:300], check)
+
+
+def test_toml_files_load_or_name_the_file(tmp_path):
+    """Bytes of any case file load or give one CaseError naming the file."""
+    _toml_files(tmp_path)
     _fail_on_defects("load_case(file)")
 
 
 @settings(max_examples=examples(30), **SETTINGS)
 @given(st.lists(overrides(), min_size=1, max_size=3))
-def test_overrides_apply_or_say_why(sets):
-    """``--set`` literals of any kind apply or give one CaseError."""
+def _overrides(sets):
     base = {"ends": {"a": {"kind": "fixed", "position": [0.0, 0.0]}, "b": {"kind": "fixed", "position": [0.5, 0.0]}},
             "mesh": {"segments": 8}}
     outcome("--set", sets, lambda: load_case(base, sets))
+
+
+def test_overrides_apply_or_say_why():
+    """``--set`` literals of any kind apply or give one CaseError."""
+    _overrides()
     _fail_on_defects("--set")
 
 
 @settings(max_examples=examples(20), **SETTINGS)
-@given(toml_documents())
-def test_cli_statics_exits_2_or_3_with_one_line(tmp_path_factory, capsys, document):
-    """``catenaria statics`` on any case file: exit 0, or exit 2 / 3 with one line and no traceback."""
-    folder = tmp_path_factory.mktemp("cli")
+@given(document=toml_documents())
+def _cli_statics(folder, capsys, document):
     (folder / "case.toml").write_bytes(document)
 
     def check():
         capsys.readouterr()
-        rc = main(["statics", str(folder / "case.toml"), "-o", str(folder / "out.nc")])
+        rc = main(["statics", str(folder / "case.toml"), "-o", str(folder / "out.nc"), "--overwrite"])
         err = capsys.readouterr().err
         if rc not in (0, 2, 3):
             raise Defect(f"exit {rc}: {err[:300]!r}")
         lines = [ln for ln in err.splitlines() if ln.strip()]
         if rc != 0 and (len(lines) != 1 or not lines[0].startswith("catenaria: error: ")):
             raise Defect(f"exit {rc} with {len(lines)} lines on stderr: {err[:300]!r}")
-        if rc != 0:
+        if rc != 0:  # counted as the error type its exit code stands for
             raise CaseError(lines[0]) if rc == 2 else NoEquilibrium(lines[0])
         return rc
 
     outcome("cli statics", document[:300], check)
+
+
+def test_cli_statics_exits_2_or_3_with_one_line(tmp_path, capsys):
+    """``catenaria statics`` on any case file: exit 0, or exit 2 / 3 with one line and no traceback."""
+    _cli_statics(tmp_path, capsys)
     _fail_on_defects("cli statics")
 
 
 @settings(max_examples=examples(40), **SETTINGS)
 @given(case_dicts(dynamic=False, max_segments=40))
-def test_statics_verified_or_no_equilibrium(data):
-    """solve_static gives a solution on its supports in force balance, or a project error."""
+def _statics(data):
     from catenaria.statics import solve_static
 
     def check():
@@ -232,14 +247,17 @@ def test_statics_verified_or_no_equilibrium(data):
         return sol
 
     outcome("solve_static", data, check)
+
+
+def test_statics_verified_or_no_equilibrium():
+    """solve_static gives a solution on its supports in force balance, or a project error."""
+    _statics()
     _fail_on_defects("solve_static")
 
 
-@pytest.mark.slow
 @settings(max_examples=examples(20), **SETTINGS)
 @given(case_dicts(max_segments=5))
-def test_short_runs_end_cleanly(data):
-    """A short run at tiny N ends complete or settled with its ends on their supports, or raises a project error."""
+def _runs(data):
     from catenaria.integrate import simulate
 
     def check():
@@ -249,6 +267,12 @@ def test_short_runs_end_cleanly(data):
         return result
 
     outcome("run", data, check)
+
+
+@pytest.mark.slow
+def test_short_runs_end_cleanly():
+    """A short run at tiny N ends complete or settled with its ends on their supports, or raises a project error."""
+    _runs()
     _fail_on_defects("run")
 
 

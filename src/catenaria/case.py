@@ -63,6 +63,10 @@ class StringSpec(_Section):
             raise ValueError("must be a positive number or 'inf'")
         if isinstance(v, bool) or not isinstance(v, (int, float)):
             raise ValueError("must be a positive number or 'inf'")
+        try:
+            v = float(v)
+        except OverflowError:  # an integer beyond the float range
+            raise ValueError("must be a positive number or 'inf' (this integer is beyond the float range)") from None
         if math.isnan(v) or v <= 0:
             raise ValueError("must be a positive number or 'inf'")
         return float(v)

@@ -16,11 +16,12 @@ chord past ``l``) through IDA's root finding.
 
 from __future__ import annotations
 
+import io
 import math
 import signal
 import time as _time
 import warnings
-from contextlib import contextmanager
+from contextlib import contextmanager, redirect_stdout
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Iterator
@@ -454,12 +455,14 @@ class _Run:
         steps_since_output = 0
         while self.t < phase_end * (1 - 1e-14) - 1e-300:
             target = min(self.next_out, phase_end)
-            res = solver.ida.step(target, method="onestep", tstop=target)
+            with redirect_stdout(io.StringIO()) as sundials:  # scikit-sundae prints SUNDIALS errors to stdout
+                res = solver.ida.step(target, method="onestep", tstop=target)
             st["solver_steps"] += 1
             steps_since_output += 1
             if not res.success:
+                said = " ".join(sundials.getvalue().split())
                 raise SolverFailure(
-                    f"IDA failed at t = {res.t:.6g} (status {res.status}: {res.message}); "
+                    f"IDA failed at t = {res.t:.6g} (status {res.status}: {res.message}{'; ' + said if said else ''}); "
                     f"steps {st['solver_steps']}, last step {st['solver_last_step']:.3g}; "
                     "the output holds the run up to the last completed output time"
                 )
