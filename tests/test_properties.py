@@ -22,6 +22,7 @@ from __future__ import annotations
 
 import collections
 import math
+import re
 import traceback
 from pathlib import Path
 
@@ -41,6 +42,8 @@ from strategies import FUZZ, case_dicts, examples, invalid_case_dicts, overrides
 OUTCOMES: dict[str, collections.Counter] = collections.defaultdict(collections.Counter)
 #: defects found under ``make fuzz``: (path, summary) -> (count, one example input)
 DEFECTS: dict[tuple[str, str], list] = {}
+#: under ``make fuzz``: messages of the solver errors (not CaseError), a few per path and type are printed
+SAMPLES: dict[tuple[str, str], list[str]] = {}
 
 SETTINGS = dict(deadline=None, derandomize=not FUZZ, database=None if not FUZZ else settings.default.database,
                 suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large,
@@ -70,12 +73,15 @@ def outcome(path: str, example, fn):
     except CatenariaError as err:
         _check_message(err)
         OUTCOMES[path][type(err).__name__] += 1
+        if FUZZ and type(err) is not CaseError:  # the solvers' refusals are worth reading
+            SAMPLES.setdefault((path, type(err).__name__), []).append(f"{str(err)[:160]} <- {str(example)[:300]}")
         return None
     except Exception as err:
         if not FUZZ:
             raise
         frame = traceback.extract_tb(err.__traceback__)[-1]
-        key = (path, f"{type(err).__name__}: {str(err)[:120]} ({Path(frame.filename).name}:{frame.lineno})")
+        what = re.sub(r"[-+]?\d[\d.e+-]*", "#", str(err))[:100]  # numbers vary between examples of one defect
+        key = (path, f"{type(err).__name__}: {what} ({Path(frame.filename).name}:{frame.lineno})")
         entry = DEFECTS.setdefault(key, [0, example])
         entry[0] += 1
         OUTCOMES[path]["defect"] += 1
@@ -93,6 +99,10 @@ def _report_outcomes():
     print(f"\n\nfuzz outcomes ({total} examples):")
     for path, counts in OUTCOMES.items():
         print(f"  {path:<18} " + ", ".join(f"{k} {v}" for k, v in counts.most_common()))
+    for (path, kind), messages in SAMPLES.items():
+        print(f"  {path} {kind}, e.g.:")
+        for message in messages[:3]:
+            print(f"      {message}")
     print(f"defects: {sum(v[0] for v in DEFECTS.values())} ({len(DEFECTS)} distinct)")
     for (path, summary), (count, example) in DEFECTS.items():
         print(f"  [{path}] x{count} {summary}\n      example: {str(example)[:400]}")
