@@ -105,7 +105,7 @@ def _report_outcomes():
             print(f"      {message}")
     print(f"defects: {sum(v[0] for v in DEFECTS.values())} ({len(DEFECTS)} distinct)")
     for (path, summary), (count, example) in DEFECTS.items():
-        print(f"  [{path}] x{count} {summary}\n      example: {str(example)[:400]}")
+        print(f"  [{path}] x{count} {summary}\n      example: {str(example)[:3000]}")
 
 
 def _fail_on_defects(path: str) -> None:
