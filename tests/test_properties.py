@@ -34,7 +34,8 @@ from hypothesis import strategies as st
 from catenaria.case import ECHO_LIMIT, load_case, parse_override, parse_toml
 from catenaria.cli import main
 from catenaria.errors import CaseError, CatenariaError, NoEquilibrium
-from catenaria.supports import Support
+from catenaria.discretisation.mesh import Mesh
+from catenaria.physics.ends import end_from_spec
 
 from strategies import FUZZ, case_dicts, examples, invalid_case_dicts, overrides, toml_bytes, toml_documents
 
@@ -155,8 +156,8 @@ def _check_run(case, result) -> None:
         raise Defect("non-finite positions in the final state")
     t = float(ds.time.values[-1])
     for name, node in (("a", 0), ("b", -1)):
-        sup = Support.from_spec(getattr(case.ends, name))
-        if sup.held(t) and np.max(np.abs(r[node] - sup.point(t)[0])) > 1e-8 * _scale(case):
+        sup = end_from_spec(getattr(case.ends, name)).active(t)
+        if sup.held and np.max(np.abs(r[node] - sup.point(t)[0])) > 1e-8 * _scale(case):
             raise Defect(f"held end {name} at {r[node].tolist()}, its support at {sup.point(t)[0].tolist()}")
 
 
@@ -361,10 +362,10 @@ def test_tiny_direction_is_normalised():
     from catenaria.initial import initial_positions
 
     case = load_case(_hanging([1e-300, 0.0, 0.0], shape="straight"))
-    r, _, _ = initial_positions(case)
+    r, _, _ = initial_positions(case, Mesh.from_case(case))
     np.testing.assert_allclose(r[-1], [1.0, 0.0, 0.0], rtol=0, atol=1e-15)  # l = 1 along +x
     case = load_case(_hanging([5e-324, 0.0, -5e-324], shape="straight"))
-    r, _, _ = initial_positions(case)
+    r, _, _ = initial_positions(case, Mesh.from_case(case))
     np.testing.assert_allclose(r[-1], [math.sqrt(0.5), 0.0, -math.sqrt(0.5)], rtol=0, atol=1e-15)
 
 
@@ -388,7 +389,7 @@ def test_default_shape_fits_the_ends(ends, shape, end_of_b):
 
     case = load_case({"ends": ends, "mesh": {"segments": 4}})
     assert case.initial.shape == shape
-    r, _, _ = initial_positions(case)
+    r, _, _ = initial_positions(case, Mesh.from_case(case))
     np.testing.assert_allclose(r[-1], end_of_b, atol=1e-12)
     if ends["a"]["kind"] != "fixed":  # hanging from end b: end a one length below it
         np.testing.assert_allclose(r[0], [0.0, 1.0], atol=1e-12)
@@ -416,11 +417,11 @@ def test_consistent_theta_scales_with_w_l_over_se(density):
     from catenaria.initial import initial_positions
 
     case = load_case({**TWO_SUPPORTS, "string": {"model": "redistribution", "density": density, "stiffness": 1.0}})
-    chain = Chain(case, (True, True))
-    r, v, _ = initial_positions(case)
+    chain = Chain.from_case(case)
+    r, v, _ = initial_positions(case, Mesh.from_case(case))
     theta = chain.consistent_theta(0.0, r, v)
     ref = load_case({**TWO_SUPPORTS, "string": {"model": "redistribution", "density": 1e9, "stiffness": 1.0}})
-    theta_ref = Chain(ref, (True, True)).consistent_theta(0.0, r, v)
+    theta_ref = Chain.from_case(ref).consistent_theta(0.0, r, v)
     np.testing.assert_allclose(theta / density, theta_ref / 1e9, rtol=1e-6)
     # the constraint d^2/dt^2 sum L = 0 through the accelerations: sum e_j . (a_{j+1} - a_j) = 0 at rest
     seg = chain.segments(r, v, theta)
