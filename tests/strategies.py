@@ -103,10 +103,16 @@ def case_dicts(draw, decades: int = DECADES, max_segments: int = 10, dynamic: bo
     stiffness: Any = draw(magnitudes(decades)) * (weight if weight > 0 else 1.0)
     if not dynamic and draw(st.booleans()):
         stiffness = "inf"
+    elif model == "elastic" and draw(st.integers(0, 5)) == 0:  # a nonlinear rope: strain-tension table
+        strains = sorted(draw(st.lists(st.floats(1e-4, 1.0), min_size=1, max_size=4, unique=True)))
+        tensions = sorted(draw(st.lists(st.floats(1e-3, 1e3), min_size=len(strains), max_size=len(strains),
+                                        unique=True)))
+        stiffness = {"table": [[0.0, 0.0]] + [[e, t * float(stiffness) * e] for e, t in zip(strains, tensions)]}
     origin = draw(vectors(dim, length, 1))
     kinds = draw(st.sampled_from([("fixed", "fixed"), ("fixed", "free"), ("fixed", "force"),
-                                  ("free", "fixed"), ("force", "fixed")]))
-    t_scale = math.sqrt(length / g) if g > 0 else math.sqrt(density * length**2 / min(float(stiffness), 1e300))
+                                  ("free", "fixed"), ("force", "fixed"), ("fixed", "spring"), ("spring", "fixed")]))
+    se = float(stiffness) if not isinstance(stiffness, dict) else stiffness["table"][1][1] / stiffness["table"][1][0]
+    t_scale = math.sqrt(length / g) if g > 0 else math.sqrt(density * length**2 / min(se, 1e300))
     ends: dict[str, Any] = {}
     for name, kind in zip("ab", kinds):
         end: dict[str, Any] = {"kind": kind}
@@ -120,6 +126,11 @@ def case_dicts(draw, decades: int = DECADES, max_segments: int = 10, dynamic: bo
                 end["position"] = [o + chord * c / norm for o, c in zip(origin, direction)]
             if dynamic and draw(st.integers(0, 5)) == 0:
                 end["motion"] = draw(time_functions(dim, 0.1 * length, t_scale))
+        elif kind == "spring":  # anchored like a support, tied by a spring k ~ (w l / l) * magnitude
+            end["position"] = [o + length * c for o, c in zip(origin, draw(vectors(dim, 1.0, 0)))]
+            end["stiffness"] = draw(magnitudes(decades)) * (weight / length if weight > 0 else 1.0)
+            if draw(st.booleans()):
+                end["damping"] = draw(magnitudes(decades)) * end["stiffness"] * t_scale
         elif kind == "force":
             scale = draw(magnitudes(decades)) * (weight if weight > 0 else 1.0)
             if dynamic and draw(st.booleans()):
