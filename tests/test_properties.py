@@ -59,7 +59,7 @@ class Defect(AssertionError):
 
 def _check_message(err: CatenariaError) -> None:
     message = str(err)
-    if not message or "\n" in message or len(message) > MAX_LINE:
+    if len(message.splitlines()) != 1 or len(message) > MAX_LINE:
         raise Defect(f"unclear {type(err).__name__} message ({len(message)} chars): {message[:300]!r}")
 
 
@@ -465,3 +465,10 @@ def test_collapsed_step_is_named_in_the_failure():
     with pytest.raises(SolverFailure) as info:
         simulate(case, None, progress=False)
     assert "the step size collapsed" in str(info.value) and "axial wave" in str(info.value)
+
+
+def test_unknown_key_with_control_characters_stays_one_line():
+    """Found by ``make fuzz``: an unknown key holding a carriage return split the CLI's error line."""
+    with pytest.raises(CaseError) as info:
+        load_case({"ends": {"b": {"kind": "free", "\rx\tq": 1}}})
+    assert len(str(info.value).splitlines()) == 1 and "ends.b.'\\rx\\tq': unknown key" in str(info.value)

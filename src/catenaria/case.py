@@ -589,7 +589,8 @@ def _format_validation_error(err: ValidationError, model: type[BaseModel]) -> st
         loc = [p for p in loc if p != "list[float]" and not p.startswith(("function-", "tagged-union"))]
         if union_fields and len(loc) > 1 and loc[-2] in {"constant", "ramp", "sine", "table"}:
             loc.pop(-2)
-        field = ".".join(loc) or "<case>"
+        # keys are echoed as written unless they hold control characters (one line, always)
+        field = ".".join(p if p.isprintable() else repr(p) for p in loc) or "<case>"
         if len(field) > ECHO_LIMIT:  # an unknown key can be any length
             field = field[: ECHO_LIMIT - 3] + "..."
         msg = e["msg"]
