@@ -49,8 +49,9 @@ SAMPLES: dict[tuple[str, str], list[str]] = {}
 SETTINGS = dict(deadline=None, derandomize=not FUZZ, database=None if not FUZZ else settings.default.database,
                 suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large,
                                        HealthCheck.filter_too_much, HealthCheck.function_scoped_fixture])
-#: longest line an error message may have (values are echoed at most ECHO_LIMIT characters each)
-MAX_LINE = 600
+#: longest line an error message may have: at most MAX_CLAUSES clauses, each a field and a value echoed
+#: at most ECHO_LIMIT characters, a message and at most a list of the known keys (~320 characters)
+MAX_LINE = 1400
 
 
 class Defect(AssertionError):
@@ -70,9 +71,12 @@ def outcome(path: str, example, fn):
     that hypothesis shrinks it), collected under ``make fuzz``.
     """
     try:
-        result = fn()
+        try:
+            result = fn()
+        except CatenariaError as err:
+            _check_message(err)  # an unclear message is a defect, collected below under make fuzz
+            raise
     except CatenariaError as err:
-        _check_message(err)
         OUTCOMES[path][type(err).__name__] += 1
         if FUZZ and type(err) is not CaseError:  # the solvers' refusals are worth reading
             SAMPLES.setdefault((path, type(err).__name__), []).append(f"{str(err)[:160]} <- {str(example)[:300]}")
@@ -472,3 +476,15 @@ def test_unknown_key_with_control_characters_stays_one_line():
     with pytest.raises(CaseError) as info:
         load_case({"ends": {"b": {"kind": "free", "\rx\tq": 1}}})
     assert len(str(info.value).splitlines()) == 1 and "ends.b.'\\rx\\tq': unknown key" in str(info.value)
+
+
+def test_many_problems_make_one_bounded_line():
+    """Found by ``make fuzz``: five unknown keys gave a 600-character line repeating the known keys."""
+    data = {"ends": {"a": {"kind": "fixed", "position": [0, 0], **{f"q{i}": i for i in range(6)}}},
+            "mesh": {"segments": 1}, "string": {"length": -1.0}, "run": {"t_end": "x"}, "ww": 1}
+    with pytest.raises(CaseError) as info:
+        load_case(data)
+    message = str(info.value)
+    assert len(message.splitlines()) == 1 and message.count("known keys here") <= 2
+    assert "ends.a.q0, ends.a.q1, ends.a.q2 (and 3 more): unknown keys" in message
+    assert message.endswith("; and 1 more")  # 5 clauses (3 values, the keys of ends.a, ww): 4 listed

@@ -476,6 +476,8 @@ def _set_dotted(data: dict[str, Any], key: str, value: Any) -> None:
 
 #: longest echo of an offending value in an error message
 ECHO_LIMIT = 80
+#: most problems listed by one validation message (the first ones; the count of the rest follows)
+MAX_CLAUSES = 4
 
 
 def _short(value: Any) -> str:
@@ -578,6 +580,7 @@ def _format_validation_error(err: ValidationError, model: type[BaseModel]) -> st
     union_fields = {tuple(map(str, e["loc"][: e["loc"].index("list[float]")]))
                     for e in errors if "list[float]" in e["loc"]}
     lines = []
+    unknown: dict[tuple[str, ...], list[str]] = {}
     for e in errors:
         loc = [str(p) for p in e["loc"]]
         if "list[float]" in loc:
@@ -596,17 +599,25 @@ def _format_validation_error(err: ValidationError, model: type[BaseModel]) -> st
         msg = e["msg"]
         if msg.startswith("Value error, "):
             msg = msg[len("Value error, "):]
-        if e["type"] == "extra_forbidden":
-            known = _known_keys(model, loc[:-1])
-            lines.append(f"{field}: unknown key; known keys here: {', '.join(known)}")
+        if e["type"] == "extra_forbidden":  # grouped per table below
+            unknown.setdefault(tuple(loc[:-1]), []).append(field)
         elif e["type"] == "missing":
             lines.append(f"{field}: required field is missing")
         elif isinstance(e.get("input"), dict) or e.get("input") is None:
             lines.append(f"{field}: {msg}" if loc else msg)  # a whole-case check names its fields itself
         else:
             lines.append(f"{field} = {_short(e['input'])}: {msg}")
-    # one line (the CLI prints one line per error), one clause per field
-    return "invalid case: " + "; ".join(dict.fromkeys(line.replace("\n", " ") for line in lines))
+    for table, fields in unknown.items():
+        known = ", ".join(_known_keys(model, list(table)))
+        if len(fields) == 1:
+            lines.append(f"{fields[0]}: unknown key; known keys here: {known}")
+        else:
+            more = f" (and {len(fields) - 3} more)" if len(fields) > 3 else ""
+            lines.append(f"{', '.join(fields[:3])}{more}: unknown keys; known keys here: {known}")
+    # one line (the CLI prints one line per error), one clause per field, at most MAX_CLAUSES
+    clauses = list(dict.fromkeys(line.replace("\n", " ") for line in lines))
+    more = f"; and {len(clauses) - MAX_CLAUSES} more" if len(clauses) > MAX_CLAUSES else ""
+    return "invalid case: " + "; ".join(clauses[:MAX_CLAUSES]) + more
 
 
 def _known_keys(model: type[BaseModel], loc: list[str]) -> list[str]:
