@@ -75,6 +75,8 @@ def initial_positions(case: Case, mesh: Mesh, t0: float = 0.0) -> tuple[np.ndarr
         v = np.asarray(state["velocity"], float)
         return r, v, notes
     if shape == "static":
+        if redis:
+            _check_static_exists(case)
         r = discrete_static(case, mesh=mesh).position.copy()
         notes.append("initial shape: discrete static equilibrium")
         displaced = False
@@ -103,12 +105,43 @@ def initial_positions(case: Case, mesh: Mesh, t0: float = 0.0) -> tuple[np.ndarr
             r = straight(a, b, fractions)
         else:
             direction = case.initial.direction
-            d = unit(np.asarray(direction, float)) if direction is not None else np.eye(dim)[0]
+            d = _direction(direction) if direction is not None else np.eye(dim)[0]
             if a is not None:
                 r = straight(a, a + l * d, fractions)
             else:
                 r = straight(b - l * d, b, fractions)
     return _perturbed(case, mesh, r, both, sa.anchored, notes), v, notes
+
+
+def _direction(direction: list[float]) -> np.ndarray:
+    """``initial.direction`` normalised; a zero or non-finite vector names the field."""
+    d = np.asarray(direction, float)
+    big = float(np.max(np.abs(d)))
+    if not (big > 0 and math.isfinite(big)):
+        raise CaseError(f"initial.direction = {direction}: must be a nonzero, finite vector (it is normalised)")
+    return unit(d)
+
+
+def _check_static_exists(case: Case) -> None:
+    """A redistribution wire below its existence threshold has no static state to start from.
+
+    The discrete Newton would otherwise start from a degenerate closed-form
+    "solution" (coincident nodes) and end in a NaN Jacobian; the threshold
+    decides existence up front.
+    """
+    from .errors import NoEquilibrium
+    from .statics import solve_static, threshold
+
+    advice = "start from shape = 'parabola' or 'straight' instead"
+    thr = float(threshold(case))
+    if case.string.stiffness < thr:
+        raise NoEquilibrium(
+            f"initial.shape = 'static': string.stiffness = {case.string.stiffness:.6g} is below the static "
+            f"existence threshold SE = {thr:.6g} of this redistribution wire; {advice}", thr)
+    try:
+        solve_static(case)
+    except NoEquilibrium as err:
+        raise NoEquilibrium(f"initial.shape = 'static': {err}; {advice}", err.threshold) from None
 
 
 def _along_modes(case: Case, r: np.ndarray, v: np.ndarray, notes: list[str]) -> tuple[np.ndarray, np.ndarray]:

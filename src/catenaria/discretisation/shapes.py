@@ -13,7 +13,10 @@ from ..errors import CaseError
 
 
 def unit(v: np.ndarray) -> np.ndarray:
-    return v / np.linalg.norm(v)
+    """``v / |v|``, scaled by its largest component first: the squared norm of a tiny vector
+    (``[1e-300, 0, 0]``) underflows to 0 and of a huge one overflows, the direction does not."""
+    w = v / np.max(np.abs(v))
+    return w / np.linalg.norm(w)
 
 
 def _down(dim: int) -> np.ndarray:
