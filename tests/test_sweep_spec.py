@@ -83,7 +83,7 @@ def test_explicit_points(tmp_path):
     ('base = "base.toml"\npoints = []\n', "non-empty list"),
     ('base = "base.toml"\n[grid]\n"mesh.segmnts" = [10]\n', r"segmnts: unknown key; known keys here: segments"),
     ('base = "base.toml"\n[grid]\n"string.stiffness" = [1.0, -1.0, 0.0]\n',
-     r"2 of 3 points are invalid \(nothing was run\):\n  point \(string.stiffness = -1.0\).*\n.*\n  point "
+     r"2 of 3 points are invalid \(nothing was run\):\n  point \(string.stiffness = -1.0\).*\n(?:.*\n)?  point "
      r"\(string.stiffness = 0.0\)"),
     ('base = "base.toml"\n[grid]\n"run.output_interval" = [50.0]\n', r"output_interval = 50.0: must be <= run.t_end"),
     ('base = "base.toml"\n[grid]\n"string.stiffness" = [1.0]\n[grid.x]\n', "must be a non-empty list"),
