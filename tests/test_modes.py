@@ -345,3 +345,18 @@ def test_mode_figures(tmp_path):
     # the taut string's transverse frequencies grow with the tension: sqrt(T / stretch) ~ sqrt((st - 1) / st)
     ratio = float(runs[1].frequency[0] / runs[0].frequency[0])
     assert ratio == pytest.approx(np.sqrt((0.04 / 1.04) / (0.01 / 1.01)), rel=1e-9)
+
+
+def test_info_summarises_a_modes_file(tmp_path, capsys):
+    from catenaria.cli import main
+
+    from pathlib import Path
+
+    out = tmp_path / "m.nc"
+    case_file = Path(__file__).resolve().parent.parent / "cases" / "sag" / "default.toml"
+    assert main(["modes", str(case_file), "-o", str(out), "--count", "2",
+                 "--set", "mesh.segments=20"]) == 0
+    capsys.readouterr()
+    assert main(["info", str(out)]) == 0
+    text = capsys.readouterr().out
+    assert "kind        modes" in text and "mode 2" in text and "Hz" in text

@@ -83,3 +83,18 @@ def test_support_too_fast_for_the_solver_fails_cleanly(tmp_path):
     ds = xr.open_dataset(tmp_path / "fast.nc")
     assert ds.attrs["status"] == "failed" and "max_num_steps" in ds.attrs["status_reason"]
     assert ds.time.size >= 1 and int(ds.attrs["solver_steps"]) > 0
+
+
+def test_a_kink_at_round_off_of_the_start_is_no_phase_and_a_tiny_gravity_ramp_is_refused():
+    """Found by fuzzing: a ramp starting at t0 = 1e-240 made IDA fail ("tstop is behind current t")."""
+    import catenaria as cat
+    from catenaria.errors import CaseError
+
+    base = {"mesh": {"segments": 8}, "run": {"t_end": 0.5, "output_interval": 0.25},
+            "ends": {"a": {"kind": "fixed", "position": [0.0, 0.0]},
+                     "b": {"kind": "force", "force": {"type": "ramp", "start": [0.0, 0.0], "end": [0.1, 0.2],
+                                                     "t0": 1e-240, "t1": 0.2}}}}
+    result = cat.simulate(cat.load_case(base), None, progress=False)
+    assert result.status == "complete" and result.t_final == 0.5
+    with pytest.raises(CaseError, match="gravity.ramp_time"):
+        cat.simulate(cat.load_case({**base, "gravity": {"ramp_time": 1e-240}}), None, progress=False)

@@ -23,6 +23,7 @@ from __future__ import annotations
 
 import argparse
 import math
+import os
 import shlex
 import sys
 from pathlib import Path
@@ -193,6 +194,8 @@ def cmd_info(args: argparse.Namespace) -> int:
     """``catenaria info``: summary of an output file."""
     from .output import dimension_of, open_output
 
+    if _print_derived_info(args.file):
+        return 0
     with open_output(args.file, what="file") as ds:
         a = ds.attrs
         rows: list[tuple[str, Any]] = [
@@ -243,6 +246,39 @@ def cmd_info(args: argparse.Namespace) -> int:
     for key, value in rows:
         print(f"{key:<{width}}  {value}")
     return 0
+
+
+def _print_derived_info(path: str) -> bool:
+    """``catenaria info`` of a modes file or a sweep file (True), or nothing to do here (False)."""
+    import xarray as xr
+
+    from .paths import input_file
+
+    try:
+        with xr.open_dataset(input_file(path, "file"), engine="netcdf4", decode_times=False) as ds:
+            kind = ds.attrs.get("kind")
+            if kind == "modes":
+                from .modal import open_modes
+
+                ds = open_modes(path)
+                rows = [("file", path), ("title", ds.attrs.get("title", "")), ("kind", "modes"),
+                        ("model", ds.attrs.get("model", "")), ("segments N", ds.sizes["s"] - 1),
+                        ("modes", ds.sizes["mode"])]
+                rows += [(f"mode {int(m.mode)}", f"{float(m.frequency):.6g} Hz, decay {float(m.decay_rate):.6g} s-1, "
+                          f"{m.polarisation.values}, {m.symmetry.values}") for m in (ds.isel(mode=k) for k in range(ds.sizes["mode"]))]
+            elif kind == "sweep":
+                rows = [("file", path), ("title", ds.attrs.get("title", "")), ("kind", "sweep"),
+                        ("method", ds.attrs.get("method", "")), ("points", ds.sizes.get("point", ds["status"].size)),
+                        ("failed", int(ds.attrs.get("n_failed", 0))),
+                        ("swept", ", ".join(d for d in ds["status"].dims))]
+            else:
+                return False
+    except (OSError, ValueError):
+        return False  # not netCDF: open_output says what is wrong
+    width = max(len(k) for k, _ in rows)
+    for key, value in rows:
+        print(f"{key:<{width}}  {value}")
+    return True
 
 
 # ---------------------------------------------------------------------- parser
@@ -381,6 +417,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     except KeyboardInterrupt:  # at any moment, also while the heavy modules are imported
         print("catenaria: interrupted", file=sys.stderr)
         return 130
+    except BrokenPipeError:  # `catenaria info RUN.nc | head`: the reader left, nothing to report
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        return 0
 
 
 def _main(argv: list[str]) -> int:

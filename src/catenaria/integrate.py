@@ -106,6 +106,14 @@ def check_runnable(case: Case, t0: float = 0.0) -> None:
         raise CaseError(
             f"run.output_interval = {run.output_interval}: must be <= run.t_end = {run.t_end}"
         )
+    # a ramp shorter than this is a step at round-off of the time scale: its rate g/ramp_time overflows
+    # what the solver can integrate (give 0 for no ramp)
+    shortest = 1e-9 * run.t_end
+    if 0.0 < case.gravity.ramp_time < shortest:
+        raise CaseError(
+            f"gravity.ramp_time = {case.gravity.ramp_time:g}: must be 0 (no ramp) or >= {shortest:g} "
+            f"(1e-9 run.t_end)"
+        )
     if run.linsolver == "band":
         neq = StateLayout(case.mesh.segments, case.dimension, case.string.model == "redistribution").size
         need = 8.0 * neq * neq
@@ -131,7 +139,10 @@ def _phase_boundaries(case: Case, t0: float, t_end: float) -> list[float]:
         times.update(end.breakpoints())
     if case.gravity.ramp_time > 0:
         times.add(case.gravity.ramp_time)
-    return sorted(t for t in times if t0 < t <= t_end)
+    # a kink closer to the start than the round-off of the time scale is no phase of its own
+    # (IDA cannot take a step that short: "tstop is behind current t")
+    floor = t0 + 64 * np.finfo(float).eps * max(abs(t0), t_end)
+    return sorted(t for t in times if floor < t <= t_end)
 
 
 def _forcing_quiet_after(case: Case) -> float:
