@@ -161,20 +161,49 @@ class MeshSpec(_Section):
 
 
 class DampingSpec(_Section):
-    """``[damping]``: viscous drag and Kelvin-Voigt internal damping."""
+    """``[damping]``: viscous drag, Kelvin-Voigt internal damping, transverse relaxation.
 
-    drag: NonNegativeFloat = Field(2.0, description="viscous drag rate c: force -c lam v per length")
-    internal: NonNegativeFloat = Field(
-        0.2, description="Kelvin-Voigt time constant tau: tension gains SE tau d(stretch)/dt"
+    Each quantity is given either as an absolute value (``drag``, ``internal``,
+    ``transverse``) or relative to the case (``drag_rate``, ``internal_ratio``,
+    ``transverse_ratio``), not both; with neither, the relative default applies
+    (:mod:`catenaria.damping` resolves the effective values).
+    """
+
+    drag: NonNegativeFloat | None = Field(None, description="viscous drag rate c (s-1): force -c lam v per length")
+    drag_rate: NonNegativeFloat | None = Field(
+        None, description="drag rate in units of sqrt(g / l) (default 2): c = drag_rate sqrt(g / l)"
     )
-    transverse: NonNegativeFloat = Field(
-        0.05,
+    internal: NonNegativeFloat | None = Field(
+        None, description="Kelvin-Voigt time constant tau (s): tension gains SE tau d(stretch)/dt"
+    )
+    internal_ratio: NonNegativeFloat | None = Field(
+        None,
         description=(
-            "transverse relaxation time tau_t: a segment's tension acts along a direction lagging "
+            "damping ratio of the lowest axial mode (default 0.3): tau = 2 internal_ratio / omega_1, "
+            "omega_1 = pi sqrt(SE / lam) / l (MoorDyn's negative BA = this ratio x 2 N / pi)"
+        ),
+    )
+    transverse: NonNegativeFloat | None = Field(
+        None,
+        description=(
+            "transverse relaxation time tau_t (s): a segment's tension acts along a direction lagging "
             "its rotation by tau_t (force T (e + tau_t de/dt)); damps transverse waves at rate "
             "~ tau_t omega^2 / 2, overdamps the grid-scale ones, leaves static shapes unchanged"
         ),
     )
+    transverse_ratio: NonNegativeFloat | None = Field(
+        None, description="transverse relaxation time in units of sqrt(l / g) (default 0.05)"
+    )
+
+    @model_validator(mode="after")
+    def _one_of_each(self) -> "DampingSpec":
+        for absolute, relative in (("drag", "drag_rate"), ("internal", "internal_ratio"),
+                                   ("transverse", "transverse_ratio")):
+            if getattr(self, absolute) is not None and getattr(self, relative) is not None:
+                raise ValueError(
+                    f"give either '{absolute}' (absolute) or '{relative}' (relative to the case), not both"
+                )
+        return self
 
 
 class PerturbationSpec(_Section):

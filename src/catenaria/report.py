@@ -26,6 +26,7 @@ import xarray as xr
 
 from . import analysis as an
 from . import figures as fg
+from .damping import resolve_damping
 from .errors import CaseError, CatenariaError
 from .output import case_of, check_writable, components, dimension_of, open_output
 from .statics.solution import StaticSolution
@@ -68,6 +69,7 @@ def _summary(ds: xr.Dataset, run_path: Path, metrics: xr.Dataset, files: dict[st
              variable: str | None) -> str:
     a = ds.attrs
     case = case_of(ds)
+    damping = resolve_damping(case)  # the effective values (relative keys scaled to the case)
     names = components(dimension_of(ds))
     t = ds["time"].values
     n = ds.sizes.get("s", 1) - 1
@@ -83,8 +85,8 @@ def _summary(ds: xr.Dataset, run_path: Path, metrics: xr.Dataset, files: dict[st
         f"lam = {case.string.density:g}, g = {case.gravity.g:g}) |",
         f"| configuration | {a.get('configuration', '')}, {len(names)}-D ({', '.join(names)}) |",
         f"| segments N | {n} |",
-        f"| damping | drag {case.damping.drag:g}, internal {case.damping.internal:g}, "
-        f"transverse {case.damping.transverse:g} |",
+        f"| damping | drag {damping.drag:g}, internal {damping.internal:g}, "
+        f"transverse {damping.transverse:g} |",
         f"| status | {status}" + (f" ({reason})" if reason else "") + " |",
         "| settled (solver criterion) | " + (f"yes, at t = {file_settle:.6g} s" if settled else "no") + " |",
         f"| output | {t.size} times, t = {t[0]:.6g} .. {t[-1]:.6g} s |",

@@ -45,6 +45,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..case import Case
+from ..damping import resolve_damping
 from ..models import StringLaw
 from ..supports import Support
 from .layout import StateLayout
@@ -92,9 +93,8 @@ class Chain:
         self.s = mesh_nodes(case)
         self.h = np.diff(self.s)  # rest lengths of the segments
         self.stiffness = s.stiffness
-        self.tau = case.damping.internal
-        self.tau_t = case.damping.transverse
-        self.drag = case.damping.drag
+        damping = resolve_damping(case)  # absolute keys as given, relative ones scaled to the case
+        self.tau, self.tau_t, self.drag = damping.internal, damping.transverse, damping.drag
         self.law = StringLaw(s.stiffness, self.tau, s.compression == "slack", self.redistribution)
         m = np.zeros(self.N + 1)
         m[:-1] += 0.5 * s.density * self.h
