@@ -66,6 +66,7 @@ class SegmentState:
     slope: np.ndarray  # (N,) dT/d(stretch)
     lag: np.ndarray  # (N,) tau_t max(T_elastic, 0) / L: transverse damping coefficient
     taut: np.ndarray  # (N,) bool, T_elastic > 0
+    kv_tau: np.ndarray  # (N,) Kelvin-Voigt time where it acts (TEMP slack KV)
 
 
 class Chain:
@@ -117,11 +118,17 @@ class Chain:
         e = d / L[:, None]
         du = v[1:] - v[:-1]
         rate = np.einsum("ij,ij->i", e, du)
-        T, slope = self.law.tension(L / self.h, rate / self.h, theta)
-        elastic = T - self.stiffness * self.tau * rate / self.h
+        elastic, slope = self.law.tension(L / self.h, np.zeros_like(rate), theta)
         taut = elastic > 0.0
+        if self.law.slack:  # TEMP slack KV: tension-only including the Kelvin-Voigt term, continuous
+            raw = self.stiffness * (L / self.h - 1.0 + self.tau * rate / self.h)
+            on = raw > 0.0
+            T, slope, kv_tau = np.where(on, raw, 0.0), np.where(on, self.stiffness, 0.0), self.tau * on
+        else:
+            kv_tau = np.full_like(rate, self.tau)
+            T = elastic + self.stiffness * kv_tau * rate / self.h
         lag = self.tau_t * np.where(taut, elastic, 0.0) / L
-        return SegmentState(d, L, e, du, rate, du - rate[:, None] * e, T, slope, lag, taut)
+        return SegmentState(d, L, e, du, rate, du - rate[:, None] * e, T, slope, lag, taut, kv_tau)
 
     def internal_forces(self, seg: SegmentState) -> np.ndarray:
         """Net segment force on every node, ``f_i - f_{i-1}``.
@@ -172,7 +179,7 @@ class Chain:
         R[:, lay.v] = m * Bp[:, lay.v] - F - ext
         # dissipation: drag on every node, Kelvin-Voigt on segment i at node i
         diss = self.drag * self.mass * np.einsum("ij,ij->i", v, v)
-        diss[:-1] += self.stiffness * self.tau * seg.rate**2 / self.h + seg.lag * np.einsum(
+        diss[:-1] += self.stiffness * seg.kv_tau * seg.rate**2 / self.h + seg.lag * np.einsum(
             "ij,ij->i", seg.perp, seg.perp)
         R[:, lay.D] = Bp[:, lay.D] - diss
         power = self.gravity.rate(t) * self.mass * r[:, -1]
@@ -220,7 +227,7 @@ class Chain:
         J = np.zeros((N + 1, 3, p, p))
         r, v, theta, mu = self.unpack(y)
         seg = self.segments(r, v, theta)
-        se, tau, h = self.stiffness, self.tau, self.h
+        se, tau, h = self.stiffness, seg.kv_tau, self.h
         e, L = seg.e, seg.length
         eye = np.eye(dim)
         ee = e[:, :, None] * e[:, None, :]
