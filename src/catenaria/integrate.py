@@ -7,11 +7,11 @@ gets a fresh :class:`~catenaria.discretisation.chain.Chain` and IDA
 instance, started from consistent values (the multipliers recomputed from
 the acceleration-level constraint), so no step straddles a kink.
 
-Inside a phase the solver is advanced one internal step at a time
-(``step(..., "onestep", tstop=next_output)``), which gives exact output
-times, our own step counts, the settling check after every step, and the
-events (redistribution: stretch falling to zero, a support pulling the
-chord past ``l``) through IDA's root finding.
+Inside a phase the solver runs in normal mode from one output time to the
+next (``step(next_output, "normal", tstop=next_output)``: exact output
+times, no return to Python between internal steps); the settling check runs
+at the outputs, and the events (redistribution: stretch falling to zero, a
+support pulling the chord past ``l``) stop IDA through its root finding.
 """
 
 from __future__ import annotations
@@ -169,6 +169,16 @@ class _Solver:
             max_nonlin_iters=8,
             jacfn=self._jacobian,
         )
+        # scikit-sundae exposes no step count: a step (or a retried one) is a new time at which IDA
+        # evaluates the residual, so count those (step attempts, failed ones included)
+        self.steps, last_t = 0, [math.nan]
+
+        def resfn(t, y, yp, res):
+            if t != last_t[0]:
+                last_t[0] = t
+                self.steps += 1
+            chain.residual(t, y, yp, res)
+
         kind = case.run.linsolver
         if kind == "auto":
             kind = "band" if lay.size <= BAND_LIMIT else "sparse"
@@ -192,7 +202,7 @@ class _Solver:
         with warnings.catch_warnings():
             # with 'sparse', scikit-sundae warns that its own sparse FD Jacobian is unused: we give jacfn
             warnings.filterwarnings("ignore", message="Custom sparse Jacobian approximation")
-            self.ida = IDA(chain.residual, **options)
+            self.ida = IDA(resfn, **options)
 
     def _jacobian(self, t, y, yp, res, cj, JJ) -> None:
         self._scatter(self.chain.jacobian_values(t, y, cj), JJ)
@@ -433,32 +443,41 @@ class _Run:
             self.message = f"reached t_end = {self.case.run.t_end:g}"
 
     def _phase(self, chain: Chain, y: np.ndarray, yp: np.ndarray, phase_end: float) -> np.ndarray:
-        """Step one phase to its end (or to an event / settling); returns the last state."""
+        """Step one phase to its end (or to an event / settling); returns the last state.
+
+        IDA runs in normal mode from one output time to the next (``tstop`` at
+        the output, so no step passes it and the output is exact, not
+        interpolated); events stop it through its root finding; the step limit
+        per output is IDA's own ``max_num_steps`` per call; settling is
+        checked at the outputs.
+        """
         run, st = self.case.run, self.stats
         solver = _Solver(chain, self.case, self.t)
         self.chains.append(chain)
         solver.ida.init_step(self.t, y, yp)
         st["solver_phases"] += 1
-        steps_since_output = 0
         while self.t < phase_end * (1 - 1e-14) - 1e-300:
             target = min(self.next_out, phase_end)
-            res = solver.ida.step(target, method="onestep", tstop=target)
-            st["solver_steps"] += 1
-            steps_since_output += 1
+            before = solver.steps
+            res = solver.ida.step(target, method="normal", tstop=target)
+            steps = solver.steps - before
+            st["solver_steps"] += steps
+            span = float(res.t - self.t)
+            if steps:
+                st["solver_last_step"] = span / steps  # mean of this call (IDA's own h is not exposed)
             if not res.success:
+                if res.status == -1:  # IDA_TOO_MUCH_WORK: max_num_steps before the output
+                    raise SolverFailure(
+                        f"IDA could not reach the next output time {target:.6g} in run.max_num_steps = "
+                        f"{run.max_num_steps} steps (at t = {res.t:.6g}, last step {st['solver_last_step']:.3g}; "
+                        f"steps {st['solver_steps']}); the output holds the run up to the last completed output time"
+                    )
                 raise SolverFailure(
                     f"IDA failed at t = {res.t:.6g} (status {res.status}: {res.message}); "
                     f"steps {st['solver_steps']}, last step {st['solver_last_step']:.3g}; "
                     "the output holds the run up to the last completed output time"
                 )
-            if steps_since_output > run.max_num_steps:
-                raise SolverFailure(
-                    f"IDA could not reach the next output time {target:.6g} in run.max_num_steps = "
-                    f"{run.max_num_steps} steps (at t = {res.t:.6g}, last step {float(res.t - self.t):.3g}; "
-                    f"steps {st['solver_steps']}); the output holds the run up to the last completed output time"
-                )
-            st["solver_last_step"] = float(res.t - self.t)
-            self.bar.update(float(res.t - self.t))
+            self.bar.update(span)
             self.t, y = float(res.t), res.y
             if res.status == 2:  # IDA_ROOT_RETURN
                 # i_events: one row of IDAGetRootInfo flags per occurrence; the last row is this one
@@ -470,7 +489,6 @@ class _Run:
                 self._emit(chain, y)
                 raise EventStop(self.message)
             if self.t >= self.next_out - 1e-12 * max(1.0, abs(self.next_out)):
-                steps_since_output = 0
                 if chain.redistribution and abs(chain.length_defect(y)) > LENGTH_TOLERANCE * chain.length:
                     # IDA holds sum L = l only to its Newton tolerance (~1e-9 l);
                     # put the output state back on the constraint and restart there
