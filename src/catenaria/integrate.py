@@ -144,7 +144,7 @@ class _Solver:
         lay = chain.layout
         rows, cols = chain._rows, chain._cols
         self._rows, self._cols = rows, cols
-        scale_v = math.sqrt(max(case.gravity.g * case.string.length, 1e-300) + chain.stiffness / case.string.density)
+        scale_v = _speed_scale(case)
         atol = np.empty((lay.nodes, lay.per_node))
         a = case.run.atol
         atol[:, lay.r] = a * case.string.length
@@ -253,18 +253,36 @@ def _sigterm_as_interrupt() -> Iterator[None]:
 
 
 def _settle_scales(case: Case) -> tuple[float, float, float]:
-    """Reference speed and acceleration of the settling test, and the round-off floor of the latter.
+    """Reference speed and acceleration of the settling test, and the floor of the latter.
 
-    The net nodal force of an exact discrete equilibrium evaluated in floating
-    point is not zero: spring forces ~ SE cancel to ~ SE eps on nodes of mass
-    lam h, i.e. an acceleration ~ SE eps / (lam h^2) (measured: 1.5e-10 at
-    N = 400 for SE = 2). The acceleration test never asks for less than ten times that.
+    The acceleration test never asks for less than the larger of two floors:
+
+    * round-off: spring forces ~ SE cancel to ~ SE eps on nodes of mass
+      lam h, i.e. an acceleration ~ SE eps / (lam h^2) (measured: 1.5e-10 at
+      N = 400 for SE = 2); ten times that;
+    * the solver's own tolerance: IDA accepts a Newton iterate once its
+      velocity correction is below its velocity tolerance ``atol_v``, so a
+      state at rest can carry a residual force per unit mass up to
+      ~ ``cj atol_v`` with ``cj ~ 1 / step``, and steps between two settle
+      checks reach the output interval (measured: 1.6e-6 on the stiff
+      benchmark line at N = 800, where ``atol_v / interval = 2.1e-6``, and
+      this floor was what kept N >= 800 from ever settling); ten times
+      ``atol_v / interval``. A real unbalanced force of that size is still
+      caught: it would move the nodes faster than the speed test allows
+      within the dwell.
     """
     s = case.string
     acc = case.gravity.g + s.stiffness / (s.density * s.length)
     h = float(np.min(np.diff(mesh_nodes(case))))
-    floor = 10 * np.finfo(float).eps * s.stiffness / (s.density * h * h)
-    return math.sqrt(acc * s.length), acc, floor
+    roundoff = 10 * np.finfo(float).eps * s.stiffness / (s.density * h * h)
+    atol_v = case.run.atol * _speed_scale(case)
+    interval = min(case.run.output_interval, case.run.max_step or math.inf)
+    return math.sqrt(acc * s.length), acc, max(roundoff, 10 * atol_v / interval)
+
+
+def _speed_scale(case: Case) -> float:
+    """The velocity scale of IDA's absolute tolerances, ``sqrt(g l + SE / lam)``."""
+    return math.sqrt(max(case.gravity.g * case.string.length, 1e-300) + case.string.stiffness / case.string.density)
 
 
 def simulate(
