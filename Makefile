@@ -22,7 +22,9 @@ test: $(STAMP)
 	$(BIN)/python -m pytest -q -n 2 --dist loadfile tests
 
 bench: $(STAMP)
+	$(BIN)/pip install --quiet -e ".[bench]"
 	$(BIN)/python bench/bench_settle.py
+	$(BIN)/python bench/bench_moordyn.py
 
 figures: $(STAMP)
 	$(BIN)/python postprocess/paper_figures.py -o $(OUT)/figures --overwrite

@@ -1,0 +1,381 @@
+#!/usr/bin/env python
+"""Benchmark: catenaria against MoorDyn v2 on a stiff mooring line released from slack (issue #10).
+
+Not a test: it asserts nothing, it prints tables. Everything is measured in
+one process (the large catenaria runs in child processes, to read their
+peak memory), after warm-up runs, with medians over repeats.
+
+The case: l = 100 m between two fixed points at equal height 80 m apart,
+w = 500 N/m (g = 9.81, lam = w / g), EA = 5e7 N, released at rest from the
+straight slack segment between the supports, tension-only
+(``compression = "slack"``), damped until it settles.
+
+* catenaria: the public API (``load_case`` with a dict, ``simulate``), default
+  damping (relative to the case), ``run.stop_when_settled``, outputs (= settle
+  checks) every 0.15 sqrt(l/g).
+* MoorDyn (PyPI ``moordyn``, the ``bench`` extra): the same line in air, created
+  at 0.999 x chord and lengthened to l with ``SetLineUnstretchedLength``, RK4
+  at dt = 0.7 dl / c (c = sqrt(EA / lam)), stepped in chunks of
+  0.15 sqrt(l/g); damped by its own means: internal damping BA given as the
+  damping ratio of the grid-scale axial mode (MoorDyn's negative-BA formula,
+  BA = zeta dl sqrt(EA lam), evaluated for the final dl), and drag. In air
+  (water density 0) MoorDyn has no drag, and BA alone leaves the nearly
+  inextensional swing undamped (measured: still 1.8 m/s after 400 s), so
+  the line sits in a fluid of air's density with its mass raised by the
+  displaced air (net weight exactly w, added mass 0): only the drag
+  parameter rho Cd d is tuned. The tuning scan at N = 50 is printed and the
+  fastest-settling stable setting is used for every N. Settled when the
+  node speeds stay below 1e-5 sqrt(g l) and the end tension changes by less
+  than 1e-4 (relative) over five chunks.
+
+Per N: wall seconds to settle, the settled shape's largest node distance to
+the closed form (``catenaria.solve_static``, same nodes) / l, steps, the
+ratio MoorDyn / catenaria; the parabola-start rows; redistribution vs
+elastic cost at equal N; wall-time exponents over N = 400..3200; peak
+memory (child processes); the band / sparse linear-solver crossover.
+
+Run::
+
+    .venv/bin/python bench/bench_moordyn.py                 # everything (long)
+    .venv/bin/python bench/bench_moordyn.py --quick         # MoorDyn N = 50, catenaria up to 800
+    .venv/bin/python bench/bench_moordyn.py --profile 200   # cProfile of one catenaria run
+"""
+
+from __future__ import annotations
+
+import argparse
+import cProfile
+import json
+import math
+import os
+import platform
+import pstats
+import resource
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+import catenaria as cat
+
+L, CHORD, W, G, EA = 100.0, 80.0, 500.0, 9.81, 5e7
+LAM = W / G
+CHUNK = 0.15 * math.sqrt(L / G)
+V_SETTLE = 1e-5 * math.sqrt(G * L)
+T_MAX = 600.0  # simulated seconds before a run counts as not settled
+MD_SIZES, CAT_SIZES = (50, 100, 200), (50, 100, 200, 400, 800, 1600, 3200)
+FIT_FROM = 400
+AIR = 1.225  # kg/m^3, the fluid MoorDyn's drag acts in
+MD_SCAN = [(0.5, 1.0), (1.0, 1.0), (1.0, 3.0), (0.5, 3.0), (1.0, 5.0)]  # (zeta, rho Cd d [kg/m^2])
+
+
+# ------------------------------------------------------------------ catenaria
+def catenaria_case(N: int, shape: str = "straight", model: str = "elastic", **run) -> cat.Case:
+    string = {"model": model, "length": L, "density": LAM, "stiffness": EA}
+    if model == "elastic":
+        string["compression"] = "slack"
+    return cat.load_case({
+        "title": f"bench_moordyn {model} {shape} N={N}",
+        "string": string,
+        "gravity": {"g": G},
+        "ends": {"a": {"kind": "fixed", "position": [0.0, 0.0]}, "b": {"kind": "fixed", "position": [CHORD, 0.0]}},
+        "mesh": {"segments": N},
+        "initial": {"shape": shape},
+        "run": {"t_end": T_MAX, "output_interval": CHUNK, "stop_when_settled": True, **run},
+    })
+
+
+def closed_form(N: int) -> np.ndarray:
+    """Closed-form node positions (x, z) of the elastic catenary on the uniform mesh."""
+    return cat.solve_static(catenaria_case(N)).position
+
+
+def shape_distance(xz: np.ndarray, N: int) -> float:
+    return float(np.max(np.linalg.norm(xz - closed_form(N), axis=1))) / L
+
+
+def run_catenaria(N: int, shape: str = "straight", model: str = "elastic", **run) -> dict:
+    case = catenaria_case(N, shape, model, **run)
+    t0 = time.perf_counter()
+    res = cat.simulate(case, None, progress=False)
+    wall = time.perf_counter() - t0
+    ds = res.dataset()
+    xz = np.column_stack([ds.x.values[-1], ds.z.values[-1]])
+    return dict(wall=wall, steps=int(res.stats["solver_steps"]), res_calls=int(res.stats["solver_residual_calls"]),
+                status=res.status, t=res.t_final, dist=shape_distance(xz, N))
+
+
+def run_child(N: int, shape: str, model: str = "elastic", **run) -> dict:
+    """One catenaria run in a child process: the same numbers plus its peak resident memory."""
+    cmd = [sys.executable, __file__, "--child", json.dumps(dict(N=N, shape=shape, model=model, run=run))]
+    out = subprocess.run(cmd, capture_output=True, text=True, check=True)
+    return json.loads(out.stdout.strip().splitlines()[-1])
+
+
+# -------------------------------------------------------------------- MoorDyn
+def moordyn_input(N: int, zeta: float, kd: float) -> str:
+    dl = L / N
+    dt = 0.7 * dl / math.sqrt(EA / LAM)
+    d = 0.1
+    area = math.pi / 4 * d * d
+    ba = zeta * dl * math.sqrt(EA * LAM)  # MoorDyn's negative-BA formula, for the lengthened line
+    cd = kd / (AIR * d)
+    mass = LAM + AIR * area  # net weight in the fluid is exactly w
+    return f"""--------------------- MoorDyn Input File ------------------------------------
+catenaria bench_moordyn: stiff line released from slack
+----------------------- LINE TYPES ------------------------------------------
+TypeName   Diam    Mass/m     EA         BA/-zeta    EI   Cd     Ca   CdAx   CaAx
+(name)     (m)     (kg/m)     (N)        (N-s/-)     (N-m^2) (-)  (-)  (-)    (-)
+line       {d!r}   {mass!r}   {EA!r}     {ba!r}      0    {cd!r} 0    0      0
+---------------------- POINT PROPERTIES --------------------------------
+ID    Type      X       Y       Z       Mass   Volume  CdA    Ca
+(#)   (-)       (m)     (m)     (m)     (kg)   (m^3)   (m^2)  (-)
+1     Fixed     0       0       0       0      0       0      0
+2     Fixed     {CHORD!r} 0     0       0      0       0      0
+---------------------- LINES ----------------------------------------
+ID   LineType   AttachA  AttachB  UnstrLen  NumSegs  LineOutputs
+(#)   (name)     (#)      (#)       (m)       (-)     (-)
+1     line       1        2         {0.999 * CHORD!r}  {N}  -
+---------------------- OPTIONS -----------------------------------------
+0             writeLog
+{dt!r}        dtM
+{G!r}         g
+{AIR!r}       WtrDnsty
+100000        WtrDpth
+0             TmaxIC
+RK4           tScheme
+1             disableOutput
+1             disableOutTime
+------------------------- need this line --------------------------------------
+"""
+
+
+class _Quiet:
+    """MoorDyn's C++ core prints to file descriptor 1; keep it out of the tables."""
+
+    def __enter__(self):
+        sys.stdout.flush()
+        self.saved = os.dup(1)
+        self.null = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(self.null, 1)
+
+    def __exit__(self, *exc):
+        os.dup2(self.saved, 1)
+        os.close(self.null)
+        os.close(self.saved)
+
+
+def run_moordyn(N: int, zeta: float, kd: float, workdir: Path, t_max: float = T_MAX) -> dict:
+    import moordyn
+
+    path = workdir / f"md_{N}_{zeta}_{kd}.txt"
+    path.write_text(moordyn_input(N, zeta, kd))
+    dt = 0.7 * (L / N) / math.sqrt(EA / LAM)
+    t0 = time.perf_counter()
+    with _Quiet():
+        system = moordyn.Create(str(path))
+        moordyn.Init(system, [], [])
+    line = moordyn.GetLine(system, 1)
+    moordyn.SetLineUnstretchedLength(line, L)
+    t, speeds, tensions, status = 0.0, [], [], "not settled"
+    try:
+        while t < t_max:
+            with _Quiet():
+                moordyn.Step(system, [], [], t, CHUNK)
+            t += CHUNK
+            speeds.append(max(float(np.linalg.norm(moordyn.GetLineNodeVel(line, i))) for i in range(N + 1)))
+            tensions.append(float(np.linalg.norm(moordyn.GetLineNodeTen(line, N))))
+            if len(speeds) > 5 and max(speeds[-6:]) < V_SETTLE and \
+                    max(tensions[-6:]) - min(tensions[-6:]) < 1e-4 * tensions[-1]:
+                status = "settled"
+                break
+    except RuntimeError as err:  # MoorDyn's explicit scheme blew up (NaN)
+        status = f"failed ({err})"
+    wall = time.perf_counter() - t0
+    xz = np.array([moordyn.GetLineNodePos(line, i) for i in range(N + 1)])[:, [0, 2]] if status == "settled" \
+        else None
+    with _Quiet():
+        moordyn.Close(system)
+    return dict(wall=wall, steps=int(round(t / dt)), status=status, t=t,
+                dist=shape_distance(xz, N) if xz is not None else math.nan)
+
+
+# ------------------------------------------------------------------- helpers
+def median_run(fn, repeats: int) -> dict:
+    runs = [fn() for _ in range(repeats)]
+    out = dict(runs[-1])
+    out["wall"] = statistics.median(r["wall"] for r in runs)
+    out["repeats"] = repeats
+    return out
+
+
+def slope(ns, ws) -> float:
+    return float(np.polyfit(np.log(np.asarray(ns, float)), np.log(np.asarray(ws, float)), 1)[0])
+
+
+def header(args) -> None:
+    import moordyn
+    import sksundae
+    from importlib.metadata import version
+
+    cpu = "?"
+    try:
+        cpu = next(x.split(":", 1)[1].strip() for x in Path("/proc/cpuinfo").read_text().splitlines()
+                   if x.startswith("model name"))
+    except (OSError, StopIteration):
+        pass
+    print("=" * 110)
+    print("bench_moordyn: stiff mooring line released from slack, catenaria (IDA) vs MoorDyn v2 (RK4)")
+    print("=" * 110)
+    print(f"case     : l = {L:g} m, chord {CHORD:g} m, w = {W:g} N/m, g = {G}, EA = {EA:g} N, compression slack,")
+    print(f"           released from the straight segment; settle checks every {CHUNK:.4g} s (0.15 sqrt(l/g));")
+    print(f"           MoorDyn settled: speeds < {V_SETTLE:.3g} m/s and end tension within 1e-4 over 5 chunks;")
+    print(f"           runs stop at t = {T_MAX:g} s (then 'not settled')")
+    print(f"machine  : {platform.platform()}, python {platform.python_version()}, CPU {cpu}, nproc {os.cpu_count()},"
+          f" load {' '.join(f'{x:.2f}' for x in os.getloadavg())}")
+    print(f"versions : numpy {np.__version__}, scikit-sundae {sksundae.__version__}, moordyn {version('moordyn')}, "
+          f"catenaria {cat.__version__}")
+    print(f"command  : {' '.join([os.path.relpath(sys.executable), os.path.relpath(__file__), *sys.argv[1:]])}")
+    print()
+
+
+# ---------------------------------------------------------------------- parts
+def tune_moordyn(workdir: Path) -> tuple[float, float]:
+    print(f"--- MoorDyn damping scan at N = 50 (zeta = BA damping ratio of the grid mode, kd = rho Cd d kg/m^2) ---")
+    best = None
+    for zeta, kd in MD_SCAN:
+        r = run_moordyn(50, zeta, kd, workdir)
+        print(f"  zeta {zeta:<4g} kd {kd:<4g}: {r['status']:<12.40} t = {r['t']:7.1f} s  wall {r['wall']:7.2f} s", flush=True)
+        if r["status"] == "settled" and (best is None or r["t"] < best[0]):
+            best = (r["t"], zeta, kd)
+    if best is None:
+        print("  no setting settled within t_max; using the last stable one")
+        return MD_SCAN[1]
+    print(f"  fastest settling: zeta {best[1]:g}, kd {best[2]:g} (t = {best[0]:.1f} s)\n")
+    return best[1], best[2]
+
+
+def compare(args, workdir: Path, md_sizes, cat_sizes) -> dict:
+    zeta, kd = tune_moordyn(workdir) if md_sizes else (None, None)
+    run_catenaria(50)  # warm-up: imports, netCDF, caches
+    rows = {}
+    print("--- straight (slack) start ---")
+    print(f"{'N':>5} | {'MoorDyn s':>9} {'status':>11} {'t':>6} {'steps':>8} {'dist/l':>8} | {'catenaria s':>11} "
+          f"{'status':>8} {'t':>6} {'steps':>6} {'dist/l':>8} {'peak MB':>8} | {'MD/cat':>7}")
+    for N in cat_sizes:
+        reps = args.repeats or (3 if N <= 200 else 1)
+        if N >= args.child_from:
+            c = run_child(N, "straight")
+        else:
+            c = median_run(lambda: run_catenaria(N), reps)
+        m = median_run(lambda: run_moordyn(N, zeta, kd, workdir), args.md_repeats) if N in md_sizes else None
+        rows[N] = (m, c)
+        md = (f"{m['wall']:>9.2f} {m['status'][:11]:>11} {m['t']:>6.1f} {m['steps']:>8} {m['dist']:>8.1e}" if m
+              else f"{'':>9} {'':>11} {'':>6} {'':>8} {'':>8}")
+        ratio = f"{m['wall'] / c['wall']:>7.1f}" if m else f"{'':>7}"
+        peak = f"{c['peak_mb']:>8.0f}" if "peak_mb" in c else f"{'-':>8}"
+        print(f"{N:>5} | {md} | {c['wall']:>11.2f} {c['status']:>8} {c['t']:>6.1f} {c['steps']:>6} {c['dist']:>8.1e} "
+              f"{peak} | {ratio}", flush=True)
+    return rows
+
+
+def parabola_and_models(args, cat_sizes) -> tuple[dict, dict]:
+    print("\n--- parabola start (elastic, slack) and redistribution model (parabola, its springs carry compression) ---")
+    print(f"{'N':>5} | {'elastic s':>9} {'status':>8} {'t':>6} {'steps':>6} {'dist/l':>8} {'peak MB':>8} | "
+          f"{'redistr. s':>10} {'status':>8} {'steps':>6} | {'redistr/elastic':>15}")
+    par, red = {}, {}
+    for N in cat_sizes:
+        reps = args.repeats or (3 if N <= 200 else 1)
+        if N >= args.child_from:
+            e, r = run_child(N, "parabola"), run_child(N, "parabola", "redistribution")
+        else:
+            e = median_run(lambda: run_catenaria(N, "parabola"), reps)
+            r = median_run(lambda: run_catenaria(N, "parabola", "redistribution"), reps)
+        par[N], red[N] = e, r
+        peak = f"{e['peak_mb']:>8.0f}" if "peak_mb" in e else f"{'-':>8}"
+        print(f"{N:>5} | {e['wall']:>9.2f} {e['status']:>8} {e['t']:>6.1f} {e['steps']:>6} {e['dist']:>8.1e} {peak} | "
+              f"{r['wall']:>10.2f} {r['status']:>8} {r['steps']:>6} | {r['wall'] / e['wall']:>15.2f}", flush=True)
+    return par, red
+
+
+def exponents(rows: dict, par: dict) -> None:
+    big = [N for N in rows if N >= FIT_FROM]
+    if len(big) < 2:
+        return
+    print(f"\nwall-time exponent in N over N = {big[0]}..{big[-1]} (least squares of log wall vs log N):")
+    print(f"  straight start: {slope(big, [rows[N][1]['wall'] for N in big]):.2f}   (target <= 1.3)")
+    pb = [N for N in par if N >= FIT_FROM]
+    if len(pb) >= 2:
+        print(f"  parabola start: {slope(pb, [par[N]['wall'] for N in pb]):.2f}   (target <= 1.1)")
+    mem = [(N, rows[N][1]["peak_mb"]) for N in big if "peak_mb" in rows[N][1]]
+    if len(mem) >= 2:
+        print(f"  peak memory   : {slope(*zip(*mem)):.2f} (child processes, ru_maxrss)")
+
+
+def linsolver_crossover(sizes=(200, 400, 800)) -> None:
+    print("\n--- linear solver: band vs sparse (SuperLU_MT), parabola start, 8 s of motion, wall per step ---")
+    print(f"{'N':>5} {'unknowns':>8} | {'band s':>7} {'steps':>6} {'ms/step':>8} | {'sparse s':>8} {'steps':>6} "
+          f"{'ms/step':>8} | {'sparse/band per step':>20}")
+    for N in sizes:
+        out = {}
+        for kind in ("band", "sparse"):
+            out[kind] = run_catenaria(N, "parabola", linsolver=kind, t_end=8.0, stop_when_settled=False)
+        b, s = out["band"], out["sparse"]
+        pb, ps = 1e3 * b["wall"] / b["steps"], 1e3 * s["wall"] / s["steps"]
+        print(f"{N:>5} {6 * (N + 1):>8} | {b['wall']:>7.2f} {b['steps']:>6} {pb:>8.3f} | {s['wall']:>8.2f} "
+              f"{s['steps']:>6} {ps:>8.3f} | {ps / pb:>20.2f}", flush=True)
+    print("  (band above 5000 unknowns is not offered by 'auto': scikit-sundae's band Jacobian is a dense "
+          "NEQ x NEQ array, 0.74 GB at N = 1600)")
+
+
+def profile(N: int) -> None:
+    run_catenaria(50)
+    prof = cProfile.Profile()
+    prof.enable()
+    r = run_catenaria(N)
+    prof.disable()
+    print(f"--- cProfile of the straight-start run at N = {N}: {r['steps']} steps, {r['res_calls']} residual calls,"
+          f" status {r['status']} ---")
+    pstats.Stats(prof).sort_stats("tottime").print_stats(12)
+
+
+def child(spec: str) -> int:
+    d = json.loads(spec)
+    r = run_catenaria(d["N"], d["shape"], d["model"], **d["run"])
+    r["peak_mb"] = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024  # kB on Linux
+    print(json.dumps(r))
+    return 0
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("--quick", action="store_true", help="MoorDyn N = 50, catenaria N = 50..800")
+    ap.add_argument("--repeats", type=int, default=0, help="catenaria repeats (default 3 for N <= 200, 1 above)")
+    ap.add_argument("--md-repeats", type=int, default=1, help="MoorDyn repeats (default 1: tens of seconds each)")
+    ap.add_argument("--child-from", type=int, default=800, help="run catenaria in a child process from this N on")
+    ap.add_argument("--profile", type=int, metavar="N", help="only cProfile one catenaria straight-start run")
+    ap.add_argument("--child", help=argparse.SUPPRESS)
+    args = ap.parse_args(argv)
+    if args.child:
+        return child(args.child)
+    if args.profile:
+        profile(args.profile)
+        return 0
+    md_sizes, cat_sizes = ((50,), (50, 100, 200, 400, 800)) if args.quick else (MD_SIZES, CAT_SIZES)
+    header(args)
+    start = time.perf_counter()
+    with tempfile.TemporaryDirectory(prefix="bench_moordyn_") as tmp:
+        rows = compare(args, Path(tmp), md_sizes, cat_sizes)
+    par, _ = parabola_and_models(args, cat_sizes)
+    exponents(rows, par)
+    linsolver_crossover()
+    print(f"\ntotal benchmark time: {time.perf_counter() - start:.1f} s")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,40 @@
+"""Settling fires at large N on a stiff line (issue #10): the benchmark mooring line at N = 1600.
+
+Before the settle test's acceleration floor followed the solver's own
+tolerance, N >= 800 on this line never settled (the residual force IDA
+leaves at rest, ~ atol_v / step, sat above the fixed threshold). The run
+starts from the parabola (the lean start; the slack start is the
+benchmark's business) and must stop as settled onto the closed form at the
+discretisation's O(h^2) level.
+"""
+
+import math
+
+import numpy as np
+import pytest
+
+import catenaria as cat
+
+L, CHORD, W, G, EA = 100.0, 80.0, 500.0, 9.81, 5e7
+
+
+@pytest.mark.slow
+def test_stiff_mooring_line_settles_at_n_1600():
+    N = 1600
+    case = cat.load_case({
+        "string": {"length": L, "density": W / G, "stiffness": EA, "compression": "slack"},
+        "gravity": {"g": G},
+        "ends": {"a": {"kind": "fixed", "position": [0.0, 0.0]}, "b": {"kind": "fixed", "position": [CHORD, 0.0]}},
+        "mesh": {"segments": N},
+        "initial": {"shape": "parabola"},
+        "run": {"t_end": 300.0, "output_interval": 0.15 * math.sqrt(L / G), "stop_when_settled": True},
+    })
+    result = cat.simulate(case, None, progress=False)
+    assert result.status == "settled", result.message
+    ds = result.dataset()
+    exact = cat.solve_static(case).position
+    final = np.column_stack([ds.x.values[-1], ds.z.values[-1]])
+    # O(h^2): 3.5e-6 l at N = 200 (h = 0.5 m) gives 5.5e-8 l at N = 1600
+    assert np.max(np.linalg.norm(final - exact, axis=1)) / L <= 1e-7
+    # at rest: every node slower than 1e-7 sqrt(g l)
+    assert float(np.max(np.hypot(ds.vx.values[-1], ds.vz.values[-1]))) <= 1e-7 * math.sqrt(G * L)
