@@ -70,7 +70,7 @@ T_MAX = 600.0  # simulated seconds before a run counts as not settled
 MD_SIZES, CAT_SIZES = (50, 100, 200), (50, 100, 200, 400, 800, 1600, 3200)
 FIT_FROM = 400
 AIR = 1.225  # kg/m^3, the fluid MoorDyn's drag acts in
-MD_SCAN = [(0.5, 1.0), (1.0, 1.0), (1.0, 3.0), (0.5, 3.0), (1.0, 5.0)]  # (zeta, rho Cd d [kg/m^2])
+MD_SCAN = [(1.0, 1.0), (1.0, 3.0), (0.5, 5.0), (1.0, 5.0), (1.0, 10.0)]  # (zeta, rho Cd d [kg/m^2])
 
 
 # ------------------------------------------------------------------ catenaria
@@ -196,8 +196,8 @@ def run_moordyn(N: int, zeta: float, kd: float, workdir: Path, t_max: float = T_
     except RuntimeError as err:  # MoorDyn's explicit scheme blew up (NaN)
         status = f"failed ({err})"
     wall = time.perf_counter() - t0
-    xz = np.array([moordyn.GetLineNodePos(line, i) for i in range(N + 1)])[:, [0, 2]] if status == "settled" \
-        else None
+    failed = status.startswith("failed")
+    xz = None if failed else np.array([moordyn.GetLineNodePos(line, i) for i in range(N + 1)])[:, [0, 2]]
     with _Quiet():
         moordyn.Close(system)
     return dict(wall=wall, steps=int(round(t / dt)), status=status, t=t,
@@ -276,7 +276,8 @@ def compare(args, workdir: Path, md_sizes, cat_sizes) -> dict:
         rows[N] = (m, c)
         md = (f"{m['wall']:>9.2f} {m['status'][:11]:>11} {m['t']:>6.1f} {m['steps']:>8} {m['dist']:>8.1e}" if m
               else f"{'':>9} {'':>11} {'':>6} {'':>8} {'':>8}")
-        ratio = f"{m['wall'] / c['wall']:>7.1f}" if m else f"{'':>7}"
+        # a MoorDyn run that did not settle by T_MAX gives a lower bound of the ratio
+        ratio = (('' if m['status'] == 'settled' else '>') + f"{m['wall'] / c['wall']:.1f}").rjust(7) if m else " " * 7
         peak = f"{c['peak_mb']:>8.0f}" if "peak_mb" in c else f"{'-':>8}"
         print(f"{N:>5} | {md} | {c['wall']:>11.2f} {c['status']:>8} {c['t']:>6.1f} {c['steps']:>6} {c['dist']:>8.1e} "
               f"{peak} | {ratio}", flush=True)
