@@ -100,12 +100,12 @@ def shape_distance(xz: np.ndarray, N: int) -> float:
 
 def run_catenaria(N: int, shape: str = "straight", model: str = "elastic", **run) -> dict:
     case = catenaria_case(N, shape, model, **run)
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), time.process_time()
     res = cat.simulate(case, None, progress=False)
-    wall = time.perf_counter() - t0
+    wall, cpu = time.perf_counter() - t0, time.process_time() - c0
     ds = res.dataset()
     xz = np.column_stack([ds.x.values[-1], ds.z.values[-1]])
-    return dict(wall=wall, steps=int(res.stats["solver_steps"]), res_calls=int(res.stats["solver_residual_calls"]),
+    return dict(wall=wall, cpu=cpu, steps=int(res.stats["solver_steps"]), res_calls=int(res.stats["solver_residual_calls"]),
                 status=res.status, t=res.t_final, dist=shape_distance(xz, N))
 
 
@@ -175,7 +175,7 @@ def run_moordyn(N: int, zeta: float, kd: float, workdir: Path, t_max: float = T_
     path = workdir / f"md_{N}_{zeta}_{kd}.txt"
     path.write_text(moordyn_input(N, zeta, kd))
     dt = 0.7 * (L / N) / math.sqrt(EA / LAM)
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), time.process_time()
     with _Quiet():
         system = moordyn.Create(str(path))
         moordyn.Init(system, [], [])
@@ -195,12 +195,12 @@ def run_moordyn(N: int, zeta: float, kd: float, workdir: Path, t_max: float = T_
                 break
     except RuntimeError as err:  # MoorDyn's explicit scheme blew up (NaN)
         status = f"failed ({err})"
-    wall = time.perf_counter() - t0
+    wall, cpu = time.perf_counter() - t0, time.process_time() - c0
     failed = status.startswith("failed")
     xz = None if failed else np.array([moordyn.GetLineNodePos(line, i) for i in range(N + 1)])[:, [0, 2]]
     with _Quiet():
         moordyn.Close(system)
-    return dict(wall=wall, steps=int(round(t / dt)), status=status, t=t,
+    return dict(wall=wall, cpu=cpu, steps=int(round(t / dt)), status=status, t=t,
                 dist=shape_distance(xz, N) if xz is not None else math.nan)
 
 
@@ -209,6 +209,7 @@ def median_run(fn, repeats: int) -> dict:
     runs = [fn() for _ in range(repeats)]
     out = dict(runs[-1])
     out["wall"] = statistics.median(r["wall"] for r in runs)
+    out["cpu"] = statistics.median(r["cpu"] for r in runs)
     out["repeats"] = repeats
     return out
 
