@@ -3,7 +3,7 @@
 Before the settle test's acceleration floor followed the solver's own
 tolerance, N >= 800 on this line never settled (the residual force IDA
 leaves at rest, ~ atol_v / step, sat above the fixed threshold). The run
-starts from the discrete equilibrium swung by 0.5 m (lean: no slack
+starts from the discrete equilibrium swung by 1 cm (lean: no slack
 segments) and must stop as settled, at rest, onto the closed form at the
 discretisation's O(h^2) level.
 """
@@ -26,9 +26,10 @@ def test_stiff_mooring_line_settles_at_n_1600():
         "gravity": {"g": G},
         "ends": {"a": {"kind": "fixed", "position": [0.0, 0.0]}, "b": {"kind": "fixed", "position": [CHORD, 0.0]}},
         "mesh": {"segments": N},
-        # the discrete equilibrium swung by 0.5 m in its first mode: a real relaxation, kept taut (the
-        # slack start's snap-taut transient is the benchmark's business, not this test's)
-        "initial": {"shape": "static", "perturbation": {"amplitude": [0.0, 0.5], "mode": 1}},
+        # the discrete equilibrium swung by 1 cm in its first mode: a relaxation over three decades that
+        # keeps every segment taut (strain change ~ 2e-4 < the static strain ~ 5e-4); the slack start's
+        # snap-taut transient is the benchmark's business, not this test's
+        "initial": {"shape": "static", "perturbation": {"amplitude": [0.0, 0.01], "mode": 1}},
         "run": {"t_end": 300.0, "output_interval": 0.15 * math.sqrt(L / G), "stop_when_settled": True},
     })
     result = cat.simulate(case, None, progress=False)
