@@ -169,8 +169,10 @@ class _Quiet:
         os.close(self.saved)
 
 
-def run_moordyn(N: int, zeta: float, kd: float, workdir: Path, t_max: float = T_MAX) -> dict:
+def run_moordyn(N: int, zeta: float, kd: float, workdir: Path, t_max: float | None = None) -> dict:
     import moordyn
+
+    t_max = T_MAX if t_max is None else t_max
 
     path = workdir / f"md_{N}_{zeta}_{kd}.txt"
     path.write_text(moordyn_input(N, zeta, kd))
