@@ -29,7 +29,9 @@ fuzz: $(STAMP)
 	CATENARIA_FUZZ=1 $(BIN)/python -m pytest -q -s -p no:cacheprovider tests/test_properties.py
 
 bench: $(STAMP)
+	$(BIN)/pip install --quiet -e ".[bench]"
 	$(BIN)/python bench/bench_settle.py
+	$(BIN)/python bench/bench_moordyn.py
 
 figures: $(STAMP)
 	$(BIN)/python postprocess/paper_figures.py -o $(OUT)/figures --overwrite

@@ -7,11 +7,11 @@ gets a fresh :class:`~catenaria.discretisation.chain.Chain` and IDA
 instance, started from consistent values (the multipliers recomputed from
 the acceleration-level constraint), so no step straddles a kink.
 
-Inside a phase the solver is advanced one internal step at a time
-(``step(..., "onestep", tstop=next_output)``), which gives exact output
-times, our own step counts, the settling check after every step, and the
-events (redistribution: stretch falling to zero, a support pulling the
-chord past ``l``) through IDA's root finding.
+Inside a phase the solver runs in normal mode from one output time to the
+next (``step(next_output, "normal", tstop=next_output)``: exact output
+times, no return to Python between internal steps); the settling check runs
+at the outputs, and the events (redistribution: stretch falling to zero, a
+support pulling the chord past ``l``) stop IDA through its root finding.
 """
 
 from __future__ import annotations
@@ -37,6 +37,7 @@ from .discretisation.layout import StateLayout
 from .discretisation.mesh import Mesh
 from .errors import CaseError, EventStop, SolverFailure
 from .initial import initial_positions
+from .physics.damping import resolve_damping
 from .physics.ends import ends_from_case
 from .physics.laws import law_from_case
 
@@ -51,6 +52,8 @@ BAND_MEMORY_LIMIT = 2**30
 CHORD_MARGIN = 5e-3
 #: output states of the redistribution model are projected back when sum L - l exceeds this (relative)
 LENGTH_TOLERANCE = 1e-11
+#: step attempts between two progress notes inside one call of IDA (normal mode)
+PROGRESS_STEPS = 500
 #: atol on the multipliers: keeps them out of IDA's error test (no IDASetSuppressAlg in scikit-sundae)
 MULTIPLIER_ATOL = 1e6
 
@@ -106,6 +109,15 @@ def check_runnable(case: Case, t0: float = 0.0) -> None:
         raise CaseError(
             f"run.output_interval = {run.output_interval}: must be <= run.t_end = {run.t_end}"
         )
+    damping = resolve_damping(case)
+    for name in ("drag", "internal", "transverse"):
+        value = getattr(damping, name)
+        if not math.isfinite(value):
+            raise CaseError(
+                f"damping.{name}: the relative default gives {value} for this case (its scales under- or "
+                f"overflow: string.stiffness / string.density = {case.string.axial_stiffness / case.string.density:.3g}); "
+                f"give damping.{name} as an absolute value"
+            )
     # a ramp shorter than this is a step at round-off of the time scale: its rate g/ramp_time overflows
     # what the solver can integrate (give 0 for no ramp)
     shortest = 1e-9 * run.t_end
@@ -168,7 +180,7 @@ class _Solver:
         lay = chain.layout
         rows, cols = chain._rows, chain._cols
         self._rows, self._cols = rows, cols
-        scale_v = math.sqrt(max(case.gravity.g * case.string.length, 1e-300) + chain.stiffness / case.string.density)
+        scale_v = _speed_scale(case)
         atol = np.empty((lay.nodes, lay.per_node))
         a = case.run.atol
         atol[:, lay.r] = a * case.string.length
@@ -193,6 +205,26 @@ class _Solver:
             max_nonlin_iters=8,
             jacfn=self._jacobian,
         )
+        # scikit-sundae exposes no step count: a step (or a retried one) is a new time at which IDA
+        # evaluates the residual, so count those (step attempts, failed ones included)
+        self.steps, last_t = 0, [math.nan]
+
+        #: called every PROGRESS_STEPS step attempts with (t, last step): a long call between two
+        #: outputs still says how small its steps are (and Ctrl-C is handled in these callbacks)
+        self.on_steps = None
+
+        self.interrupts: _Interrupts | None = None
+
+        def resfn(t, y, yp, res):
+            if self.interrupts is not None:
+                self.interrupts.check()
+            if t != last_t[0]:
+                if self.steps % PROGRESS_STEPS == PROGRESS_STEPS - 1 and self.on_steps is not None:
+                    self.on_steps(t, t - last_t[0])
+                last_t[0] = t
+                self.steps += 1
+            chain.residual(t, y, yp, res)
+
         kind = case.run.linsolver
         if kind == "auto":
             kind = "band" if lay.size <= BAND_LIMIT else "sparse"
@@ -216,7 +248,7 @@ class _Solver:
         with warnings.catch_warnings():
             # with 'sparse', scikit-sundae warns that its own sparse FD Jacobian is unused: we give jacfn
             warnings.filterwarnings("ignore", message="Custom sparse Jacobian approximation")
-            self.ida = IDA(chain.residual, **options)
+            self.ida = IDA(resfn, **options)
 
     def _jacobian(self, t, y, yp, res, cj, JJ) -> None:
         self._scatter(self.chain.jacobian_values(t, y, cj), JJ)
@@ -248,38 +280,77 @@ class _Solver:
         return eventsfn
 
 
-@contextmanager
-def _sigterm_as_interrupt() -> Iterator[None]:
-    """Turn SIGTERM into KeyboardInterrupt so a terminated run closes its file."""
+class _Interrupts:
+    """SIGINT / SIGTERM during a run, turned into a :class:`KeyboardInterrupt` at a safe point.
 
-    def handler(signum, frame):
-        raise KeyboardInterrupt(f"signal {signum}")
+    A signal that raised at once could land inside a compiled kernel or in
+    scikit-sundae's C loop (IDA steps many times per call in normal mode),
+    where it surfaces as a ``SystemError``. The handler only records it;
+    :meth:`check`, called from the residual callback and between calls of
+    IDA, raises it from plain Python, so the run stops within one residual
+    evaluation and its file is closed as interrupted.
+    """
 
-    try:
-        previous = signal.signal(signal.SIGTERM, handler)
-    except ValueError:  # not in the main thread
-        yield
-        return
-    try:
-        yield
-    finally:
-        signal.signal(signal.SIGTERM, previous)
+    def __init__(self) -> None:
+        self.pending: int | None = None
+
+    def _handler(self, signum, frame) -> None:
+        self.pending = signum
+
+    def check(self) -> None:
+        if self.pending is not None:
+            signum, self.pending = self.pending, None
+            raise KeyboardInterrupt(f"signal {signum}")
+
+    @contextmanager
+    def installed(self) -> Iterator["_Interrupts"]:
+        names = ("SIGINT", "SIGTERM")
+        try:
+            previous = {n: signal.signal(getattr(signal, n), self._handler) for n in names}
+        except ValueError:  # not in the main thread: the caller's own handling applies
+            yield self
+            return
+        try:
+            yield self
+        finally:
+            for n, h in previous.items():
+                signal.signal(getattr(signal, n), h)
+            self.check()  # a signal that came after the last check still stops the run
 
 
 def _settle_scales(case: Case, mesh: Mesh) -> tuple[float, float, float]:
-    """Reference speed and acceleration of the settling test, and the round-off floor of the latter.
+    """Reference speed and acceleration of the settling test, and the floor of the latter.
 
-    The net nodal force of an exact discrete equilibrium evaluated in floating
-    point is not zero: spring forces ~ SE cancel to ~ SE eps on nodes of mass
-    lam h, i.e. an acceleration ~ SE eps / (lam h^2) (measured: 1.5e-10 at
-    N = 400 for SE = 2). The acceleration test never asks for less than ten times that.
+    The acceleration test never asks for less than the larger of two floors:
+
+    * round-off: spring forces ~ SE cancel to ~ SE eps on nodes of mass
+      lam h, i.e. an acceleration ~ SE eps / (lam h^2) (measured: 1.5e-10 at
+      N = 400 for SE = 2); ten times that;
+    * the solver's own tolerance: IDA accepts a Newton iterate once its
+      velocity correction is below its velocity tolerance ``atol_v``, so a
+      state at rest can carry a residual force per unit mass up to
+      ~ ``cj atol_v`` with ``cj ~ 1 / step``, and steps between two settle
+      checks reach the output interval (measured: 1.6e-6 on the stiff
+      benchmark line at N = 800, where ``atol_v / interval = 2.1e-6``, and
+      this floor was what kept N >= 800 from ever settling); ten times
+      ``atol_v / interval``. A real unbalanced force of that size is still
+      caught: it would move the nodes faster than the speed test allows
+      within the dwell.
     """
     s = case.string
     stiffness = law_from_case(case).stiffness
     acc = case.gravity.g + stiffness / (s.density * s.length)
     h = float(np.min(mesh.h))
-    floor = 10 * np.finfo(float).eps * stiffness / (s.density * h * h)
-    return math.sqrt(acc * s.length), acc, floor
+    roundoff = 10 * np.finfo(float).eps * stiffness / (s.density * h * h)
+    atol_v = case.run.atol * _speed_scale(case)
+    interval = min(case.run.output_interval, case.run.max_step or math.inf)
+    return math.sqrt(acc * s.length), acc, max(roundoff, 10 * atol_v / interval)
+
+
+def _speed_scale(case: Case) -> float:
+    """The velocity scale of IDA's absolute tolerances, ``sqrt(g l + SE / lam)``."""
+    return math.sqrt(max(case.gravity.g * case.string.length, 1e-300)
+                     + law_from_case(case).stiffness / case.string.density)
 
 
 def simulate(
@@ -382,6 +453,7 @@ class _Run:
         self.stats = dict(solver_steps=0, solver_residual_calls=0, solver_jacobian_calls=0, solver_phases=0,
                           solver_projections=0, solver_wall_time=0.0, solver_last_step=0.0)
         self.settle = SettleTracker(case, self.mesh)
+        self.interrupts = _Interrupts()
         self.chains: list[Chain] = []
         self.status, self.message, self.events = "complete", "", []
         self.t = self.t0
@@ -411,7 +483,7 @@ class _Run:
         case = self.case
         self.writer = RunWriter(path, case, self.mesh.s, case.dimension, overwrite=overwrite)
         self.wall0 = _time.perf_counter()
-        with self.writer, _sigterm_as_interrupt():
+        with self.writer, self.interrupts.installed():
             if self.notes:
                 self.writer.set_attrs(notes="; ".join(self.notes))
             self.bar = tqdm(total=case.run.t_end, initial=self.t0, disable=not progress, delay=1.0, unit="t",
@@ -451,37 +523,47 @@ class _Run:
             self.message = f"reached t_end = {self.case.run.t_end:g}"
 
     def _phase(self, chain: Chain, y: np.ndarray, yp: np.ndarray, phase_end: float) -> np.ndarray:
-        """Step one phase to its end (or to an event / settling); returns the last state."""
+        """Step one phase to its end (or to an event / settling); returns the last state.
+
+        IDA runs in normal mode from one output time to the next (``tstop`` at
+        the output, so no step passes it and the output is exact, not
+        interpolated); events stop it through its root finding; the step limit
+        per output is IDA's own ``max_num_steps`` per call; settling is
+        checked at the outputs.
+        """
         run, st = self.case.run, self.stats
         solver = _Solver(chain, self.case, self.t)
+        solver.on_steps = lambda t, h: self.bar.set_postfix_str(_step_note(self.case, chain, h, False))
+        solver.interrupts = self.interrupts
         self.chains.append(chain)
         solver.ida.init_step(self.t, y, yp)
         st["solver_phases"] += 1
-        steps_since_output = 0
         while self.t < phase_end * (1 - 1e-14) - 1e-300:
             target = min(self.next_out, phase_end)
+            before = solver.steps
             with redirect_stdout(io.StringIO()) as sundials:  # scikit-sundae prints SUNDIALS errors to stdout
-                res = solver.ida.step(target, method="onestep", tstop=target)
-            st["solver_steps"] += 1
-            steps_since_output += 1
+                res = solver.ida.step(target, method="normal", tstop=target)
+            self.interrupts.check()  # a signal during the call: stop here, not with a solver failure
+            steps = solver.steps - before
+            st["solver_steps"] += steps
+            span = float(res.t - self.t)
+            if steps:
+                st["solver_last_step"] = span / steps  # mean of this call (IDA's own h is not exposed)
             if not res.success:
                 said = " ".join(sundials.getvalue().split())
+                if res.status == -1:  # IDA_TOO_MUCH_WORK: max_num_steps before the output
+                    raise SolverFailure(
+                        f"IDA could not reach the next output time {target:.6g} in run.max_num_steps = "
+                        f"{run.max_num_steps} steps (at t = {res.t:.6g}, last step {st['solver_last_step']:.3g}; "
+                        f"steps {st['solver_steps']}; {_step_note(self.case, chain, st['solver_last_step'])}); "
+                        "the output holds the run up to the last completed output time"
+                    )
                 raise SolverFailure(
                     f"IDA failed at t = {res.t:.6g} (status {res.status}: {res.message}{'; ' + said if said else ''}); "
                     f"steps {st['solver_steps']}, last step {st['solver_last_step']:.3g}; "
                     "the output holds the run up to the last completed output time"
                 )
-            if steps_since_output > run.max_num_steps:
-                raise SolverFailure(
-                    f"IDA could not reach the next output time {target:.6g} in run.max_num_steps = "
-                    f"{run.max_num_steps} steps (at t = {res.t:.6g}, last step {float(res.t - self.t):.3g}; "
-                    f"steps {st['solver_steps']}; {_step_note(self.case, chain, float(res.t - self.t))}); "
-                    "the output holds the run up to the last completed output time"
-                )
-            st["solver_last_step"] = float(res.t - self.t)
-            if steps_since_output % 200 == 199:  # no output for a while: say how small the steps are
-                self.bar.set_postfix_str(_step_note(self.case, chain, st["solver_last_step"], False), refresh=False)
-            self.bar.update(float(res.t - self.t))
+            self.bar.update(span)
             self.t, y = float(res.t), res.y
             if res.status == 2:  # IDA_ROOT_RETURN
                 # i_events: one row of IDAGetRootInfo flags per occurrence; the last row is this one
@@ -493,7 +575,6 @@ class _Run:
                 self._emit(chain, y)
                 raise EventStop(self.message)
             if self.t >= self.next_out - 1e-12 * max(1.0, abs(self.next_out)):
-                steps_since_output = 0
                 if chain.redistribution and abs(chain.length_defect(y)) > LENGTH_TOLERANCE * chain.length:
                     # IDA holds sum L = l only to its Newton tolerance (~1e-9 l);
                     # put the output state back on the constraint and restart there

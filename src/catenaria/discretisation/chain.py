@@ -42,6 +42,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..case import Case, GravitySpec
+from ..physics.damping import resolve_damping
 from ..physics.ends import EndCondition, ends_from_case
 from ..physics.laws import StringLaw, law_from_case
 from . import kernels as _kernels
@@ -146,7 +147,7 @@ class Chain:
         mesh = Mesh.from_case(case) if mesh is None else mesh
         constraint = LengthConstraint(case.string.length) if case.string.model == "redistribution" \
             else UNCONSTRAINED
-        d = case.damping
+        d = resolve_damping(case)  # absolute keys as given, relative ones scaled to the case
         return cls(mesh, law_from_case(case), tuple(e.active(t) for e in ends_from_case(case)),
                    case.gravity, dim=case.dimension, drag=d.drag, transverse=d.transverse,
                    constraint=constraint, kernels=case.run.kernels)

@@ -26,6 +26,10 @@ from __future__ import annotations
 import numpy as np
 
 
+#: relative size of a velocity-constraint violation (against sum |L'_j|) that a start does not project
+VELOCITY_TOLERANCE = 1e-10
+
+
 def length_gradient(e: np.ndarray) -> np.ndarray:
     """``d(sum L)/d r_i = e_{i-1} - e_i`` for every node (segment unit vectors ``e``)."""
     G = np.zeros((e.shape[0] + 1, e.shape[1]))
@@ -149,9 +153,10 @@ class LengthConstraint(Unconstrained):
         Gf = G * (chain.free_nodes / chain.mass)[:, None]
         denom = float(np.sum(G * Gf))
         violation = float(np.sum(seg.rate))
-        # a violation at the round-off of the sum itself is no violation: projecting it would
-        # only add noise (a restart must continue from the stored state exactly)
-        if denom == 0.0 or abs(violation) <= 16 * np.finfo(float).eps * float(np.sum(np.abs(seg.rate))):
+        # a violation below what the solver resolves (the state IDA stored holds d/dt sum L = 0 to
+        # its Newton tolerance, ~1e-11 of the segments' rates) is left alone: projecting it would
+        # only add noise, and a restart must continue from the stored state exactly
+        if denom == 0.0 or abs(violation) <= VELOCITY_TOLERANCE * float(np.sum(np.abs(seg.rate))):
             return v
         return v - (violation / denom) * Gf
 

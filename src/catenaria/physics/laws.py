@@ -39,6 +39,8 @@ from typing import NamedTuple
 
 import numpy as np
 
+from .damping import resolve_damping
+
 
 @dataclass
 class LawState:
@@ -280,7 +282,7 @@ class TabulatedLaw(StringLaw):
 def law_from_case(case) -> StringLaw:
     """The tension law of a validated case (``string.stiffness`` a number or ``{table = ...}``)."""
     s = case.string
-    tau = case.damping.internal
+    tau = resolve_damping(case).internal
     slack = s.compression == "slack"
     table = s.table
     if table is not None:
