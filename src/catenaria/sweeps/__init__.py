@@ -118,7 +118,7 @@ def run_sweep(
     out_dir = Path(out_dir).resolve()
     runs = _prepare(out_dir, resume)
     paths = [runs / f"{p.id}.nc" for p in spec.points]
-    todo = [not (resume and is_done(path, p.case, spec.kind)) for p, path in zip(spec.points, paths)]
+    todo = [not (resume and is_done(path, p.case, spec.kind, spec.count)) for p, path in zip(spec.points, paths)]
     owned = []
     if client is None:
         if scheduler is not None:
@@ -139,7 +139,7 @@ def run_sweep(
             echo(f"dask dashboard: {link}")
         tag = uuid.uuid4().hex[:8]
         futures = {
-            client.submit(run_point, p.case.to_toml(), str(path), spec.kind, rerun,
+            client.submit(run_point, p.case.to_toml(), str(path), spec.kind, rerun, spec.count,
                           key=f"catenaria-point-{p.id}-{tag}", pure=False): i
             for i, (p, path, rerun) in enumerate(zip(spec.points, paths, todo))
         }
@@ -186,6 +186,7 @@ def sweep(
     scheduler: str | None = None,
     progress: bool = False,
     title: str | None = None,
+    count: int | None = None,
 ) -> xr.Dataset:
     """Run a parameter sweep, one dask task per point; returns the combined dataset.
 
@@ -202,20 +203,24 @@ def sweep(
     client : distributed.Client, optional
         Use this client (e.g. of a cluster); default a LocalCluster of
         ``workers`` processes, or the scheduler at ``scheduler``.
-    kind : {"run", "statics"}
-        Dynamic runs, or closed-form statics.
+    kind : {"run", "statics", "modes"}
+        Dynamic runs, closed-form statics, or the lowest natural modes
+        (:func:`catenaria.modes`; ``runs/<id>.nc`` are modes files).
     resume : bool
         Continue an earlier sweep in ``out_dir`` (complete points are kept).
     workers, scheduler, progress
         See :func:`run_sweep`.
     title : str, optional
         Default: the base case's title.
+    count : int, optional
+        Modes per point, ``kind = "modes"`` only (default 6).
 
     Returns
     -------
     xarray.Dataset
         Swept keys as dimensions (or ``point``), per point status, metrics,
-        solver statistics and final shape; see :mod:`catenaria.sweeps.assemble`.
+        solver statistics and final shape (``kind = "modes"``: frequencies
+        and decay rates over ``mode``); see :mod:`catenaria.sweeps.assemble`.
 
     Raises
     ------
@@ -227,6 +232,6 @@ def sweep(
     >>> ds = cat.sweep("cases/sag/default.toml", {"damping.drag": [1, 2, 4]}, "out/drag")  # doctest: +SKIP
     >>> ds.settle_time.plot()  # doctest: +SKIP
     """
-    spec = build_spec(base, grid, kind=kind, title=title)
+    spec = build_spec(base, grid, kind=kind, title=title, count=count)
     return run_sweep(spec, out_dir, client, scheduler=scheduler, workers=workers, resume=resume,
                      progress=progress)

@@ -13,10 +13,13 @@ Layout of ``sweep.nc`` (``kind = "sweep"``):
   discrete static limit and to the closed form, decay rates, end forces,
   peak tension, sag), the solver statistics ``solver_*``, and the final
   shape ``final_s``, ``final_x``, ``final_z`` (``final_y``),
-  ``final_tension`` along ``node`` (NaN past a smaller mesh's last node).
+  ``final_tension`` along ``node`` (NaN past a smaller mesh's last node);
+* a ``kind = "modes"`` sweep holds instead, per point, ``frequency``,
+  ``damped_frequency`` and ``decay_rate`` over ``mode`` (1..count).
 
 :func:`write_sweep_report` turns such a file (or dataset) into
-``summary.md`` and one figure per swept key (every metric against it);
+``summary.md`` and one figure per swept key (every metric against it, or
+for modes the frequencies, :func:`catenaria.figures.frequency_sweep`);
 ``catenaria report DIR/sweep.nc`` calls it.
 """
 
@@ -56,6 +59,8 @@ METRICS = (
     ("solver_wall_time", "wall time", False),
 )
 OK_STATUSES = ("complete", "settled")
+#: the tables of a modes sweep's summary, one column per mode
+MODE_TABLES = ("frequency", "damped_frequency", "decay_rate")
 
 
 def dim_name(key: str) -> str:
@@ -133,24 +138,28 @@ def combine(spec: SweepSpec, records: Sequence[xr.Dataset]) -> xr.Dataset:
                                   {**a, "long_name": key})
             else:
                 coords[dim] = ("point", values, attrs)
-    n_nodes = max((r.sizes.get("node", 0) for r in records), default=0)
+    # a record's 1-d variables run along "node" (final shape) or "mode"; shorter ones are NaN-padded
+    sizes = {d: max((r.sizes.get(d, 0) for r in records), default=0) for d in ("node", "mode")}
     names: dict[str, xr.DataArray] = {}
     for r in records:
         for name, da in r.data_vars.items():
             names.setdefault(name, da)
     for name, first in names.items():
         is_str = first.dtype.kind in "OUS"
-        node = "node" in first.dims
-        full = shape + ((n_nodes,) if node else ())
+        along = first.dims  # () or ("node",) or ("mode",)
+        full = shape + tuple(sizes[d] for d in along)
         arr = np.full(full, "", dtype=object) if is_str else np.full(full, np.nan)
         for p, r in zip(spec.points, records):
             if name in r:
                 v = r[name].values
-                if node:
+                if along:
                     arr[p.index + (slice(0, v.size),)] = v
                 else:
                     arr[p.index] = str(v) if is_str else float(v)
-        data_vars[name] = (dims + (("node",) if node else ()), arr, dict(first.attrs))
+        data_vars[name] = (dims + along, arr, dict(first.attrs))
+    if sizes["mode"]:
+        coords["mode"] = ("mode", np.arange(1, sizes["mode"] + 1), {
+            "long_name": "mode number (by increasing undamped frequency)", "units": "1"})
     ids = np.full(shape, "", dtype=object)
     cases = np.full(shape, "", dtype=object)
     notes = np.full(shape, "", dtype=object)
@@ -162,6 +171,8 @@ def combine(spec: SweepSpec, records: Sequence[xr.Dataset]) -> xr.Dataset:
     ds = xr.Dataset(data_vars, coords=coords)
     status = np.asarray(ds["status"].values, dtype=str).ravel()
     ds.attrs = _global_attrs(spec.base, kind="sweep", configuration=configuration(*ends_from_case(spec.base)), method=spec.kind)
+    if spec.kind == "modes":
+        ds.attrs["mode_count"] = spec.count
     ds.attrs.update(title=spec.title, sweep_kind=spec.kind, sweep_layout=spec.layout,
                     sweep_keys="\n".join(spec.keys), sweep_dims="\n".join(dims), n_points=len(spec.points),
                     n_failed=int(sum(s not in OK_STATUSES for s in status)))
@@ -265,6 +276,15 @@ def summary_text(ds: xr.Dataset, figures: dict[str, Path]) -> str:
     for idx, texts in _rows(ds):
         cells = [*texts, str(ds["status"].values[idx])] + [_fmt(ds[m].values[idx]) for m, _ in cols]
         lines.append("| " + " | ".join(cells) + " |")
+    if "mode" in ds.dims:
+        for name in MODE_TABLES:
+            if name not in ds or (name == "decay_rate" and not np.any(np.asarray(ds[name].values) > 0)):
+                continue  # undamped: no decay table (and the damped frequencies equal the undamped)
+            lines += ["", f"## {ds[name].attrs.get('long_name', name)} [{ds[name].attrs.get('units', '')}]", "",
+                      "| " + " | ".join([*keys, *(f"mode {int(m)}" for m in ds["mode"].values)]) + " |",
+                      "|" + " --- |" * (len(keys) + ds.sizes["mode"])]
+            for idx, texts in _rows(ds):
+                lines.append("| " + " | ".join([*texts, *(_fmt(v, ".6g") for v in ds[name].values[idx])]) + " |")
     failed = [(texts, idx) for idx, texts in _rows(ds) if str(ds["status"].values[idx]) not in OK_STATUSES]
     if failed:
         lines += ["", "## Failed points", ""]
@@ -293,6 +313,18 @@ def _axis_values(ds: xr.Dataset, dim: str) -> tuple[np.ndarray, list[str] | None
     if f"{dim}_value" in ds or v.dtype.kind in "OUS" or not np.isfinite(v).all():  # e.g. stiffness inf
         return np.arange(v.size, dtype=float), [_value_text(ds, dim, i) for i in range(v.size)]
     return v.astype(float), None
+
+
+def _x_axis(ax: Any, x: np.ndarray, ticks: list[str] | None) -> None:
+    """Tick labels for non-numeric values; a log axis for a parameter spanning a factor 4 or more."""
+    from matplotlib.ticker import NullFormatter
+
+    if ticks is not None:
+        ax.set_xticks(x, ticks, rotation=20, fontsize="small")
+    elif x.size > 1 and np.all(x > 0) and np.nanmax(x) / np.nanmin(x) >= 4:
+        ax.set_xscale("log")  # sweeps usually double a parameter: equal steps on a log axis
+        ax.xaxis.set_minor_formatter(NullFormatter())
+        ax.set_xticks(x[np.isfinite(x)], [f"{v:g}" for v in x[np.isfinite(x)]], fontsize="small")
 
 
 def metric_figures(ds: xr.Dataset, out_dir: Path, overwrite: bool) -> dict[str, Path]:
@@ -348,12 +380,7 @@ def metric_figures(ds: xr.Dataset, out_dir: Path, overwrite: bool) -> dict[str, 
                 ax.set_yscale("log")
                 if finite.max() / finite.min() >= 10:  # whole decades labelled: the minor labels would collide
                     ax.yaxis.set_minor_formatter(NullFormatter())
-            if ticks is not None:
-                ax.set_xticks(x, ticks, rotation=20, fontsize="small")
-            elif x.size > 1 and np.all(x > 0) and np.nanmax(x) / np.nanmin(x) >= 4:
-                ax.set_xscale("log")  # sweeps usually double a parameter: equal steps on a log axis
-                ax.xaxis.set_minor_formatter(NullFormatter())
-                ax.set_xticks(x[np.isfinite(x)], [f"{v:g}" for v in x[np.isfinite(x)]], fontsize="small")
+            _x_axis(ax, x, ticks)
             unit = ds[m].attrs.get("units", "")
             ax.set_title(f"{heading}" + (f" [{unit}]" if unit else ""), fontsize="medium")
             xl = ds[dim].attrs.get("sweep_key", dim)
@@ -366,6 +393,43 @@ def metric_figures(ds: xr.Dataset, out_dir: Path, overwrite: bool) -> dict[str, 
             ax.set_visible(False)
         fig.suptitle(f"{ds.attrs.get('title', '')}: metrics against {ds[dim].attrs.get('sweep_key', dim)}")
         paths[dim] = save(fig, path)
+    return paths
+
+
+def frequency_figures(ds: xr.Dataset, out_dir: Path, overwrite: bool) -> dict[str, Path]:
+    """A modes sweep: frequencies (and decay rates) against each swept dimension.
+
+    One :func:`catenaria.figures.frequency_sweep` per swept dimension and
+    combination of the other dimensions (``frequencies_<dim>[_<k>].png``).
+    """
+    from ..figures import frequency_sweep, save
+
+    layout_points = ds.attrs.get("sweep_layout") == "points"
+    axes_dims = [dim_name(k) for k in str(ds.attrs.get("sweep_keys", "")).split("\n") if k] if layout_points \
+        else _dims(ds)
+    paths = {}
+    for dim in axes_dims:
+        if layout_points:
+            if dim not in ds.coords or ds[dim].dtype.kind not in "fiu":
+                continue  # only numeric scalar keys make an axis of an explicit list
+            x, ticks = ds[dim].values.astype(float), None
+            series = [("", {})]
+            along = "point"
+        else:
+            x, ticks = _axis_values(ds, dim)
+            others = [d for d in ds["status"].dims if d != dim]
+            series = [(", ".join(f"{d} = {_value_text(ds, d, i)}" for d, i in zip(others, idx)), dict(zip(others, idx)))
+                      for idx in np.ndindex(*[ds.sizes[d] for d in others])]
+            along = dim
+        key = ds[dim].attrs.get("sweep_key", dim)
+        for k, (label, sel) in enumerate(series):
+            sub = ds.isel(sel)
+            points = [sub.isel({along: i}) for i in range(sub.sizes[along])]
+            points[0] = points[0].assign_attrs(title=ds.attrs.get("title", "") + (f" ({label})" if label else ""))
+            fig = frequency_sweep(points, x, key, n=ds.sizes["mode"], units=ds[dim].attrs.get("units", ""))
+            _x_axis(fig.axes[0], x, ticks)
+            name = f"frequencies_{dim}" + (f"_{k}" if len(series) > 1 else "")
+            paths[name] = save(fig, check_writable(out_dir / f"{name}.png", overwrite))
     return paths
 
 
@@ -407,10 +471,10 @@ def write_sweep_report(sweep: str | Path | xr.Dataset, out_dir: str | Path, *, o
             ds = f.load()
         if ds.attrs.get("kind") != "sweep":
             raise CaseError(f"{str(sweep)!r} is not a sweep file (kind = {ds.attrs.get('kind')!r})")
-    figures = metric_figures(ds, out_dir, overwrite)
+    figures = frequency_figures(ds, out_dir, overwrite) if "mode" in ds.dims else metric_figures(ds, out_dir, overwrite)
     summary.write_text(summary_text(ds, figures) + "\n", encoding="utf-8")
     return summary
 
 
-__all__ = ["PARAM_UNITS", "combine", "dim_name", "is_sweep_file", "observed_orders", "summary_text",
+__all__ = ["PARAM_UNITS", "combine", "dim_name", "frequency_figures", "is_sweep_file", "observed_orders", "summary_text",
            "write_dataset", "write_sweep_report"]

@@ -4,7 +4,8 @@ A sweep file names a base case and the overrides of every point::
 
     title = "sag against stiffness"          # optional
     base = "../sag/default.toml"             # a case file, relative to this file
-    kind = "run"                             # "run" (dynamic) or "statics"
+    kind = "run"                             # "run" (dynamic), "statics" or "modes"
+    count = 6                                # kind = "modes" only: modes per point (default 6)
     [set]                                    # optional: overrides of the base case for every point
     "mesh.segments" = 50
     [grid]                                   # cartesian product of dotted keys ...
@@ -41,9 +42,11 @@ else:  # pragma: no cover
     import tomli as tomllib
 
 #: the keys of a sweep file
-SPEC_KEYS = ("title", "base", "kind", "set", "grid", "points")
+SPEC_KEYS = ("title", "base", "kind", "count", "set", "grid", "points")
 #: what a point computes
-KINDS = ("run", "statics")
+KINDS = ("run", "statics", "modes")
+#: modes per point of a ``kind = "modes"`` sweep unless ``count`` says otherwise
+DEFAULT_COUNT = 6
 
 
 @dataclass(frozen=True)
@@ -78,7 +81,7 @@ class SweepSpec:
     title : str
     base : Case
         The base case (with any ``--set`` overrides applied).
-    kind : {"run", "statics"}
+    kind : {"run", "statics", "modes"}
     layout : {"grid", "points"}
         A cartesian grid (one dimension per key) or an explicit list
         (one ``point`` dimension).
@@ -87,15 +90,18 @@ class SweepSpec:
     values : dict
         Grid values of every key (``layout == "grid"`` only).
     points : list of Point
+    count : int
+        Modes per point (``kind == "modes"``).
     """
 
     title: str
     base: Case
-    kind: Literal["run", "statics"]
+    kind: Literal["run", "statics", "modes"]
     layout: Literal["grid", "points"]
     keys: tuple[str, ...]
     values: dict[str, list[Any]] = field(default_factory=dict)
     points: list[Point] = field(default_factory=list)
+    count: int = DEFAULT_COUNT
 
 
 def point_id(overrides: Mapping[str, Any]) -> str:
@@ -174,6 +180,7 @@ def build_spec(
     title: str | None = None,
     overrides: Mapping[str, Any] | list[str] | None = None,
     where: str = "sweep",
+    count: int | None = None,
 ) -> SweepSpec:
     """Validate a sweep given as Python data.
 
@@ -184,13 +191,15 @@ def build_spec(
     grid : mapping or sequence of mappings
         ``{dotted key: [values]}`` (cartesian product) or a list of
         ``{dotted key: value}`` override sets (explicit points).
-    kind : {"run", "statics"}
+    kind : {"run", "statics", "modes"}
     title : str, optional
         Default: the base case's title.
     overrides : mapping or list of str, optional
         Applied to the base case first (``--set`` syntax allowed).
     where : str
         How errors name the sweep (the file name).
+    count : int, optional
+        Modes per point, ``kind = "modes"`` only (default 6).
 
     Returns
     -------
@@ -202,14 +211,35 @@ def build_spec(
         Anything invalid, every bad point listed with its overrides.
     """
     raw = {"points": list(grid)} if isinstance(grid, (list, tuple)) else {"grid": grid}
-    return _build(base, raw, kind=kind, title=title, overrides=overrides, where=where)
+    return _build(base, raw, kind=kind, title=title, overrides=overrides, where=where, count=count)
+
+
+def _mode_limit(case: Case) -> int:
+    """Degrees of freedom of the chain of ``case`` (the most modes it has), as :func:`catenaria.modes` counts them."""
+    from ..physics.ends import ends_from_case
+
+    free = case.mesh.segments + 1 - sum(bool(e.held) for e in ends_from_case(case))
+    return case.dimension * free - (1 if case.string.model == "redistribution" else 0)
+
+
+def _check_count(where: str, kind: str, count: Any) -> int:
+    if count is None:
+        return DEFAULT_COUNT
+    if kind != "modes":
+        raise CaseError(f"{where}: count = {count!r}: only a kind = \"modes\" sweep takes a count (this is {kind!r})")
+    if isinstance(count, bool) or not isinstance(count, int) or count < 1:
+        raise CaseError(f"{where}: count = {count!r}: must be a positive integer (modes per point, default "
+                        f"{DEFAULT_COUNT})")
+    return count
 
 
 def _build(base: str | Path | Mapping[str, Any] | Case, raw: Mapping[str, Any], *, kind: str,
-           title: str | None, overrides: Mapping[str, Any] | list[str] | None, where: str) -> SweepSpec:
+           title: str | None, overrides: Mapping[str, Any] | list[str] | None, where: str,
+           count: Any = None) -> SweepSpec:
     """:func:`build_spec` with the sweep as the file's ``grid`` / ``points`` entries."""
     if kind not in KINDS:
         raise CaseError(f"{where}: kind = {kind!r}: must be one of {', '.join(map(repr, KINDS))}")
+    count = _check_count(where, kind, count)
     if isinstance(overrides, list):
         overrides = dict(parse_override(o) for o in overrides)
     if isinstance(base, Case):
@@ -225,6 +255,9 @@ def _build(base: str | Path | Mapping[str, Any] | Case, raw: Mapping[str, Any], 
             case = base_case.updated(ov)
             if kind == "run":
                 check_runnable(case)
+            elif kind == "modes" and count > _mode_limit(case):
+                raise CaseError(f"count = {count} exceeds the {_mode_limit(case)} degrees of freedom of this "
+                                f"chain (mesh.segments = {case.mesh.segments}); allowed 1..{_mode_limit(case)}")
         except CaseError as err:
             text = ", ".join(f"{k} = {json.dumps(v, default=str)}" for k, v in ov.items())
             errors.append(f"point ({text}): {str(err).replace(chr(10), chr(10) + '    ')}")
@@ -233,7 +266,8 @@ def _build(base: str | Path | Mapping[str, Any] | Case, raw: Mapping[str, Any], 
     if errors:
         raise CaseError(f"{where}: {len(errors)} of {len(combos)} points are invalid (nothing was run):\n  "
                         + "\n  ".join(errors))
-    return SweepSpec(title or base_case.title, base_case, kind, layout, keys, values, points)  # type: ignore[arg-type]
+    return SweepSpec(title or base_case.title, base_case, kind, layout, keys, values, points,  # type: ignore[arg-type]
+                     count)
 
 
 def load_sweep(path: str | Path, overrides: Mapping[str, Any] | list[str] | None = None) -> SweepSpec:
@@ -255,7 +289,7 @@ def load_sweep(path: str | Path, overrides: Mapping[str, Any] | list[str] | None
     ------
     CaseError
         The file cannot be read or is not TOML, an unknown key, an empty
-        grid, a missing base case, or an invalid point.
+        grid, a missing base case, a bad ``count``, or an invalid point.
     """
     path = Path(path)
     where = f"sweep file {str(path)!r}"
@@ -286,7 +320,7 @@ def load_sweep(path: str | Path, overrides: Mapping[str, Any] | list[str] | None
     if title is not None and not isinstance(title, str):
         raise CaseError(f"{where}: title = {title!r}: must be a string")
     return _build(base_path, {k: data[k] for k in ("grid", "points") if k in data}, kind=str(data.get("kind", "run")),
-                  title=title, overrides=fixed, where=where)
+                  title=title, overrides=fixed, where=where, count=data.get("count"))
 
 
-__all__ = ["KINDS", "SPEC_KEYS", "Point", "SweepSpec", "build_spec", "load_sweep", "point_id"]
+__all__ = ["DEFAULT_COUNT", "KINDS", "SPEC_KEYS", "Point", "SweepSpec", "build_spec", "load_sweep", "point_id"]

@@ -36,13 +36,26 @@ _PROCESS_LOCK = threading.Lock()
 
 #: run statuses whose file a resumed sweep keeps; the others (interrupted, failed, event) are rerun
 DONE_STATUSES = ("complete", "settled")
+#: what a ``kind = "modes"`` point keeps of its modes file, over ``mode``
+MODE_VARIABLES = ("frequency", "damped_frequency", "decay_rate")
 
 
-def is_done(path: str | Path, case: Case, kind: str) -> bool:
-    """Whether ``path`` holds a finished result of exactly this case (so a resume may skip it)."""
+def is_done(path: str | Path, case: Case, kind: str, count: int = 6) -> bool:
+    """Whether ``path`` holds a finished result of exactly this case (so a resume may skip it).
+
+    A modes file must also hold ``count`` modes.
+    """
     path = Path(path)
     if not path.is_file():
         return False
+    if kind == "modes":
+        from ..modal import open_modes
+
+        try:
+            with open_modes(path) as ds:
+                return str(ds.attrs.get("case", "")) == case.to_toml() and ds.sizes["mode"] == count
+        except CatenariaError:  # not a modes file (e.g. truncated by a killed writer)
+            return False
     try:
         with open_output(path) as ds:
             same = str(ds.attrs.get("case", "")) == case.to_toml()
@@ -118,15 +131,21 @@ def _static_summary(ds: xr.Dataset) -> dict[str, xr.DataArray]:
     return values
 
 
+def _modes_summary(ds: xr.Dataset) -> dict[str, xr.DataArray]:
+    """Undamped and damped frequencies and decay rates over ``mode`` (no coordinate: sweeps stack these)."""
+    return {name: xr.DataArray(ds[name].values, dims="mode", attrs=dict(ds[name].attrs))
+            for name in MODE_VARIABLES}
+
+
 def summarise(path: str | Path, case: Case, kind: str, status: str, message: str) -> xr.Dataset:
-    """The per-point record of a sweep: status, metrics, solver statistics, final shape.
+    """The per-point record of a sweep: status, metrics, solver statistics, final shape (or the modes).
 
     Parameters
     ----------
     path : path-like
         The point's file (may be missing: a statics point without equilibrium).
     case : Case
-    kind : {"run", "statics"}
+    kind : {"run", "statics", "modes"}
     status, message : str
         Used when there is no file; a run file's own status wins.
 
@@ -134,23 +153,30 @@ def summarise(path: str | Path, case: Case, kind: str, status: str, message: str
     -------
     xarray.Dataset
         0-d variables (metrics; strings ``status``, ``message``) and
-        ``node`` variables (final shape); attribute ``notes``.
+        ``node`` variables (final shape), or for ``kind = "modes"``
+        the :data:`MODE_VARIABLES` over ``mode``; attribute ``notes``.
     """
     values: dict[str, xr.DataArray] = {}
     notes: list[str] = []
     path = Path(path)
     if path.is_file():
         try:
-            with open_output(path) as ds:
-                ds = ds.load()
-            if kind == "run":
-                status = str(ds.attrs.get("status", status))
-                message = str(ds.attrs.get("status_reason", message))
-                values, notes = _run_summary(ds, case)
+            if kind == "modes":  # no final shape: the modes file holds the static state itself
+                from ..modal import open_modes
+
+                with open_modes(path) as ds:
+                    values = _modes_summary(ds.load())
             else:
-                values = _static_summary(ds)
-            if kind == "statics" or ds.sizes.get("time", 0):
-                values.update(_final_shape(ds))
+                with open_output(path) as ds:
+                    ds = ds.load()
+                if kind == "run":
+                    status = str(ds.attrs.get("status", status))
+                    message = str(ds.attrs.get("status_reason", message))
+                    values, notes = _run_summary(ds, case)
+                else:
+                    values = _static_summary(ds)
+                if kind == "statics" or ds.sizes.get("time", 0):
+                    values.update(_final_shape(ds))
         except Exception as err:  # a summary problem must not lose the point
             notes.append(f"summary failed: {type(err).__name__}: {err}")
     out = xr.Dataset(values)
@@ -160,7 +186,7 @@ def summarise(path: str | Path, case: Case, kind: str, status: str, message: str
     return out
 
 
-def run_point(case_toml: str, path: str, kind: str, rerun: bool) -> xr.Dataset:
+def run_point(case_toml: str, path: str, kind: str, rerun: bool, count: int = 6) -> xr.Dataset:
     """The dask task of one point: compute it (if ``rerun``), then :func:`summarise` its file.
 
     Parameters
@@ -169,9 +195,11 @@ def run_point(case_toml: str, path: str, kind: str, rerun: bool) -> xr.Dataset:
         The point's resolved case as TOML text.
     path : str
         Its output file (the directory must exist on the worker).
-    kind : {"run", "statics"}
+    kind : {"run", "statics", "modes"}
     rerun : bool
         False for a point a resumed sweep found done: only summarised.
+    count : int
+        Modes of a ``kind = "modes"`` point.
 
     Returns
     -------
@@ -179,12 +207,12 @@ def run_point(case_toml: str, path: str, kind: str, rerun: bool) -> xr.Dataset:
         See :func:`summarise`.
     """
     with _PROCESS_LOCK:
-        return _run_point(case_toml, path, kind, rerun)
+        return _run_point(case_toml, path, kind, rerun, count)
 
 
-def _run_point(case_toml: str, path: str, kind: str, rerun: bool) -> xr.Dataset:
+def _run_point(case_toml: str, path: str, kind: str, rerun: bool, count: int) -> xr.Dataset:
     case = load_case(tomllib.loads(case_toml))
-    status, message = ("complete", "") if kind == "statics" else ("missing", "no run file")
+    status, message = ("missing", "no run file") if kind == "run" else ("complete", "")
     if rerun:
         Path(path).unlink(missing_ok=True)  # a stale result must not stand in for this point
         try:
@@ -193,6 +221,10 @@ def _run_point(case_toml: str, path: str, kind: str, rerun: bool) -> xr.Dataset:
 
                 result = simulate(case, path, overwrite=True, progress=False)
                 status, message = result.status, result.message
+            elif kind == "modes":
+                from ..modal import modes, write_modes
+
+                write_modes(modes(case, count=count), path, overwrite=True)
             else:
                 from ..output import write_static
                 from ..statics import solve_static
@@ -205,4 +237,4 @@ def _run_point(case_toml: str, path: str, kind: str, rerun: bool) -> xr.Dataset:
     return summarise(path, case, kind, status, message)
 
 
-__all__ = ["DONE_STATUSES", "is_done", "run_point", "summarise"]
+__all__ = ["DONE_STATUSES", "MODE_VARIABLES", "is_done", "run_point", "summarise"]
