@@ -315,6 +315,29 @@ def _axis_values(ds: xr.Dataset, dim: str) -> tuple[np.ndarray, list[str] | None
     return v.astype(float), None
 
 
+def _plot_axes(ds: xr.Dataset) -> list[tuple[str, np.ndarray, list[str] | None, list[tuple[str, dict[str, int]]]]]:
+    """The x axes of a sweep's figures: per swept dimension its values, tick labels and series.
+
+    A series is one combination of the other dimensions (its label and
+    ``isel`` selection); an explicit list of points has one series, and only
+    its numeric scalar keys make an axis.
+    """
+    out = []
+    if ds.attrs.get("sweep_layout") == "points":
+        for dim in (dim_name(k) for k in str(ds.attrs.get("sweep_keys", "")).split("\n") if k):
+            if dim in ds.coords and ds[dim].dtype.kind in "fiu":
+                x = ds[dim].values.astype(float)
+                out.append((dim, np.where(np.isfinite(x), x, np.nan), None, [("", {})]))  # no place for inf
+        return out
+    for dim in _dims(ds):
+        x, ticks = _axis_values(ds, dim)
+        others = [d for d in ds["status"].dims if d != dim]
+        series = [(", ".join(f"{d} = {_value_text(ds, d, i)}" for d, i in zip(others, idx)), dict(zip(others, idx)))
+                  for idx in np.ndindex(*[ds.sizes[d] for d in others])]
+        out.append((dim, x, ticks, series))
+    return out
+
+
 def _x_axis(ax: Any, x: np.ndarray, ticks: list[str] | None) -> None:
     """Tick labels for non-numeric values; a log axis for a parameter spanning a factor 4 or more."""
     from matplotlib.ticker import NullFormatter
@@ -340,12 +363,8 @@ def metric_figures(ds: xr.Dataset, out_dir: Path, overwrite: bool) -> dict[str, 
     if not metrics:
         return {}
     layout_points = ds.attrs.get("sweep_layout") == "points"
-    axes_dims = [dim_name(k) for k in str(ds.attrs.get("sweep_keys", "")).split("\n") if k] if layout_points \
-        else _dims(ds)
     paths = {}
-    for dim in axes_dims:
-        if layout_points and (dim not in ds.coords or ds[dim].dtype.kind not in "fiu"):
-            continue  # only numeric scalar keys make an axis of an explicit list
+    for dim, x, ticks, series in _plot_axes(ds):
         path = check_writable(out_dir / f"{dim}.png", overwrite)
         cols = 3 if len(metrics) > 4 else len(metrics)
         rows = math.ceil(len(metrics) / cols)
@@ -355,22 +374,13 @@ def metric_figures(ds: xr.Dataset, out_dir: Path, overwrite: bool) -> dict[str, 
                             wspace=0.3, hspace=0.6)
         FigureCanvasAgg(fig)
         axes = np.atleast_1d(fig.subplots(rows, cols)).ravel()
-        if layout_points:
-            x, ticks = ds[dim].values.astype(float), None
-            x = np.where(np.isfinite(x), x, np.nan)  # an infinite value has no place on the axis
-            series = [("", slice(None))]
-        else:
-            x, ticks = _axis_values(ds, dim)
-            others = [d for d in ds["status"].dims if d != dim]
-            series = [(", ".join(f"{d} = {_value_text(ds, d, i)}" for d, i in zip(others, idx)), dict(zip(others, idx)))
-                      for idx in np.ndindex(*[ds.sizes[d] for d in others])]
         for ax, (m, heading, log) in zip(axes, metrics):
             for label, sel in series:
-                y = ds[m].values if layout_points else ds[m].isel(sel).values
+                y = ds[m].isel(sel).values
                 ok = np.isfinite(y)
                 line, = ax.plot(x[ok], y[ok], "o" if layout_points else "o-", label=label or None)
                 if m == "sag" and "closed_form_sag" in ds:  # the closed form under each line
-                    yc = ds["closed_form_sag"].values if layout_points else ds["closed_form_sag"].isel(sel).values
+                    yc = ds["closed_form_sag"].isel(sel).values
                     okc = np.isfinite(yc)
                     ax.plot(x[okc], yc[okc], "x" if layout_points else "x--", color=line.get_color(), lw=1)
             if m == "sag" and "closed_form_sag" in ds:
@@ -404,23 +414,10 @@ def frequency_figures(ds: xr.Dataset, out_dir: Path, overwrite: bool) -> dict[st
     """
     from ..figures import frequency_sweep, save
 
-    layout_points = ds.attrs.get("sweep_layout") == "points"
-    axes_dims = [dim_name(k) for k in str(ds.attrs.get("sweep_keys", "")).split("\n") if k] if layout_points \
-        else _dims(ds)
+    along_points = ds.attrs.get("sweep_layout") == "points"
     paths = {}
-    for dim in axes_dims:
-        if layout_points:
-            if dim not in ds.coords or ds[dim].dtype.kind not in "fiu":
-                continue  # only numeric scalar keys make an axis of an explicit list
-            x, ticks = ds[dim].values.astype(float), None
-            series = [("", {})]
-            along = "point"
-        else:
-            x, ticks = _axis_values(ds, dim)
-            others = [d for d in ds["status"].dims if d != dim]
-            series = [(", ".join(f"{d} = {_value_text(ds, d, i)}" for d, i in zip(others, idx)), dict(zip(others, idx)))
-                      for idx in np.ndindex(*[ds.sizes[d] for d in others])]
-            along = dim
+    for dim, x, ticks, series in _plot_axes(ds):
+        along = "point" if along_points else dim
         key = ds[dim].attrs.get("sweep_key", dim)
         for k, (label, sel) in enumerate(series):
             sub = ds.isel(sel)
