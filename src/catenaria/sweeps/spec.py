@@ -42,7 +42,7 @@ else:  # pragma: no cover
     import tomli as tomllib
 
 #: the keys of a sweep file
-SPEC_KEYS = ("title", "base", "kind", "count", "set", "grid", "points")
+SPEC_KEYS = ("title", "base", "kind", "set", "grid", "points", "count")
 #: what a point computes
 KINDS = ("run", "statics", "modes")
 #: modes per point of a ``kind = "modes"`` sweep unless ``count`` says otherwise
