@@ -65,6 +65,22 @@ def test_hanging_chain_bessel_frequencies(model):
     assert np.all(err400 < 1e-3), err400
 
 
+@pytest.mark.parametrize("model", ["elastic", "redistribution"])
+def test_hanging_chain_on_a_tension_graded_mesh_meets_modes_1_to_5_at_N_200(model):
+    """mesh.spacing = 'tension' (nodes per local wavelength): modes 1-5 within 0.1 % at N = 200, second order."""
+    SE = 1e6  # w l / SE = 1e-6: the stretch's own shift of the frequencies stays below the h^2 error
+    errs = []
+    for N in (100, 200, 400):
+        case = hanging(N, model=model, SE=SE).updated({"mesh.spacing": "tension"})
+        w = cat.modes(case, count=5).angular_frequency.values
+        errs.append(np.abs(w / bessel(5) - 1))
+    errs = np.array(errs)
+    assert np.all(errs[1] < 1e-3), errs[1]  # N = 200
+    order = np.log2(errs[:-1] / errs[1:])
+    # asymptotic order (200 -> 400); mode 1 sits at the chain's stretch floor (w l / SE) and is left out
+    assert np.all(np.abs(order[-1, 1:] - 2.0) < 0.1), order
+
+
 def test_hanging_chain_second_order():
     errs = []
     for N in (50, 100, 200):

@@ -218,11 +218,13 @@ class EndsSpec(_Section):
 
 class MeshSpec(_Section):
     segments: Annotated[int, Field(ge=2, le=200_000)] = 200
-    spacing: Literal["uniform", "curvature"] = Field(
+    spacing: Literal["uniform", "curvature", "tension"] = Field(
         "uniform",
         description=(
-            "node spacing in s: 'uniform', or 'curvature' (refined where the static shape of the "
-            "case bends, density ~ curvature^(2/3); needs a closed-form static solution)"
+            "node spacing in s: 'uniform', 'curvature' (refined where the static shape of the "
+            "case bends, density ~ curvature^(2/3)) or 'tension' (refined where the static tension "
+            "is low, density ~ tension^(-1/2): towards a free end; for modal analysis); both need a "
+            "static solution of the case"
         ),
     )
 
