@@ -51,3 +51,28 @@ def test_slack_and_spring_settle_to_the_same_state(tmp_path):
             assert float(ds.segment_stretch.min()) < 1.0
     assert np.max(np.abs(finals[0] - finals[1])) < 1e-8
     assert np.max(np.abs(finals[1] - discrete_static(case).position)) < 1e-8
+
+
+@pytest.mark.slow
+def test_static_limit_of_a_run_is_on_the_runs_own_mesh(tmp_path):
+    """The issue-9 example: supports_closing, curvature mesh, N = 40, stopped at t = 5.
+
+    Rebuilding the mesh from the case frozen at t (its supports moved) gives
+    nodes up to 0.044 l away from the run's; the static limit must use the
+    nodes written in the file.
+    """
+    from pathlib import Path
+
+    from catenaria import analysis
+    from catenaria.discretisation.mesh import Mesh
+
+    path = Path(__file__).resolve().parent.parent / "cases" / "sag" / "supports_closing.toml"
+    case = load_case(path, {"mesh.spacing": "curvature", "mesh.segments": 40, "run.output_interval": 1.0})
+    run = simulate(case, tmp_path / "run.nc", progress=False).dataset()
+    ds = run.sel(time=slice(None, 5.0))  # the run as far as t = 5, while the supports still move
+    assert float(ds.time[-1]) == 5.0
+    rebuilt = Mesh.from_case(case.at_time(5.0)).s
+    assert np.max(np.abs(rebuilt - ds.s.values)) > 1e-3 * case.string.length  # the trap is real
+    for reference in ("discrete", "closed_form"):
+        static = analysis.static_limit(ds, reference)
+        assert np.array_equal(static.s, ds.s.values), reference
