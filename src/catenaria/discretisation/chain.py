@@ -159,6 +159,8 @@ class Chain:
 
     @length.setter
     def length(self, value: float) -> None:
+        if not self.redistribution:  # UNCONSTRAINED is shared by every elastic chain
+            raise AttributeError("an elastic chain holds no length: its rest length is the mesh's")
         self.constraint.length = value
 
     # ------------------------------------------------------------ kinematics

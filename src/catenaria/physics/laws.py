@@ -146,11 +146,6 @@ class StringLaw:
         T, _ = self._elastic(np.asarray(stretch, float) - 1.0)
         return np.maximum(T, 0.0) if self.slack else T
 
-    def elastic_slope(self, stretch: np.ndarray) -> np.ndarray:
-        """``dT_el / d lam``."""
-        T, k = self._elastic(np.asarray(stretch, float) - 1.0)
-        return np.where(T > 0.0, k, 0.0) if self.slack else k
-
     def energy_density(self, stretch: np.ndarray) -> np.ndarray:
         """Stored energy per unit rest length, ``integral_1^lam T_el``.
 
