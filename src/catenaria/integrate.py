@@ -214,6 +214,7 @@ class _Solver:
         self.on_steps = None
 
         self.interrupts: _Interrupts | None = None
+        self._template = self._flat = None
 
         def resfn(t, y, yp, res):
             if self.interrupts is not None:
@@ -229,16 +230,19 @@ class _Solver:
         if kind == "auto":
             kind = "band" if lay.size <= BAND_LIMIT else "sparse"
         self.linsolver = kind
+        # where each Jacobian entry (Chain.jacobian_values order) sits in the matrix IDA hands to jacfn
         if kind == "band":
             lband, uband = lay.bandwidth()
             options.update(linsolver="band", lband=lband, uband=uband)
-            self._scatter = self._scatter_band
+            # scikit-sundae's band template is a dense (n, n) C-ordered array: flat index row * n + col
+            self._positions = (rows.astype(np.int64) * lay.size + cols).astype(np.int64)
         else:
             ones = np.ones(rows.size)
             pattern = sp.csc_matrix((np.arange(1, rows.size + 1, dtype=float), (rows, cols)), shape=(lay.size,) * 2)
-            self._perm = pattern.data.astype(np.int64) - 1
+            order = pattern.data.astype(np.int64) - 1  # CSC slot m holds pattern entry order[m]
+            self._positions = np.empty_like(order)
+            self._positions[order] = np.arange(order.size, dtype=np.int64)
             options.update(linsolver="sparse", sparsity=sp.csc_matrix((ones, (rows, cols)), shape=(lay.size,) * 2))
-            self._scatter = self._scatter_sparse
         events = self._events(case)
         if events is not None:
             options.update(eventsfn=events, num_events=len(events.names))
@@ -251,13 +255,12 @@ class _Solver:
             self.ida = IDA(resfn, **options)
 
     def _jacobian(self, t, y, yp, res, cj, JJ) -> None:
-        self._scatter(self.chain.jacobian_values(t, y, cj), JJ)
-
-    def _scatter_band(self, vals, JJ) -> None:
-        JJ[self._rows, self._cols] = vals
-
-    def _scatter_sparse(self, vals, JJ) -> None:
-        JJ[:] = vals[self._perm]
+        if JJ is not self._template:  # scikit-sundae hands the same array every call: view it flat once
+            flat = JJ.reshape(-1)
+            if not np.shares_memory(flat, JJ):
+                raise RuntimeError("the solver's Jacobian template is not contiguous")
+            self._template, self._flat = JJ, flat
+        self.chain.jacobian_into(t, y, cj, self._flat, self._positions)
 
     def _events(self, case: Case):
         chain = self.chain

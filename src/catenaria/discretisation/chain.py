@@ -133,13 +133,27 @@ class Chain:
             # Python floats whatever the case gave: an int would be a new signature (a compile)
             self._kdamp = (float(drag), float(transverse))
             self._no_theta = np.zeros((self.N, dim))
-            # per end: flat slices of its node's r and v, its D row, the W row its power is booked on
+            # held ends: their nodes, the W rows their reactions' power is booked on, and their
+            # supports' (p, p', p'') stacked once if no support moves; loaded ends: flat slices
             p = self.layout.per_node
-            self._end_index = [
-                (end, node, slice(node * p + self.layout.r.start, node * p + self.layout.r.stop),
-                 slice(node * p + self.layout.v.start, node * p + self.layout.v.stop), node * p + self.layout.D,
-                 (min(node, self.N - 1) if end.held else node) * p + self.layout.W)
-                for node, end in zip(self.end_nodes, self.ends)]
+            held_nodes = [node for node, end in zip(self.end_nodes, self.ends) if end.held]
+            self._held = [end for end in self.ends if end.held]
+            self._held_nodes = np.array(held_nodes, dtype=np.int64)
+            self._held_wrows = np.array([min(node, self.N - 1) * p + self.layout.W for node in held_nodes],
+                                        dtype=np.int64)
+            self._held_points = self._stack_points(0.0) if all(
+                getattr(end, "motion", None) is None for end in self._held) else None
+            self._loaded = [
+                (end, slice(node * p + self.layout.r.start, node * p + self.layout.r.stop),
+                 slice(node * p + self.layout.v.start, node * p + self.layout.v.stop),
+                 node * p + self.layout.D, node * p + self.layout.W)
+                for node, end in zip(self.end_nodes, self.ends) if not end.held]
+
+    def _stack_points(self, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """``(p, p', p'')`` of the held ends as three ``(n_held, dim)`` arrays."""
+        points = [end.point(t) for end in self._held]
+        return tuple(np.array([pt[k] for pt in points], dtype=float).reshape(len(points), self.dim)
+                     for k in range(3))
 
     @classmethod
     def from_case(cls, case: Case, mesh: Mesh | None = None, t: float = 0.0) -> "Chain":
@@ -256,19 +270,14 @@ class Chain:
         rows; a held end replaces its ``r, v`` rows by the support's motion
         and books the reaction's power, as in the numpy :meth:`residual`.
         """
-        for end, node, rs, vs, iD, iW in self._end_index:
-            r, v = y[rs], y[vs]
-            if end.held:
-                p, pv, pa = end.point(t)
-                np.subtract(r, p, out=res[rs])
-                np.subtract(v, pv, out=res[vs])
-                # the reaction m p'' - F - ext, its power booked on the W row of node min(node, N-1)
-                res[iW] -= np.dot(self.mass[node] * pa - net[node], v)
-            else:
-                load = end.load(t, r, v)
-                res[vs] -= load.force
-                res[iD] -= load.dissipation
-                res[iW] -= load.power
+        if self._held_nodes.size:
+            P, PV, PA = self._held_points if self._held_points is not None else self._stack_points(t)
+            _kernels.held_rows(y, res, net, self._kidx, self._kmass, self._held_nodes, P, PV, PA, self._held_wrows)
+        for end, rs, vs, iD, iW in self._loaded:
+            load = end.load(t, y[rs], y[vs])
+            res[vs] -= load.force
+            res[iD] -= load.dissipation
+            res[iW] -= load.power
 
     # -------------------------------------------------------------- Jacobian
     def jacobian_blocks(self, t: float, y: np.ndarray, cj: float) -> np.ndarray:
@@ -426,6 +435,19 @@ class Chain:
         """Jacobian entries in :meth:`StateLayout.pattern` order, inside the matrix."""
         self.n_jacobian_calls += 1
         return self.jacobian_blocks(t, y, cj).ravel()[self._index]
+
+    def jacobian_into(self, t: float, y: np.ndarray, cj: float, out: np.ndarray, positions: np.ndarray) -> None:
+        """Write the Jacobian entries into a solver's matrix: entry ``k`` of :meth:`jacobian_values` to ``out[positions[k]]``.
+
+        ``out`` is flat (a band solver's dense template raveled, or a sparse
+        matrix's data); the compiled path gathers and scatters in one pass.
+        """
+        self.n_jacobian_calls += 1
+        blocks = self.jacobian_blocks(t, y, cj).ravel()
+        if self.kernels == "compiled":
+            _kernels.scatter(blocks, self._index, out, positions)
+        else:
+            out[positions] = blocks[self._index]
 
     def jacobian_dense(self, t: float, y: np.ndarray, cj: float) -> np.ndarray:
         """The full Jacobian as a dense matrix (tests, small problems)."""

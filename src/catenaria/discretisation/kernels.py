@@ -413,6 +413,39 @@ def jacobian(y, idx, mass, h, drag, tau_t, g, grate, cj, strain_tab, tension_tab
 
 
 @_jit
+def held_rows(y, res, net, idx, mass, nodes, P, PV, PA, wrows):
+    """Rows of the held ends (:meth:`Chain._end_rows`): ``r = p``, ``v = p'`` and the reaction's power.
+
+    ``P, PV, PA`` (one row per held node) the supports' position, velocity
+    and acceleration; the power ``(m p'' - F - ext) . v`` is taken off the W
+    row ``wrows[k]``.
+    """
+    p, dim, r0, v0 = idx[0], idx[1], idx[2], idx[3]
+    for k in range(nodes.size):
+        i = nodes[k]
+        a = i * p
+        power = 0.0
+        for c in range(MAXDIM):
+            if c == dim:
+                break
+            res[a + r0 + c] = y[a + r0 + c] - P[k, c]
+            res[a + v0 + c] = y[a + v0 + c] - PV[k, c]
+            power += (mass[i] * PA[k, c] - net[i, c]) * y[a + v0 + c]
+        res[wrows[k]] -= power
+
+
+@_jit
+def scatter(src, src_index, dst, dst_index):
+    """``dst[dst_index[k]] = src[src_index[k]]``: Jacobian blocks into the solver's matrix in one pass.
+
+    Fancy indexing does the same through two temporaries; at N = 800 it
+    cost 0.4 ms per Jacobian, as much as the Jacobian kernel itself.
+    """
+    for k in range(src_index.size):
+        dst[dst_index[k]] = src[src_index[k]]
+
+
+@_jit
 def held_node_jacobian(J, node, vn, pa, idx, mass, drag, K, C, net, gth):
     """Rows of a held node (:meth:`Chain._held_node_jacobian`): ``r = p, v = p'`` and the reaction power.
 
@@ -503,6 +536,9 @@ def _warm_up() -> None:
     residual(y, y.copy(), np.empty_like(y), idx, mass, h, 0.0, 0.0, 1.0, 0.0, math.nan, *table)
     J, K, C, net, gth = jacobian(y, idx, mass, h, 0.0, 0.0, 1.0, 0.0, 1.0, *table)
     held_node_jacobian(J, 0, np.zeros(2), np.zeros(2), idx, mass, 0.0, K, C, net, gth)
+    scatter(J.ravel(), np.arange(2, dtype=np.int64), np.zeros(2), np.arange(2, dtype=np.int64))
+    held_rows(y, np.empty_like(y), net, idx, mass, np.zeros(1, dtype=np.int64), np.zeros((1, 2)), np.zeros((1, 2)),
+              np.zeros((1, 2)), np.zeros(1, dtype=np.int64))
 
 
 if AVAILABLE:

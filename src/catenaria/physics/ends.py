@@ -23,6 +23,7 @@ evaluated as code.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 
@@ -95,8 +96,12 @@ class EndCondition:
 
 def _moving_point(position: np.ndarray, motion: TimeFunction | None, t: float):
     if motion is None:
+        # read-only: a still point is returned to every residual call, so nobody may write into it
         zero = np.zeros_like(position)
-        return position, zero, zero
+        still = (position.copy(), zero, zero.copy())
+        for a in still:
+            a.flags.writeable = False
+        return still
     return position + motion.value(t), motion.rate(t), motion.acceleration(t)
 
 
@@ -115,7 +120,12 @@ class Fixed(EndCondition):
         return FREE if self.release is not None and t >= self.release else self
 
     def point(self, t):
-        return _moving_point(self.position, self.motion, t)
+        return self._still if self.motion is None else _moving_point(self.position, self.motion, t)
+
+    @cached_property
+    def _still(self):
+        # a point without motion is the same every residual call: built once
+        return _moving_point(self.position, None, 0.0)
 
     def breakpoints(self):
         return [] if self.motion is None else self.motion.breakpoints()
@@ -171,7 +181,12 @@ class Spring(EndCondition):
     anchored = True
 
     def point(self, t):
-        return _moving_point(self.position, self.motion, t)
+        return self._still if self.motion is None else _moving_point(self.position, self.motion, t)
+
+    @cached_property
+    def _still(self):
+        # a point without motion is the same every residual call: built once
+        return _moving_point(self.position, None, 0.0)
 
     def load(self, t, r, v):
         k, c = self.stiffness, self.damping
