@@ -235,14 +235,15 @@ class _Solver:
             lband, uband = lay.bandwidth()
             options.update(linsolver="band", lband=lband, uband=uband)
             # scikit-sundae's band template is a dense (n, n) C-ordered array: flat index row * n + col
-            self._positions = (rows.astype(np.int64) * lay.size + cols).astype(np.int64)
+            positions = rows.astype(np.int64) * lay.size + cols
         else:
             ones = np.ones(rows.size)
             pattern = sp.csc_matrix((np.arange(1, rows.size + 1, dtype=float), (rows, cols)), shape=(lay.size,) * 2)
             order = pattern.data.astype(np.int64) - 1  # CSC slot m holds pattern entry order[m]
-            self._positions = np.empty_like(order)
-            self._positions[order] = np.arange(order.size, dtype=np.int64)
+            positions = np.empty_like(order)
+            positions[order] = np.arange(order.size, dtype=np.int64)
             options.update(linsolver="sparse", sparsity=sp.csc_matrix((ones, (rows, cols)), shape=(lay.size,) * 2))
+        self._plan = chain.scatter_plan(positions)
         events = self._events(case)
         if events is not None:
             options.update(eventsfn=events, num_events=len(events.names))
@@ -260,7 +261,7 @@ class _Solver:
             if not np.shares_memory(flat, JJ):
                 raise RuntimeError("the solver's Jacobian template is not contiguous")
             self._template, self._flat = JJ, flat
-        self.chain.jacobian_into(t, y, cj, self._flat, self._positions)
+        self.chain.jacobian_into(t, y, cj, self._flat, self._plan)
 
     def _events(self, case: Case):
         chain = self.chain
@@ -271,9 +272,7 @@ class _Solver:
         sa, sb = chain.ends
 
         def eventsfn(t, y, yp, ev):
-            r = lay.blocks(y)[:, lay.r]
-            L = np.sqrt(np.sum(np.diff(r, axis=0) ** 2, axis=1))
-            ev[0] = np.min(L / chain.h) - STRETCH_FLOOR
+            ev[0] = chain.min_stretch(y) - STRETCH_FLOOR
             if both:
                 ev[1] = chain.length * (1 - CHORD_MARGIN) - np.linalg.norm(sb.point(t)[0] - sa.point(t)[0])
 

@@ -436,18 +436,37 @@ class Chain:
         self.n_jacobian_calls += 1
         return self.jacobian_blocks(t, y, cj).ravel()[self._index]
 
-    def jacobian_into(self, t: float, y: np.ndarray, cj: float, out: np.ndarray, positions: np.ndarray) -> None:
-        """Write the Jacobian entries into a solver's matrix: entry ``k`` of :meth:`jacobian_values` to ``out[positions[k]]``.
+    def scatter_plan(self, positions: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Gather/scatter indices for :meth:`jacobian_into`: entry ``k`` of :meth:`jacobian_values` goes to ``out[positions[k]]``.
 
-        ``out`` is flat (a band solver's dense template raveled, or a sparse
-        matrix's data); the compiled path gathers and scatters in one pass.
+        Sorted by destination, so the writes sweep a solver's (large) matrix
+        in memory order instead of jumping through it.
+        """
+        positions = np.asarray(positions, dtype=np.int64)
+        order = np.argsort(positions, kind="stable")
+        return np.ascontiguousarray(self._index[order], dtype=np.int64), np.ascontiguousarray(positions[order])
+
+    def jacobian_into(self, t: float, y: np.ndarray, cj: float, out: np.ndarray,
+                      plan: tuple[np.ndarray, np.ndarray]) -> None:
+        """Write the Jacobian entries into a solver's flat matrix storage along a :meth:`scatter_plan`.
+
+        ``out`` is a band solver's dense template raveled, or a sparse
+        matrix's data; the compiled path gathers and scatters in one pass.
         """
         self.n_jacobian_calls += 1
         blocks = self.jacobian_blocks(t, y, cj).ravel()
+        src, dst = plan
         if self.kernels == "compiled":
-            _kernels.scatter(blocks, self._index, out, positions)
+            _kernels.scatter(blocks, src, out, dst)
         else:
-            out[positions] = blocks[self._index]
+            out[dst] = blocks[src]
+
+    def min_stretch(self, y: np.ndarray) -> float:
+        """The smallest segment stretch ``|r_s|`` of a state."""
+        if self.kernels == "compiled":
+            return float(_kernels.min_stretch(y, self._kidx, self._kh))
+        r = self.layout.blocks(y)[:, self.layout.r]
+        return float(np.min(np.linalg.norm(np.diff(r, axis=0), axis=1) / self.h))
 
     def jacobian_dense(self, t: float, y: np.ndarray, cj: float) -> np.ndarray:
         """The full Jacobian as a dense matrix (tests, small problems)."""

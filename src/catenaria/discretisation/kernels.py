@@ -435,6 +435,22 @@ def held_rows(y, res, net, idx, mass, nodes, P, PV, PA, wrows):
 
 
 @_jit
+def min_stretch(y, idx, h):
+    """``min_j |r_{j+1} - r_j| / h_j`` (the redistribution model's collapse event)."""
+    p, dim, r0 = idx[0], idx[1], idx[2]
+    lowest = math.inf
+    for j in range(h.size):
+        LL = 0.0
+        for c in range(MAXDIM):
+            if c == dim:
+                break
+            d = y[(j + 1) * p + r0 + c] - y[j * p + r0 + c]
+            LL += d * d
+        lowest = min(lowest, math.sqrt(LL) / h[j])
+    return lowest
+
+
+@_jit
 def scatter(src, src_index, dst, dst_index):
     """``dst[dst_index[k]] = src[src_index[k]]``: Jacobian blocks into the solver's matrix in one pass.
 
@@ -537,6 +553,7 @@ def _warm_up() -> None:
     J, K, C, net, gth = jacobian(y, idx, mass, h, 0.0, 0.0, 1.0, 0.0, 1.0, *table)
     held_node_jacobian(J, 0, np.zeros(2), np.zeros(2), idx, mass, 0.0, K, C, net, gth)
     scatter(J.ravel(), np.arange(2, dtype=np.int64), np.zeros(2), np.arange(2, dtype=np.int64))
+    min_stretch(y, idx, h)
     held_rows(y, np.empty_like(y), net, idx, mass, np.zeros(1, dtype=np.int64), np.zeros((1, 2)), np.zeros((1, 2)),
               np.zeros((1, 2)), np.zeros(1, dtype=np.int64))
 
