@@ -150,3 +150,48 @@ def test_a_run_is_the_same_with_both_kernels(tmp_path, model):
             out[k] = (ds.x.values.copy(), ds.z.values.copy())
     for a, b in zip(out["numpy"], out["compiled"]):
         assert a.shape == b.shape and np.max(np.abs(a - b)) < 1e-7
+
+
+@pytest.mark.parametrize("linsolver", ["band", "sparse"])
+@pytest.mark.parametrize("model,kind_b,dim,compression", CONFIGS[:4])
+def test_solver_jacobian_callback_fills_the_dense_jacobian(linsolver, model, kind_b, dim, compression):
+    """IDA's jacfn writes every entry where the solver's matrix storage expects it, on both kernel paths.
+
+    Band: scikit-sundae's dense (n, n) template; sparse: the CSC data of the
+    sparsity pattern the solver was given. Checked against ``jacobian_dense``.
+    """
+    import scipy.sparse as sp
+
+    from catenaria.integrate import _Solver
+
+    base = _case(model, kind_b, dim, compression, N=7)
+    rng = np.random.default_rng(11)
+    for kernel in ("numpy", "compiled"):
+        case = base.model_copy(update={"run": base.run.model_copy(update={"kernels": kernel, "linsolver": linsolver})})
+        chain = Chain.from_case(case)
+        solver = _Solver(chain, case, 0.0)
+        assert solver.linsolver == linsolver
+        y = _random_state(chain, rng)
+        cj = float(rng.uniform(0.5, 50.0))
+        dense = chain.jacobian_dense(1.3, y, cj)
+        n = chain.layout.size
+        if linsolver == "band":
+            JJ = np.full((n, n), 0.0)
+            solver._jacobian(1.3, y, y, y, cj, JJ)
+            got = JJ
+        else:
+            pattern = sp.csc_matrix((np.ones(chain._rows.size), (chain._rows, chain._cols)), shape=(n, n))
+            data = np.full(pattern.nnz, np.nan)
+            solver._jacobian(1.3, y, y, y, cj, data)
+            got = sp.csc_matrix((data, pattern.indices, pattern.indptr), shape=(n, n)).toarray()
+        assert np.array_equal(got, dense)
+
+
+@needs_numba
+@pytest.mark.parametrize("model,kind_b,dim,compression", CONFIGS[:4])
+def test_compiled_min_stretch_matches_numpy(model, kind_b, dim, compression):
+    ref, fast = _pair(_case(model, kind_b, dim, compression, N=7))
+    y = _random_state(ref, np.random.default_rng(2))
+    r = ref.layout.blocks(y)[:, ref.layout.r]
+    expected = np.min(np.linalg.norm(np.diff(r, axis=0), axis=1) / ref.h)
+    assert fast.min_stretch(y) == pytest.approx(expected, rel=1e-14) and ref.min_stretch(y) == expected
