@@ -39,6 +39,7 @@ Run::
     .venv/bin/python bench/bench_moordyn.py                 # everything (long)
     .venv/bin/python bench/bench_moordyn.py --quick         # MoorDyn N = 50, catenaria up to 800
     .venv/bin/python bench/bench_moordyn.py --profile 200   # cProfile of one catenaria run
+    .venv/bin/python bench/bench_moordyn.py --anatomy 200   # where its steps go: time windows, snaps
 """
 
 from __future__ import annotations
@@ -347,6 +348,52 @@ def profile(N: int) -> None:
     pstats.Stats(prof).sort_stats("tottime").print_stats(12)
 
 
+def anatomy(N: int) -> None:
+    """Where the steps of the straight-start run go: per time window, and per slack -> taut snap.
+
+    Instrumentation only: ``Chain.residual`` is wrapped to see every new time
+    IDA evaluates at (a step attempt) and the segments' stretch there. A
+    snap is a segment going from slack to taut between two successive
+    accepted times (times that pass every earlier one), so retried attempts
+    are not counted as snaps.
+    """
+    from catenaria.discretisation.chain import Chain
+
+    times, slack = [], []
+    inner = Chain.residual
+
+    def residual(self, t, y, yp, res):
+        if not times or t != times[-1]:
+            lay = self.layout
+            r = lay.blocks(y)[:, lay.r]
+            times.append(t)
+            slack.append(np.linalg.norm(np.diff(r, axis=0), axis=1) < self.h)
+        return inner(self, t, y, yp, res)
+
+    Chain.residual = residual
+    try:
+        r = run_catenaria(N)
+    finally:
+        Chain.residual = inner
+    t, S = np.array(times), np.array(slack)
+    accepted = t >= np.maximum.accumulate(t)
+    snaps = np.count_nonzero(S[accepted][:-1] & ~S[accepted][1:], axis=1)  # slack before, taut after
+    snap_t = t[accepted][1:]
+    print(f"--- anatomy of the straight-start run at N = {N}: {r['steps']} step attempts, {r['status']} at "
+          f"t = {r['t']:.1f}, wall {r['wall']:.2f} s ---")
+    print(f"{'window':>12} {'attempts':>9} {'share':>6} {'mean dt':>9} {'slack segs (median)':>20} {'snaps':>6} "
+          f"{'attempts/snap':>13}")
+    edges = [0.0, 1.0, 2.0, 3.0, 4.0, r["t"] + 1.0]
+    for a, b in zip(edges[:-1], edges[1:]):
+        m = (t >= a) & (t < b)
+        n_snap = int(snaps[(snap_t >= a) & (snap_t < b)].sum())
+        per = f"{m.sum() / n_snap:.0f}" if n_snap else "-"
+        print(f"{f'[{a:g}, {b:.3g})':>12} {m.sum():>9} {m.sum() / t.size:>6.1%} {(b - a) / max(m.sum(), 1):>9.2e} "
+              f"{np.median(S[m].sum(axis=1)) if m.any() else 0:>20.0f} {n_snap:>6} {per:>13}")
+    print(f"  snaps in all: {snaps.sum()} ({snaps.sum() / N:.1f} per segment); attempts per snap over the run: "
+          f"{t.size / max(snaps.sum(), 1):.0f}")
+
+
 def child(spec: str) -> int:
     d = json.loads(spec)
     r = run_catenaria(d["N"], d["shape"], d["model"], **d["run"])
@@ -362,12 +409,17 @@ def main(argv=None) -> int:
     ap.add_argument("--md-repeats", type=int, default=1, help="MoorDyn repeats (default 1: tens of seconds each)")
     ap.add_argument("--child-from", type=int, default=800, help="run catenaria in a child process from this N on")
     ap.add_argument("--profile", type=int, metavar="N", help="only cProfile one catenaria straight-start run")
+    ap.add_argument("--anatomy", type=int, metavar="N",
+                    help="only: where the straight-start run's steps go (time windows, slack -> taut snaps)")
     ap.add_argument("--child", help=argparse.SUPPRESS)
     args = ap.parse_args(argv)
     if args.child:
         return child(args.child)
     if args.profile:
         profile(args.profile)
+        return 0
+    if args.anatomy:
+        anatomy(args.anatomy)
         return 0
     md_sizes, cat_sizes = ((50,), (50, 100, 200, 400, 800)) if args.quick else (MD_SIZES, CAT_SIZES)
     header(args)
