@@ -340,7 +340,14 @@ class RunSpec(_Section):
     stop_when_settled: bool = False
     rtol: Annotated[float, Field(ge=1e-14, le=1e-2)] = 1e-6
     atol: Annotated[float, Field(gt=0, le=1.0)] = 1e-9
-    max_num_steps: Annotated[int, Field(ge=10)] = 100_000
+    max_num_steps: Annotated[int, Field(ge=10)] | None = Field(
+        None,
+        description=(
+            "IDA's step limit per output interval; default max(100000, 100 N): a release from slack "
+            "takes steps in proportion to its N segments' snaps, so a fixed number would stop a "
+            "healthy run on a fine mesh"
+        ),
+    )
     max_step: NonNegativeFloat = 0.0
     linsolver: Literal["auto", "band", "sparse"] = Field(
         "auto",

@@ -200,7 +200,7 @@ class _Solver:
             rtol=case.run.rtol,
             atol=atol.ravel(),
             algebraic_idx=sorted(int(i) for i in algebraic) or None,
-            max_num_steps=case.run.max_num_steps,
+            max_num_steps=step_limit(case),
             max_step=case.run.max_step,
             max_nonlin_iters=8,
             jacfn=self._jacobian,
@@ -347,6 +347,18 @@ def _settle_scales(case: Case, mesh: Mesh) -> tuple[float, float, float]:
     atol_v = case.run.atol * _speed_scale(case)
     interval = min(case.run.output_interval, case.run.max_step or math.inf)
     return math.sqrt(acc * s.length), acc, max(roundoff, 10 * atol_v / interval)
+
+
+def step_limit(case: Case) -> int:
+    """IDA's step limit per output interval: ``run.max_num_steps``, by default ``max(100000, 100 N)``.
+
+    A release from slack costs steps in proportion to the segments' slack ->
+    taut snaps, so the number of snaps in an output interval, and with it a
+    healthy run's steps, grows with N (~9000 per interval at N = 200 on the
+    benchmark line of ``bench/bench_moordyn.py``); a fixed limit would stop
+    such a run on a fine mesh only.
+    """
+    return case.run.max_num_steps or max(100_000, 100 * case.mesh.segments)
 
 
 def _speed_scale(case: Case) -> float:
@@ -556,7 +568,7 @@ class _Run:
                 if res.status == -1:  # IDA_TOO_MUCH_WORK: max_num_steps before the output
                     raise SolverFailure(
                         f"IDA could not reach the next output time {target:.6g} in run.max_num_steps = "
-                        f"{run.max_num_steps} steps (at t = {res.t:.6g}, last step {st['solver_last_step']:.3g}; "
+                        f"{step_limit(self.case)} steps (at t = {res.t:.6g}, last step {st['solver_last_step']:.3g}; "
                         f"steps {st['solver_steps']}; {_step_note(self.case, chain, st['solver_last_step'])}); "
                         "the output holds the run up to the last completed output time"
                     )
