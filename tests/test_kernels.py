@@ -195,3 +195,18 @@ def test_compiled_min_stretch_matches_numpy(model, kind_b, dim, compression):
     r = ref.layout.blocks(y)[:, ref.layout.r]
     expected = np.min(np.linalg.norm(np.diff(r, axis=0), axis=1) / ref.h)
     assert fast.min_stretch(y) == pytest.approx(expected, rel=1e-14) and ref.min_stretch(y) == expected
+
+
+def test_import_sets_passive_openmp_waiting_unless_the_user_chose():
+    """SuperLU_MT's spinning OpenMP thread would take a core from every sparse run (see __init__)."""
+    import os
+    import subprocess
+    import sys
+
+    code = "import os, catenaria; print(os.environ.get('OMP_WAIT_POLICY'))"
+    env = {k: v for k, v in os.environ.items() if k != "OMP_WAIT_POLICY"}
+    out = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True, check=True)
+    assert out.stdout.strip() == "PASSIVE"
+    out = subprocess.run([sys.executable, "-c", code], env={**env, "OMP_WAIT_POLICY": "ACTIVE"},
+                         capture_output=True, text=True, check=True)
+    assert out.stdout.strip() == "ACTIVE"

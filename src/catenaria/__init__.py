@@ -16,6 +16,15 @@ The heavy parts (scipy, xarray, SUNDIALS) are imported on first use, so
 ``import catenaria`` and the command line start quickly.
 """
 
+import os
+
+# scikit-sundae's sparse solver (SuperLU_MT, OpenMP) leaves an OpenMP thread spinning at 100 % CPU
+# between factorisations even with one solver thread: on a 2-core machine, two runs (a sweep with
+# two workers) then share the cores with two spinning threads and each runs ~2x slower (measured
+# N = 800, sparse: 19.1 s against 9.5 s). Passive waiting costs nothing here; a user's own setting
+# wins. Read by libgomp when it loads, i.e. on the first import of scikit-sundae.
+os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
+
 from importlib import import_module
 from importlib.metadata import PackageNotFoundError, version
 from typing import Any
