@@ -320,14 +320,21 @@ class _Interrupts:
             self.check()  # a signal that came after the last check still stops the run
 
 
-def _settle_scales(case: Case, mesh: Mesh) -> tuple[float, float, float]:
-    """Reference speed and acceleration of the settling test, and the floor of the latter.
+def _settle_scales(case: Case, mesh: Mesh) -> tuple[float, float, float, float]:
+    """Reference speed and acceleration of the settling test, and the two floors of the latter.
 
     The acceleration test never asks for less than the larger of two floors:
 
-    * round-off: spring forces ~ SE cancel to ~ SE eps on nodes of mass
-      lam h, i.e. an acceleration ~ SE eps / (lam h^2) (measured: 1.5e-10 at
-      N = 400 for SE = 2); ten times that;
+    * round-off: a position is known to ``eps |r|`` (absolute), so a
+      segment's strain to ``eps |r| / h`` and its tension to
+      ``SE eps |r| / h``; on a node of mass ``lam h`` that is an acceleration
+      ``SE eps |r| / (lam h^2)``, ten times that. The returned coefficient
+      ``10 eps SE / (lam h^2)`` is multiplied by the state's largest
+      coordinate at each check: a line far from the origin is no more
+      settled than the same line near it (measured: the stiff benchmark
+      line at N = 3200, at rest to 2e-13 m/s, kept a residual of 3.4e-5;
+      ``|r|`` = 80 m makes the floor 1.8e-4, the former ``|r|``-free one was
+      2.2e-6, and the run never said it had settled);
     * the solver's own tolerance: IDA accepts a Newton iterate once its
       velocity correction is below its velocity tolerance ``atol_v``, so a
       state at rest can carry a residual force per unit mass up to
@@ -338,6 +345,10 @@ def _settle_scales(case: Case, mesh: Mesh) -> tuple[float, float, float]:
       ``atol_v / interval``. A real unbalanced force of that size is still
       caught: it would move the nodes faster than the speed test allows
       within the dwell.
+
+    Returns
+    -------
+    v_ref, a_ref, roundoff_per_length, solver_floor
     """
     s = case.string
     stiffness = law_from_case(case).stiffness
@@ -346,7 +357,7 @@ def _settle_scales(case: Case, mesh: Mesh) -> tuple[float, float, float]:
     roundoff = 10 * np.finfo(float).eps * stiffness / (s.density * h * h)
     atol_v = case.run.atol * _speed_scale(case)
     interval = min(case.run.output_interval, case.run.max_step or math.inf)
-    return math.sqrt(acc * s.length), acc, max(roundoff, 10 * atol_v / interval)
+    return math.sqrt(acc * s.length), acc, roundoff, 10 * atol_v / interval
 
 
 def step_limit(case: Case) -> int:
@@ -423,7 +434,7 @@ class SettleTracker:
 
     def __init__(self, case: Case, mesh: Mesh) -> None:
         self.tol, self.dwell = case.run.settle_tolerance, case.run.settle_dwell
-        self.v_ref, self.a_ref, self.a_floor = _settle_scales(case, mesh)
+        self.v_ref, self.a_ref, self.roundoff, self.solver_floor = _settle_scales(case, mesh)
         self.quiet_after = _forcing_quiet_after(case)
         self.start: float | None = None
 
@@ -431,9 +442,10 @@ class SettleTracker:
         """Record the state at ``t``; True once the criteria have held for the dwell time."""
         if t < self.quiet_after:
             return False
-        vmax = float(np.max(np.abs(chain.layout.blocks(y)[:, chain.layout.v])))
-        quiet = vmax <= self.tol * self.v_ref and chain.static_residual(t, y) <= max(
-            self.tol * self.a_ref, self.a_floor)
+        B = chain.layout.blocks(y)
+        vmax = float(np.max(np.abs(B[:, chain.layout.v])))
+        floor = max(self.roundoff * float(np.max(np.abs(B[:, chain.layout.r]))), self.solver_floor)
+        quiet = vmax <= self.tol * self.v_ref and chain.static_residual(t, y) <= max(self.tol * self.a_ref, floor)
         if not quiet:
             self.start = None
         elif self.start is None:
