@@ -462,12 +462,12 @@ def profile(N: int, model: str, workdir: Path) -> None:
 
     res = cum("chain.py", "residual")
     jac = cum("integrate.py", "_jacobian")
-    jac_vals = cum("chain.py", "jacobian_values")
-    emit = cum("integrate.py", "emit")
+    jac_blocks = cum("chain.py", "jacobian_blocks")
+    emit = cum("integrate.py", "_emit")
     diag = cum("chain.py", "diagnostics")
     settle = cum("chain.py", "static_residual")
     step_own = own("ida/_solver.py", "step")
-    solver_init = cum("integrate.py", "__init__")  # _Solver: IDA creation
+    solver_init = cum("ida/_solver.py", "__init__")  # scikit-sundae's IDA creation
     writer = sum(cum("output.py", f) for f in ("__init__", "close", "set_attrs", "set_status"))
     start = cum("chain.py", "consistent_state") + cum("initial.py", "initial_positions")
     print(f"--- cProfile of one {model} settling run, N = {N} (plain wall {plain['wall']:.3f} s; "
@@ -475,8 +475,8 @@ def profile(N: int, model: str, workdir: Path) -> None:
     rows = [
         ("Chain.residual (resfn)", res),
         ("Jacobian callback (assembly + scatter)", jac),
-        ("  of which Chain.jacobian_values", jac_vals),
-        ("  of which scatter into sksundae's dense NEQ x NEQ array", jac - jac_vals),
+        ("  of which Chain.jacobian_blocks (assembly)", jac_blocks),
+        ("  of which scatter into sksundae's matrix", jac - jac_blocks),
         ("IDA.step own time (SUNDIALS C + Cython glue + band copy)", step_own),
         ("output: emit (diagnostics + netCDF append)", emit),
         ("  of which Chain.diagnostics", diag),
