@@ -321,7 +321,7 @@ def exponents(rows: dict, par: dict) -> None:
         print(f"  peak memory   : {slope(*zip(*mem)):.2f} (child processes, ru_maxrss)")
 
 
-def linsolver_crossover(sizes=(200, 400, 800)) -> None:
+def linsolver_crossover(sizes=(200, 800, 1600)) -> None:
     print("\n--- linear solver: band vs sparse (SuperLU_MT), parabola start, 8 s of motion, wall per step ---")
     print(f"{'N':>5} {'unknowns':>8} | {'band s':>7} {'steps':>6} {'ms/step':>8} | {'sparse s':>8} {'steps':>6} "
           f"{'ms/step':>8} | {'sparse/band per step':>20}")
@@ -333,8 +333,8 @@ def linsolver_crossover(sizes=(200, 400, 800)) -> None:
         pb, ps = 1e3 * b["wall"] / b["steps"], 1e3 * s["wall"] / s["steps"]
         print(f"{N:>5} {6 * (N + 1):>8} | {b['wall']:>7.2f} {b['steps']:>6} {pb:>8.3f} | {s['wall']:>8.2f} "
               f"{s['steps']:>6} {ps:>8.3f} | {ps / pb:>20.2f}", flush=True)
-    print("  (band above 5000 unknowns is not offered by 'auto': scikit-sundae's band Jacobian is a dense "
-          "NEQ x NEQ array, 0.74 GB at N = 1600)")
+    print("  ('auto' takes band while scikit-sundae's dense NEQ x NEQ template fits in 4 GiB of address space, "
+          "N <= 3860 here; allocated without huge pages, only its band is resident)")
 
 
 def profile(N: int) -> None:

@@ -503,7 +503,7 @@ def main(argv=None) -> int:
     ap.add_argument("--ivp-sizes", type=int, nargs="*", default=list(IVP_SIZES), help="N for the solve_ivp comparison")
     ap.add_argument("--ivp-cap", type=float, default=IVP_CAP, help="seconds before solve_ivp is stopped")
     ap.add_argument("--linsolver", choices=["auto", "band", "sparse"], default="auto",
-                    help="run.linsolver of the IDA runs (default auto, the case default: band up to 5000 unknowns)")
+                    help="run.linsolver of the IDA runs (default auto, the case default: band up to a 4 GiB template)")
     ap.add_argument("--kernels", nargs="+", choices=["numpy", "compiled"], default=["compiled"],
                     help="run.kernels of the settling runs; both (numpy compiled) also prints their ratio")
     ap.add_argument("--profile", type=int, metavar="N", help="only cProfile one settling run at this N")

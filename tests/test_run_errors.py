@@ -107,3 +107,43 @@ def test_step_limit_default_grows_with_the_mesh_and_a_given_limit_wins():
     assert step_limit(load_case({"mesh": {"segments": 40}})) == 100_000
     assert step_limit(load_case({"mesh": {"segments": 3200}, "run": {"linsolver": "sparse"}})) == 320_000
     assert step_limit(load_case({"mesh": {"segments": 3200}, "run": {"max_num_steps": 500}})) == 500
+
+
+def test_band_template_is_allocated_without_huge_pages_and_the_switch_is_restored():
+    """Only the band of scikit-sundae's dense NEQ x NEQ template may become resident (see _small_pages)."""
+    from catenaria.integrate import _huge_page_switch, _small_pages
+
+    switch = _huge_page_switch()
+    assert switch is not None  # numpy >= 1.20 has it; without it "auto" falls back to a resident limit
+    before = switch(True)
+    try:
+        with _small_pages():
+            assert switch(False) is False  # off inside (switch returns the previous setting)
+        assert switch(True) is True  # restored on the way out
+    finally:
+        switch(before)
+
+
+def test_auto_linear_solver_switches_at_the_template_address_space_limit():
+    from catenaria.integrate import BAND_TEMPLATE_LIMIT, band_fits
+
+    largest = int((BAND_TEMPLATE_LIMIT / 8) ** 0.5)
+    assert band_fits(largest) and not band_fits(largest + 1)
+    # the 2-D elastic string has 6 unknowns per node: band up to N = 3860
+    assert band_fits(6 * 3861) and not band_fits(6 * 3862)
+
+
+def test_a_template_that_cannot_be_allocated_is_a_solver_failure_naming_the_way_out(monkeypatch):
+    from catenaria.discretisation.chain import Chain
+    from catenaria.integrate import _Solver
+
+    case = load_case({"mesh": {"segments": 8}})
+    chain = Chain.from_case(case)
+    solver = _Solver(chain, case, 0.0)
+
+    def no_memory(*args):
+        raise MemoryError
+
+    monkeypatch.setattr(solver, "ida", type("Fake", (), {"init_step": staticmethod(no_memory)})())
+    with pytest.raises(SolverFailure, match="run.linsolver = 'sparse'"):
+        solver.start(0.0, np.zeros(chain.layout.size), np.zeros(chain.layout.size))

@@ -352,9 +352,10 @@ class RunSpec(_Section):
     linsolver: Literal["auto", "band", "sparse"] = Field(
         "auto",
         description=(
-            "IDA linear solver: 'band' (fastest for small systems; scikit-sundae keeps a dense "
-            "NEQ x NEQ template, so memory grows as N^2), 'sparse' (SuperLU_MT, O(N) memory), "
-            "'auto' = band up to 5000 unknowns, sparse above"
+            "IDA linear solver: 'band' (2-3x faster per step; scikit-sundae keeps a dense NEQ x NEQ "
+            "template, of which only the band is resident), 'sparse' (SuperLU_MT), 'auto' = band while "
+            "that template takes at most 4 GiB of address space (N <= 3860 for the 2-D elastic string), "
+            "sparse above"
         ),
     )
     settle_tolerance: Annotated[float, Field(gt=0, le=1e-1)] = Field(

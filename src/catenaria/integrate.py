@@ -43,10 +43,13 @@ from .physics.laws import law_from_case
 
 #: a segment whose stretch falls below this has collapsed (redistribution event)
 STRETCH_FLOOR = 1e-3
-#: linsolver = "auto" uses the band solver up to this many unknowns (its dense template is NEQ^2 doubles)
-BAND_LIMIT = 5000
-#: linsolver = "band" is refused when scikit-sundae's dense NEQ x NEQ template would exceed this (bytes)
-BAND_MEMORY_LIMIT = 2**30
+#: address space (bytes) that scikit-sundae's dense NEQ x NEQ band template may take: "auto" picks the
+#: band solver up to it and "band" is refused above it. The template is allocated without huge pages
+#: (:func:`_small_pages`), so only the pages holding the band become resident (~2 per row: 96 MB at
+#: N = 3200); 4 GiB is N = 3860 for the 2-D elastic string
+BAND_TEMPLATE_LIMIT = 4 * 2**30
+#: without numpy's huge-page switch the whole template becomes resident: "auto" keeps it under 200 MB
+BAND_RESIDENT_LIMIT = 200 * 2**20
 #: the chord event fires this (relative) short of l: a wire pulled straight has unbounded tension,
 #: and closer than this the rings are thrown along the wire (the stretch event would fire first)
 CHORD_MARGIN = 5e-3
@@ -129,11 +132,11 @@ def check_runnable(case: Case, t0: float = 0.0) -> None:
     if run.linsolver == "band":
         neq = StateLayout(case.mesh.segments, case.dimension, case.string.model == "redistribution").size
         need = 8.0 * neq * neq
-        if need > BAND_MEMORY_LIMIT:
+        if need > BAND_TEMPLATE_LIMIT:
             raise CaseError(
                 f"run.linsolver = 'band' at mesh.segments = {case.mesh.segments}: scikit-sundae's band solver "
-                f"keeps a dense {neq} x {neq} template, {need / 2**30:.3g} GiB (limit "
-                f"{BAND_MEMORY_LIMIT / 2**30:g} GiB); use run.linsolver = 'sparse' (O(N) memory) or 'auto'"
+                f"keeps a dense {neq} x {neq} template, {need / 2**30:.3g} GiB of address space (limit "
+                f"{BAND_TEMPLATE_LIMIT / 2**30:g} GiB); use run.linsolver = 'sparse' (O(N) memory) or 'auto'"
             )
     for name, end in (("a", case.ends.a), ("b", case.ends.b)):
         if end.release_time is not None and not (t0 < end.release_time < run.t_end):
@@ -228,7 +231,7 @@ class _Solver:
 
         kind = case.run.linsolver
         if kind == "auto":
-            kind = "band" if lay.size <= BAND_LIMIT else "sparse"
+            kind = "band" if band_fits(lay.size) else "sparse"
         self.linsolver = kind
         # where each Jacobian entry (Chain.jacobian_values order) sits in the matrix IDA hands to jacfn
         if kind == "band":
@@ -280,6 +283,55 @@ class _Solver:
         eventsfn.terminal = [True] * len(eventsfn.names)
         eventsfn.direction = [-1] * len(eventsfn.names)
         return eventsfn
+
+
+    def start(self, t: float, y: np.ndarray, yp: np.ndarray) -> None:
+        """First ``init_step``: where scikit-sundae allocates its Jacobian template (without huge pages)."""
+        try:
+            with _small_pages():
+                self.ida.init_step(t, y, yp)
+        except MemoryError as err:
+            n = self.chain.layout.size
+            raise SolverFailure(
+                f"could not allocate scikit-sundae's {self.linsolver} Jacobian template ({n} x {n}, "
+                f"{8 * n * n / 2**30:.3g} GiB of address space): set run.linsolver = 'sparse'") from err
+
+
+def _huge_page_switch():
+    """numpy's switch for ``madvise(MADV_HUGEPAGE)`` on large allocations, or None (private numpy API)."""
+    for module in ("numpy._core.multiarray", "numpy.core.multiarray"):
+        try:
+            return getattr(__import__(module, fromlist=["_"]), "_set_madvise_hugepage")
+        except (ImportError, AttributeError):
+            continue
+    return None
+
+
+@contextmanager
+def _small_pages() -> Iterator[None]:
+    """Large numpy allocations inside get ordinary 4 KB pages, not transparent huge pages.
+
+    numpy asks the kernel for 2 MB pages on every allocation above 4 MB.
+    scikit-sundae's band template is a dense NEQ x NEQ array of which only
+    the band is ever written: with huge pages each 2 MB of it that holds a
+    band entry becomes resident, i.e. all of it (181 MB at N = 800), with 4
+    KB pages ~2 pages per row (26 MB at N = 800, 96 MB at N = 3200).
+    """
+    switch = _huge_page_switch()
+    if switch is None:
+        yield
+        return
+    previous = switch(False)
+    try:
+        yield
+    finally:
+        switch(previous)
+
+
+def band_fits(neq: int) -> bool:
+    """Whether ``linsolver = "auto"`` takes the band solver for ``neq`` unknowns (see :data:`BAND_TEMPLATE_LIMIT`)."""
+    limit = BAND_TEMPLATE_LIMIT if _huge_page_switch() is not None else BAND_RESIDENT_LIMIT
+    return 8.0 * neq * neq <= limit
 
 
 class _Interrupts:
@@ -562,7 +614,7 @@ class _Run:
         solver.on_steps = lambda t, h: self.bar.set_postfix_str(_step_note(self.case, chain, h, False))
         solver.interrupts = self.interrupts
         self.chains.append(chain)
-        solver.ida.init_step(self.t, y, yp)
+        solver.start(self.t, y, yp)
         st["solver_phases"] += 1
         while self.t < phase_end * (1 - 1e-14) - 1e-300:
             target = min(self.next_out, phase_end)
