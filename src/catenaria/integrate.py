@@ -307,6 +307,9 @@ def _huge_page_switch():
     return None
 
 
+_HUGE_PAGE_SWITCH = _huge_page_switch()
+
+
 @contextmanager
 def _small_pages() -> Iterator[None]:
     """Large numpy allocations inside get ordinary 4 KB pages, not transparent huge pages.
@@ -317,7 +320,7 @@ def _small_pages() -> Iterator[None]:
     band entry becomes resident, i.e. all of it (181 MB at N = 800), with 4
     KB pages ~2 pages per row (26 MB at N = 800, 96 MB at N = 3200).
     """
-    switch = _huge_page_switch()
+    switch = _HUGE_PAGE_SWITCH
     if switch is None:
         yield
         return
@@ -330,7 +333,7 @@ def _small_pages() -> Iterator[None]:
 
 def band_fits(neq: int) -> bool:
     """Whether ``linsolver = "auto"`` takes the band solver for ``neq`` unknowns (see :data:`BAND_TEMPLATE_LIMIT`)."""
-    limit = BAND_TEMPLATE_LIMIT if _huge_page_switch() is not None else BAND_RESIDENT_LIMIT
+    limit = BAND_TEMPLATE_LIMIT if _HUGE_PAGE_SWITCH is not None else BAND_RESIDENT_LIMIT
     return 8.0 * neq * neq <= limit
 
 

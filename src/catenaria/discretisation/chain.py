@@ -137,12 +137,11 @@ class Chain:
             # supports' (p, p', p'') stacked once if no support moves; loaded ends: flat slices
             p = self.layout.per_node
             held_nodes = [node for node, end in zip(self.end_nodes, self.ends) if end.held]
-            self._held = [end for end in self.ends if end.held]
+            self._held_ends = [end for end in self.ends if end.held]
             self._held_nodes = np.array(held_nodes, dtype=np.int64)
             self._held_wrows = np.array([min(node, self.N - 1) * p + self.layout.W for node in held_nodes],
                                         dtype=np.int64)
-            self._held_points = self._stack_points(0.0) if all(
-                getattr(end, "motion", None) is None for end in self._held) else None
+            self._held_points = None if any(end.moves for end in self._held_ends) else self._stack_points(0.0)
             self._loaded = [
                 (end, slice(node * p + self.layout.r.start, node * p + self.layout.r.stop),
                  slice(node * p + self.layout.v.start, node * p + self.layout.v.stop),
@@ -151,7 +150,7 @@ class Chain:
 
     def _stack_points(self, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """``(p, p', p'')`` of the held ends as three ``(n_held, dim)`` arrays."""
-        points = [end.point(t) for end in self._held]
+        points = [end.point(t) for end in self._held_ends]
         return tuple(np.array([pt[k] for pt in points], dtype=float).reshape(len(points), self.dim)
                      for k in range(3))
 

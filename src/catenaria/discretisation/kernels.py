@@ -114,13 +114,13 @@ def law_point(stretch, stretch_rate, theta, strain_tab, tension_tab, slopes, sti
 
 @_jit
 def segment_kinematics(y, idx, h, tau_t, strain_tab, tension_tab, slopes, stiffness, viscous, slack):
-    """Per segment: ``e, perp (N, dim)`` and ``L, rate, tension, slope, lag, taut, viscous, theta_coef (N,)``."""
+    """Per segment: ``e, perp (N, dim)`` and ``L, rate, tension, slope, lag, taut, viscous, theta_coef, |perp|^2 (N,)``."""
     p, dim, r0, v0 = idx[0], idx[1], idx[2], idx[3]
     th = idx[8]
     N = h.size
     e = np.empty((N, dim))
     perp = np.empty((N, dim))
-    sc = np.empty((8, N))  # L, rate, tension, slope, lag, taut, viscous, theta_coef
+    sc = np.empty((9, N))  # L, rate, tension, slope, lag, taut, viscous, theta_coef, |perp|^2
     d = np.empty(dim)
     du = np.empty(dim)
     for j in range(N):
@@ -139,10 +139,12 @@ def segment_kinematics(y, idx, h, tau_t, strain_tab, tension_tab, slopes, stiffn
                 break
             e[j, c] = d[c] / L
             rate += e[j, c] * du[c]
+        pp = 0.0
         for c in range(MAXDIM):
             if c == dim:
                 break
             perp[j, c] = du[c] - rate * e[j, c]
+            pp += perp[j, c] * perp[j, c]
         theta = y[a + th] if th >= 0 else 0.0
         T, el, slope, visc, tc, taut = law_point(L / h[j], rate / h[j], theta, strain_tab, tension_tab,
                                                  slopes, stiffness, viscous, slack)
@@ -154,6 +156,7 @@ def segment_kinematics(y, idx, h, tau_t, strain_tab, tension_tab, slopes, stiffn
         sc[5, j] = 1.0 if taut else 0.0
         sc[6, j] = visc
         sc[7, j] = tc
+        sc[8, j] = pp
     return e, perp, sc
 
 
@@ -194,12 +197,7 @@ def node_residual(y, yp, res, idx, mass, h, drag, g, grate, e, perp, sc):
     F = internal_forces(e, perp, sc)
     diss = np.zeros(N + 1)
     for j in range(N):
-        pp = 0.0
-        for c in range(MAXDIM):
-            if c == dim:
-                break
-            pp += perp[j, c] * perp[j, c]
-        diss[j] += sc[6, j] * sc[1, j] ** 2 / h[j] + sc[4, j] * pp
+        diss[j] += sc[6, j] * sc[1, j] ** 2 / h[j] + sc[4, j] * sc[8, j]
     net = np.empty((N + 1, dim))
     for i in range(N + 1):
         a = i * p
@@ -306,11 +304,7 @@ def node_jacobian(J, y, idx, mass, h, drag, tau_t, grate, cj, e, perp, sc):
                 J[j + 1, 0, v0 + c, v0 + q] -= cc
         # dissipation of segment j (booked at node j): Kelvin-Voigt and transverse lag
         kv = 2 * visc * rate / hj
-        pp = 0.0
-        for c in range(MAXDIM):
-            if c == dim:
-                break
-            pp += perp[j, c] * perp[j, c]
+        pp = sc[8, j]
         for c in range(MAXDIM):
             if c == dim:
                 break
@@ -346,11 +340,7 @@ def constraint_jacobian(J, y, idx, tau_t, e, perp, sc):
     for j in range(N):
         L, taut, tc = sc[0, j], sc[5, j], sc[7, j]
         mu_l, mu_r = y[j * p + imu], y[(j + 1) * p + imu]
-        pp = 0.0
-        for c in range(MAXDIM):
-            if c == dim:
-                break
-            pp += perp[j, c] * perp[j, c]
+        pp = sc[8, j]
         for c in range(MAXDIM):
             if c == dim:
                 break

@@ -72,6 +72,8 @@ class EndCondition:
     held: bool = False
     #: has a point (a support or an anchor) that initial shapes can start from
     anchored: bool = False
+    #: that point moves (``point(t)`` depends on ``t``)
+    moves: bool = False
 
     def active(self, t: float) -> "EndCondition":
         """The condition in force at ``t`` (a released end is free afterwards)."""
@@ -94,19 +96,36 @@ class EndCondition:
         return None
 
 
-def _moving_point(position: np.ndarray, motion: TimeFunction | None, t: float):
-    if motion is None:
-        # read-only: a still point is returned to every residual call, so nobody may write into it
-        zero = np.zeros_like(position)
-        still = (position.copy(), zero, zero.copy())
+class _AtPoint:
+    """The ends that sit at ``position`` (+ ``motion(t)``): supports and spring anchors."""
+
+    position: np.ndarray
+    motion: TimeFunction | None
+
+    @property
+    def moves(self) -> bool:
+        return self.motion is not None
+
+    def point(self, t):
+        if self.motion is None:
+            return self._still
+        return self.position + self.motion.value(t), self.motion.rate(t), self.motion.acceleration(t)
+
+    @cached_property
+    def _still(self):
+        # the same for every residual call, so built once, and read-only: nobody may write into it
+        zero = np.zeros_like(self.position)
+        still = (self.position.copy(), zero, zero.copy())
         for a in still:
             a.flags.writeable = False
         return still
-    return position + motion.value(t), motion.rate(t), motion.acceleration(t)
+
+    def breakpoints(self):
+        return [] if self.motion is None else self.motion.breakpoints()
 
 
 @dataclass(frozen=True, eq=False)
-class Fixed(EndCondition):
+class Fixed(_AtPoint, EndCondition):
     """A support at ``position`` (+ ``motion(t)``), optionally released at ``release``."""
 
     position: np.ndarray
@@ -118,17 +137,6 @@ class Fixed(EndCondition):
 
     def active(self, t: float) -> EndCondition:
         return FREE if self.release is not None and t >= self.release else self
-
-    def point(self, t):
-        return self._still if self.motion is None else _moving_point(self.position, self.motion, t)
-
-    @cached_property
-    def _still(self):
-        # a point without motion is the same every residual call: built once
-        return _moving_point(self.position, None, 0.0)
-
-    def breakpoints(self):
-        return [] if self.motion is None else self.motion.breakpoints()
 
     def release_time(self):
         return self.release
@@ -164,7 +172,7 @@ FREE = Free()
 
 
 @dataclass(frozen=True, eq=False)
-class Spring(EndCondition):
+class Spring(_AtPoint, EndCondition):
     """A linear spring (``stiffness`` N/m) and dashpot (``damping`` N s/m) to an anchor.
 
     The anchor is at ``position`` (+ ``motion(t)``): a fairlead on a
@@ -180,14 +188,6 @@ class Spring(EndCondition):
     kind = "spring"
     anchored = True
 
-    def point(self, t):
-        return self._still if self.motion is None else _moving_point(self.position, self.motion, t)
-
-    @cached_property
-    def _still(self):
-        # a point without motion is the same every residual call: built once
-        return _moving_point(self.position, None, 0.0)
-
     def load(self, t, r, v):
         k, c = self.stiffness, self.damping
         p, pv, _ = self.point(t)
@@ -196,9 +196,6 @@ class Spring(EndCondition):
         return EndLoad(F, -k, -c, power=float(F @ pv), power_dv=-c * pv, power_dr=-k * pv,
                        dissipation=float(c * dv @ dv), dissipation_dv=2 * c * dv,
                        energy=float(0.5 * k * dr @ dr))
-
-    def breakpoints(self):
-        return [] if self.motion is None else self.motion.breakpoints()
 
 
 def end_from_spec(spec) -> EndCondition:
