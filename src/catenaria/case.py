@@ -66,14 +66,21 @@ def _tension_table(v: dict[str, Any]) -> dict[str, list[list[float]]]:
 class StringSpec(_Section):
     """``[string]``: the string law and its material constants."""
 
-    model: Literal["elastic", "redistribution"] = "elastic"
-    length: PositiveFloat = Field(1.0, description="unstretched length l")
-    density: PositiveFloat = Field(1.0, description="line density lam (mass per unstretched length)")
+    model: Literal["elastic", "redistribution"] = Field(
+        "elastic",
+        description=(
+            "string model: 'elastic' (extensible string, paper eq 9) or 'redistribution' "
+            "(inextensible wire whose mass redistributes: uniform multiplier Theta(t), total length "
+            "held by an algebraic equation)"
+        ),
+    )
+    length: PositiveFloat = Field(1.0, description="unstretched length l (m)")
+    density: PositiveFloat = Field(1.0, description="line density lam: mass per unstretched length (kg m-1)")
     stiffness: Union[float, dict[str, list[list[float]]]] = Field(
         1.0,
         description=(
-            "axial stiffness SE (EA); 'inf' = inextensible; or a strain-tension table "
-            "{table = [[0, 0], [strain, tension], ...]} (elastic model: a nonlinear rope)"
+            "axial stiffness SE = EA (N); 'inf' = inextensible (statics only); or a strain-tension table "
+            "{table = [[0, 0], [strain, tension (N)], ...]} (elastic model: a nonlinear rope)"
         ),
     )
     compression: Literal["spring", "slack"] = Field(
@@ -128,9 +135,9 @@ class StringSpec(_Section):
 class GravitySpec(_Section):
     """``[gravity]``: uniform gravity along -z, optionally ramped up from 0."""
 
-    g: NonNegativeFloat = 1.0
+    g: NonNegativeFloat = Field(1.0, description="gravitational acceleration along -z (m s-2)")
     ramp_time: NonNegativeFloat = Field(
-        0.0, description="gravity grows linearly from 0 to g over [0, ramp_time]; 0 = no ramp"
+        0.0, description="gravity grows linearly from 0 to g over [0, ramp_time] (s); 0 = no ramp"
     )
 
     def value(self, t: float) -> float:
@@ -156,22 +163,28 @@ _END_KEYS = {
 class EndSpec(_Section):
     """``[ends.a]`` / ``[ends.b]``: a support or a free/forced end."""
 
-    kind: Literal["fixed", "free", "force", "spring"] = "fixed"
-    position: Vector | None = Field(None, description="support position (fixed ends), anchor position (spring ends)")
+    kind: Literal["fixed", "free", "force", "spring"] = Field(
+        "fixed",
+        description=(
+            "end condition: 'fixed' (a support, may move or be released), 'free', 'force' "
+            "(an applied end force), 'spring' (tied to an anchor by a spring and a dashpot)"
+        ),
+    )
+    position: Vector | None = Field(None, description="support position (fixed ends), anchor position (spring ends), (x, z) or (x, y, z) (m)")
     motion: TimeFunction | None = Field(
-        None, description="time function: displacement of a fixed support or a spring anchor from 'position'"
+        None, description="time function: displacement (m) of a fixed support or a spring anchor from 'position'"
     )
     stiffness: PositiveFloat | None = Field(
-        None, description="spring ends: stiffness k (N/m) of the linear spring tying the end to its anchor"
+        None, description="spring ends: stiffness k (N m-1) of the linear spring tying the end to its anchor"
     )
     damping: NonNegativeFloat | None = Field(
-        None, description="spring ends: dashpot coefficient c (N s/m) in parallel with the spring (default 0)"
+        None, description="spring ends: dashpot coefficient c (N s m-1) in parallel with the spring (default 0)"
     )
     release_time: FiniteFloat | None = Field(
-        None, description="a fixed end becomes free at this time (its reaction vanishes)"
+        None, description="a fixed end becomes free at this time (s) (its reaction vanishes)"
     )
     force: Union[Vector, TimeFunction, None] = Field(
-        None, description="applied end force (kind = 'force'): vector or time function"
+        None, description="applied end force on the string (N) (kind = 'force'): vector or time function"
     )
 
     @model_validator(mode="after")
@@ -212,12 +225,16 @@ class EndSpec(_Section):
 
 
 class EndsSpec(_Section):
-    a: EndSpec = Field(default_factory=lambda: EndSpec(kind="fixed", position=[0.0, 0.0]))
-    b: EndSpec = Field(default_factory=lambda: EndSpec(kind="free"))
+    a: EndSpec = Field(default_factory=lambda: EndSpec(kind="fixed", position=[0.0, 0.0]),
+                       description="the end at s = 0 (default: fixed at the origin)")
+    b: EndSpec = Field(default_factory=lambda: EndSpec(kind="free"),
+                       description="the end at s = l (default: free)")
 
 
 class MeshSpec(_Section):
-    segments: Annotated[int, Field(ge=2, le=200_000)] = 200
+    segments: Annotated[int, Field(ge=2, le=200_000)] = Field(
+        200, description="number N of segments of the discrete chain (N + 1 nodes)"
+    )
     spacing: Literal["uniform", "curvature", "tension"] = Field(
         "uniform",
         description=(
@@ -276,8 +293,8 @@ class DampingSpec(_Section):
 
 
 class PerturbationSpec(_Section):
-    amplitude: Vector
-    mode: Annotated[int, Field(ge=1, le=1000)] = 1
+    amplitude: Vector = Field(description="displacement amplitude vector (m), one component per axis")
+    mode: Annotated[int, Field(ge=1, le=1000)] = Field(1, description="number of half sine waves along s")
 
 
 class ModeStartSpec(_Section):
@@ -299,12 +316,12 @@ class InitialSpec(_Section):
             "else 'straight' (taut between two supports; hanging down from the one fixed end)"
         ),
     )
-    file: str | None = Field(None, description="netCDF output whose last state starts the run")
+    file: str | None = Field(None, description="path of a catenaria netCDF output whose last state starts the run (shape = 'file')")
     direction: Vector | None = Field(
-        None, description="for 'straight' with a free or forced end: direction from end a"
+        None, description="for 'straight' with a free or forced end: direction from end a (normalised)"
     )
     perturbation: PerturbationSpec | None = Field(
-        None, description="displacement amplitude * sin(mode pi s / l) added to the shape"
+        None, description="displacement amplitude * sin(mode pi s / l) (m) added to the shape"
     )
     mode: ModeStartSpec | None = Field(
         None, description="shape 'static' plus amplitude * (shape of natural mode 'number', largest displacement 1)"
@@ -335,11 +352,19 @@ class InitialSpec(_Section):
 class RunSpec(_Section):
     """``[run]``: time span, output, tolerances, settling."""
 
-    t_end: PositiveFloat = 100.0
-    output_interval: PositiveFloat = 0.5
-    stop_when_settled: bool = False
-    rtol: Annotated[float, Field(ge=1e-14, le=1e-2)] = 1e-6
-    atol: Annotated[float, Field(gt=0, le=1.0)] = 1e-9
+    t_end: PositiveFloat = Field(100.0, description="end time of the run (s)")
+    output_interval: PositiveFloat = Field(0.5, description="time between output records (s)")
+    stop_when_settled: bool = Field(
+        False, description="stop before t_end once the string has settled (see settle_tolerance)"
+    )
+    rtol: Annotated[float, Field(ge=1e-14, le=1e-2)] = Field(1e-6, description="IDA relative tolerance")
+    atol: Annotated[float, Field(gt=0, le=1.0)] = Field(
+        1e-9,
+        description=(
+            "IDA absolute tolerance, relative to the case's scales (dimensionless): positions get "
+            "atol l, velocities atol sqrt(g l + SE / lam), energies atol x mass x that speed squared"
+        ),
+    )
     max_num_steps: Annotated[int, Field(ge=10)] | None = Field(
         None,
         description=(
@@ -348,7 +373,7 @@ class RunSpec(_Section):
             "healthy run on a fine mesh"
         ),
     )
-    max_step: NonNegativeFloat = 0.0
+    max_step: NonNegativeFloat = Field(0.0, description="largest IDA time step (s); 0 = no limit")
     linsolver: Literal["auto", "band", "sparse"] = Field(
         "auto",
         description=(
@@ -359,10 +384,14 @@ class RunSpec(_Section):
         ),
     )
     settle_tolerance: Annotated[float, Field(gt=0, le=1e-1)] = Field(
-        1e-10, description="settled when max node speed and acceleration are below this (scaled)"
+        1e-10,
+        description=(
+            "settled when every node speed is below settle_tolerance x sqrt(a l) and the largest net "
+            "force per unit mass below settle_tolerance x a, a = g + SE / (lam l) (dimensionless)"
+        ),
     )
     settle_dwell: NonNegativeFloat = Field(
-        1.0, description="the settle criteria must hold this long before the run stops"
+        1.0, description="the settle criteria must hold this long (s) before the run stops"
     )
     kernels: Literal["compiled", "numpy"] = Field(
         "compiled",
@@ -381,14 +410,14 @@ class Case(BaseModel):
 
     model_config = ConfigDict(extra="forbid", validate_default=True)
 
-    title: str = "untitled"
-    string: StringSpec = Field(default_factory=StringSpec)
-    gravity: GravitySpec = Field(default_factory=GravitySpec)
-    ends: EndsSpec = Field(default_factory=EndsSpec)
-    mesh: MeshSpec = Field(default_factory=MeshSpec)
-    damping: DampingSpec = Field(default_factory=DampingSpec)
-    initial: InitialSpec = Field(default_factory=InitialSpec)
-    run: RunSpec = Field(default_factory=RunSpec)
+    title: str = Field("untitled", description="free text, written to the output files")
+    string: StringSpec = Field(default_factory=StringSpec, description="the string law and its constants")
+    gravity: GravitySpec = Field(default_factory=GravitySpec, description="uniform gravity along -z")
+    ends: EndsSpec = Field(default_factory=EndsSpec, description="the end conditions at s = 0 (a) and s = l (b)")
+    mesh: MeshSpec = Field(default_factory=MeshSpec, description="the discretisation in s")
+    damping: DampingSpec = Field(default_factory=DampingSpec, description="viscous, internal and transverse damping")
+    initial: InitialSpec = Field(default_factory=InitialSpec, description="the initial state of a run")
+    run: RunSpec = Field(default_factory=RunSpec, description="time span, output, solver tolerances, settling")
 
     @model_validator(mode="after")
     def _consistency(self) -> "Case":

@@ -48,8 +48,8 @@ class _TimeFunctionBase(BaseModel):
 class Constant(_TimeFunctionBase):
     """``f(t) = value``."""
 
-    type: Literal["constant"]
-    value_: Vector = Field(alias="value")
+    type: Literal["constant"] = Field(description="'constant': f(t) = value")
+    value_: Vector = Field(alias="value", description="the value (units of the quantity: m for a motion, N for a force)")
 
     model_config = ConfigDict(extra="forbid", frozen=True, populate_by_name=True)
 
@@ -72,11 +72,11 @@ class Ramp(_TimeFunctionBase):
     ``t1 == t0`` is a step at ``t0``.
     """
 
-    type: Literal["ramp"]
-    start: Vector
-    end: Vector
-    t0: FiniteFloat = 0.0
-    t1: FiniteFloat
+    type: Literal["ramp"] = Field(description="'ramp': linear from start (t <= t0) to end (t >= t1)")
+    start: Vector = Field(description="value until t0 (units of the quantity: m for a motion, N for a force)")
+    end: Vector = Field(description="value from t1 on (same units as start)")
+    t0: FiniteFloat = Field(0.0, description="start time of the ramp (s)")
+    t1: FiniteFloat = Field(description="end time of the ramp (s); t1 = t0 is a step")
 
     @model_validator(mode="after")
     def _check(self) -> "Ramp":
@@ -119,12 +119,12 @@ class Sine(_TimeFunctionBase):
     Before ``t0`` the value is ``mean + amplitude * sin(phase)``.
     """
 
-    type: Literal["sine"]
-    mean: Vector | None = None
-    amplitude: Vector
-    frequency: Annotated[float, Field(gt=0, allow_inf_nan=False)]
-    phase: FiniteFloat = 0.0
-    t0: FiniteFloat = 0.0
+    type: Literal["sine"] = Field(description="'sine': mean + amplitude sin(2 pi frequency (t - t0) + phase)")
+    mean: Vector | None = Field(None, description="mean value (default zero; same units as amplitude)")
+    amplitude: Vector = Field(description="amplitude (units of the quantity: m for a motion, N for a force)")
+    frequency: Annotated[float, Field(gt=0, allow_inf_nan=False)] = Field(description="frequency (Hz)")
+    phase: FiniteFloat = Field(0.0, description="phase at t0 (rad)")
+    t0: FiniteFloat = Field(0.0, description="start time (s); before it the value is held at mean + amplitude sin(phase)")
 
     @model_validator(mode="after")
     def _check(self) -> "Sine":
@@ -163,9 +163,9 @@ class Sine(_TimeFunctionBase):
 class Table(_TimeFunctionBase):
     """Piecewise-linear interpolation of ``values`` at ``times``; held constant outside."""
 
-    type: Literal["table"]
-    times: list[FiniteFloat]
-    values: list[Vector]
+    type: Literal["table"] = Field(description="'table': piecewise-linear in time, held constant outside")
+    times: list[FiniteFloat] = Field(description="strictly increasing times (s), at least 2")
+    values: list[Vector] = Field(description="one value per time (units of the quantity: m for a motion, N for a force)")
 
     @field_validator("times")
     @classmethod
