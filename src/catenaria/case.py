@@ -82,6 +82,14 @@ class StringSpec(_Section):
             "axial stiffness SE = EA (N); 'inf' = inextensible (statics only); or a strain-tension table "
             "{table = [[0, 0], [strain, tension (N)], ...]} (elastic model: a nonlinear rope)"
         ),
+        json_schema_extra={"anyOf": [
+            {"type": "number", "exclusiveMinimum": 0, "title": "number"},
+            {"type": "string", "title": "\"inf\"", "pattern": "^\\s*\\+?([Ii][Nn][Ff]|[Ii][Nn][Ff][Ii][Nn][Ii][Tt][Yy])\\s*$"},
+            {"type": "object", "title": "{table = [[strain, tension], ...]}", "additionalProperties": False,
+             "required": ["table"],
+             "properties": {"table": {"type": "array", "minItems": 2, "items": {
+                 "type": "array", "minItems": 2, "maxItems": 2, "items": {"type": "number"}}}}},
+        ]},
     )
     compression: Literal["spring", "slack"] = Field(
         "spring",
@@ -226,9 +234,9 @@ class EndSpec(_Section):
 
 class EndsSpec(_Section):
     a: EndSpec = Field(default_factory=lambda: EndSpec(kind="fixed", position=[0.0, 0.0]),
-                       description="the end at s = 0 (default: fixed at the origin)")
+                       description="the end at s = 0 (without [ends.a]: fixed at the origin)")
     b: EndSpec = Field(default_factory=lambda: EndSpec(kind="free"),
-                       description="the end at s = l (default: free)")
+                       description="the end at s = l (without [ends.b]: free)")
 
 
 class MeshSpec(_Section):

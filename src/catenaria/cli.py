@@ -1,4 +1,4 @@
-"""Command-line front end: ``catenaria statics|threshold|run|compare|info|report|modes``.
+"""Command-line front end: ``catenaria statics|threshold|run|compare|info|report|modes|sweep|schema``.
 
 Exit codes
 ----------
@@ -188,6 +188,28 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     if failed:
         print(f"{failed} point(s) failed (see {out / 'summary.md'})", file=sys.stderr)
     return 3 if failed else 0
+
+
+def cmd_schema(args: argparse.Namespace) -> int:
+    """``catenaria schema``: the JSON Schema of a case file (from the pydantic models)."""
+    import json
+
+    from .case_schema import json_schema
+
+    text = json.dumps(json_schema(), indent=2) + "\n"
+    if args.output is None:
+        sys.stdout.write(text)
+        return 0
+    from .errors import OutputError
+    from .paths import check_writable
+
+    out = check_writable(args.output, args.overwrite)
+    try:
+        out.write_text(text, encoding="utf-8")
+    except OSError as err:
+        raise OutputError(f"{str(out)!r}: the schema could not be written ({err.strerror})") from None
+    print(f"case-file JSON Schema -> {out}")
+    return 0
 
 
 def cmd_info(args: argparse.Namespace) -> int:
@@ -391,6 +413,14 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
                    help="override a value of the base case for every point (TOML literal; repeatable)")
     p.set_defaults(func=cmd_sweep)
+
+    p = sub.add_parser("schema", help="print the JSON Schema of a case file",
+                       description="Print the JSON Schema of a case file, generated from the case models: "
+                                   "for validators and editors (a `#:schema case.schema.json` line at the top "
+                                   "of a TOML file gives completion and hover help in taplo / Even Better TOML).")
+    p.add_argument("-o", "--output", metavar="FILE.json", help="write the schema to a file instead of stdout")
+    p.add_argument("--overwrite", action="store_true", help="replace FILE.json if it exists")
+    p.set_defaults(func=cmd_schema)
     return parser
 
 
