@@ -28,7 +28,7 @@ from .errors import CatenariaError
 from .output import case_of
 from .statics.solution import StaticSolution
 
-__all__ = ["DPI", "SIZES", "save", "shape_snapshots", "field_maps", "energy_figure",
+__all__ = ["DPI", "SIZES", "save", "shape_snapshots", "static_shape", "field_maps", "energy_figure",
            "distance_figure", "paper_panels", "animate", "mode_shapes", "frequency_sweep"]
 
 #: resolution of the PNG files (pixels per inch)
@@ -43,6 +43,7 @@ SIZES: dict[str, tuple[float, float]] = {
     "animation": (6.0, 4.0),
     "modes": (11.0, 4.5),
     "frequency_sweep": (7.0, 4.5),
+    "static": (11.0, 4.5),
 }
 #: resolution of the GIF frames: small files, still readable
 ANIMATION_DPI = 80
@@ -168,6 +169,38 @@ def shape_snapshots(ds: xr.Dataset, static: str | StaticSolution | None = "discr
     sm = cm.ScalarMappable(norm=norm, cmap=cmap)
     fig.colorbar(sm, ax=list(axes), label=_label(ds["time"], "time"))
     fig.suptitle(f"{_title(ds)}: shapes", fontsize="medium")
+    return fig
+
+
+def static_shape(ds: xr.Dataset) -> Figure:
+    """A static equilibrium (a static file): its shape, and its tension and stretch along ``s``.
+
+    Parameters
+    ----------
+    ds : xarray.Dataset
+        A static file (``catenaria statics``, :func:`catenaria.output.static_dataset`).
+    """
+    fig = _figure("static")
+    views = _views(ds)
+    axes = fig.subplots(1, len(views) + 1, squeeze=False)[0]
+    for ax, (h, _) in zip(axes, views):
+        ax.plot(ds[h].values, ds["z"].values, "k-", lw=1.6)
+        ax.set_aspect("equal", adjustable="datalim")
+        ax.set_xlabel(_label(ds[h], h))
+        ax.set_ylabel(_label(ds["z"], "z"))
+        ax.grid(alpha=0.3)
+        ax.set_title(f"shape, ({h}, z) view", fontsize="medium")
+    ax = axes[-1]
+    ax.plot(ds["s"].values, ds["tension"].values, "C0-", label="tension")
+    ax.set_xlabel(_label(ds["s"], "s"))
+    ax.set_ylabel(_label(ds["tension"], "tension"), color="C0")
+    twin = ax.twinx()
+    twin.plot(ds["s"].values, ds["stretch"].values, "C1--", label="stretch")
+    twin.set_ylabel(_label(ds["stretch"], "stretch |r_s|"), color="C1")
+    ax.grid(alpha=0.3)
+    ax.set_title("tension (solid) and stretch (dashed)", fontsize="medium")
+    fig.suptitle(f"{_title(ds)}: {ds.attrs.get('configuration', '')} static ({ds.attrs.get('method', '')})",
+                 fontsize="medium")
     return fig
 
 
