@@ -5,7 +5,7 @@ BIN     := $(VENV)/bin
 STAMP   := $(VENV)/.installed
 OUT     ?= out
 
-.PHONY: demo test fuzz bench figures clean
+.PHONY: demo test fuzz bench figures docs clean
 
 $(STAMP): pyproject.toml
 	$(PY) -m venv $(VENV)
@@ -36,5 +36,12 @@ bench: $(STAMP)
 figures: $(STAMP)
 	$(BIN)/python postprocess/paper_figures.py -o $(OUT)/figures --overwrite
 
+# the documentation site (Sphinx: user guide, generated case reference, executed example gallery, API)
+# into docs/_build/html; any warning fails the build
+docs: $(STAMP)
+	$(BIN)/pip install --quiet -e ".[docs]"
+	$(BIN)/sphinx-build -W --keep-going -q -b html docs docs/_build/html
+	@echo "documentation: docs/_build/html/index.html"
+
 clean:
-	rm -rf $(VENV) $(OUT)
+	rm -rf $(VENV) $(OUT) docs/_build docs/_generated docs/auto_examples docs/reference/generated
