@@ -38,8 +38,12 @@ figures: $(STAMP)
 
 # the documentation site (Sphinx: user guide, generated case reference, executed example gallery, API)
 # into docs/_build/html; any warning fails the build
-docs: $(STAMP)
+DOCS_STAMP := $(VENV)/.installed-docs
+$(DOCS_STAMP): $(STAMP) pyproject.toml
 	$(BIN)/pip install --quiet -e ".[docs]"
+	touch $(DOCS_STAMP)
+
+docs: $(DOCS_STAMP)
 	$(BIN)/sphinx-build -W --keep-going -q -b html docs docs/_build/html
 	@echo "documentation: docs/_build/html/index.html"
 

@@ -41,9 +41,11 @@ def scraper(block: Any, block_vars: dict[str, Any], gallery_conf: dict[str, Any]
         if name.startswith("_"):
             continue
         for fig in _figures(value):
-            if id(fig) in saved or fig.canvas.manager is not None:  # pyplot figures: the matplotlib scraper's
+            if id(fig) in saved:
                 continue
             saved.add(id(fig))
+            if fig.canvas.manager is not None:  # a pyplot figure: the matplotlib scraper saves (and closes) it
+                continue
             path = next(block_vars["image_path_iterator"])
             fig.savefig(path, dpi=fig.dpi)
             paths.append(path)
