@@ -64,7 +64,13 @@ class CatenariaAccessor:
 
     @property
     def kind(self) -> str:
-        """The file kind: ``"run"``, ``"static"`` (or ``"modes"``, ``"sweep"``)."""
+        """The file kind: ``"run"``, ``"static"`` (or ``"modes"``, ``"sweep"``).
+
+        Examples
+        --------
+        >>> ds.catenaria.kind
+        'run'
+        """
         return str(self._ds.attrs.get("kind", ""))
 
     @property

@@ -122,6 +122,13 @@ def static_limit(ds: xr.Dataset, static: str | StaticSolution = "discrete") -> S
     ------
     NoEquilibrium
         The case has no static equilibrium.
+
+    Examples
+    --------
+    ``ds`` is a run of ``case`` (see the top of the API reference):
+
+    >>> analysis.static_limit(ds).method, analysis.static_limit(ds, "closed_form").method
+    ('discrete', 'closed_form')
     """
     if isinstance(static, StaticSolution):
         return static
@@ -174,6 +181,17 @@ def distance_to_static(ds: xr.Dataset, static: str | StaticSolution = "discrete"
         names match the keys of :func:`catenaria.compare.compare_to_static`,
         whose values (for the same reference) are this dataset's last time.
         Attribute ``static_method`` says which reference was used.
+
+    Examples
+    --------
+    >>> dist = analysis.distance_to_static(ds)
+    >>> dist["max_distance"].dims, dist["max_distance"].attrs["units"]
+    (('time',), 'm')
+    >>> bool(dist["max_distance"][-1] < 1e-9 * case.string.length)  # settled: at the discrete equilibrium
+    True
+    >>> closed = analysis.distance_to_static(ds, "closed_form")  # levels off at the O(h^2) discretisation error
+    >>> bool(1e-5 < closed["max_distance"][-1] < 1e-2)
+    True
     """
     require_run(ds, "distance_to_static")
     sol = static_limit(ds, static)
@@ -221,6 +239,15 @@ def settle_time(series: xr.DataArray, tol: float) -> xr.DataArray:
         (log-linearly, as the decay is exponential); the first time if the
         series is always below; NaN if the last sample is not below
         ``tol`` (not settled within the run).
+
+    Examples
+    --------
+    >>> dist = analysis.distance_to_static(ds)["max_distance"]
+    >>> t = analysis.settle_time(dist, 1e-6)
+    >>> t.attrs["units"], bool(0 < t < ds.time[-1])
+    ('s', True)
+    >>> bool((dist.sel(time=slice(float(t), None)) < 1e-6).all())
+    True
     """
     da = _window(series, None, None)
     t, y = da["time"].values.astype(float), np.asarray(da.values, float)
@@ -313,6 +340,17 @@ def decay_rate(series: xr.DataArray, *, start: float | None = None, end: float |
     ------
     ValueError
         Fewer than 3 usable points.
+
+    Examples
+    --------
+    The envelope of ``exp(-0.5 t) |cos(2 pi t)|`` decays at 0.5 s-1:
+
+    >>> t = np.linspace(0.0, 10.0, 401)
+    >>> q = xr.DataArray(np.exp(-0.5 * t) * np.abs(np.cos(2 * np.pi * t)), coords={"time": t}, dims="time",
+    ...                  attrs={"units": "m", "long_name": "amplitude"})
+    >>> fit = analysis.decay_rate(q)
+    >>> round(float(fit.rate), 3), fit.rate.attrs["units"], fit.attrs["method"]
+    (0.5, 's-1', 'peaks')
     """
     da = _window(series, start, end)
     t = da["time"].values.astype(float)
@@ -405,6 +443,15 @@ def fit_damped_sinusoid(series: xr.DataArray, *, start: float | None = None,
         amplitude), ``amplitude`` and ``offset`` (units of ``series``),
         ``spectral_frequency`` (the spectrum peak, ``Hz``) and
         ``relative_residual`` (RMS residual / amplitude).
+
+    Examples
+    --------
+    >>> t = np.linspace(0.0, 10.0, 501)
+    >>> x = xr.DataArray(0.3 + 0.1 * np.exp(-0.2 * t) * np.cos(2 * np.pi * 0.7 * t), coords={"time": t},
+    ...                  dims="time", attrs={"units": "m"})
+    >>> fit = analysis.fit_damped_sinusoid(x)
+    >>> [round(float(fit[k]), 6) for k in ("frequency", "damping_rate", "amplitude", "offset")]
+    [0.7, 0.2, 0.1, 0.3]
     """
     da = _window(series, start, end)
     t = da["time"].values.astype(float)
@@ -490,6 +537,16 @@ def oscillation_frequency(ds: xr.Dataset, variable: str | None = None, s: float 
     xarray.Dataset
         The variables of :func:`fit_damped_sinusoid`, over the dimension ``s``
         of the chosen nodes; attribute ``variable``.
+
+    Examples
+    --------
+    ``ringing`` is a hanging chain started along its first natural mode (see the
+    top of the API reference); it swings at that mode's damped frequency:
+
+    >>> f = analysis.oscillation_frequency(ringing, "x")
+    >>> predicted = float(cat.modes(ring, count=1).damped_frequency[0])
+    >>> bool(abs(float(f.frequency[0]) / predicted - 1) < 1e-3)
+    True
     """
     require_run(ds, "oscillation_frequency")
     times = _window(ds["time"], start, end)["time"].values
@@ -529,6 +586,14 @@ def energy_budget(ds: xr.Dataset) -> xr.Dataset:
         ``|K|, |E|, |G - G(t0)|, |D|, |W|`` over the run: every term the
         error could hide in, independent of the arbitrary zero of G.
         Attribute ``max_relative_balance_error``.
+
+    Examples
+    --------
+    >>> eb = analysis.energy_budget(ds)
+    >>> list(eb.data_vars)[:5]
+    ['kinetic', 'elastic', 'gravitational', 'dissipated', 'work']
+    >>> bool(eb.attrs["max_relative_balance_error"] < 1e-4)
+    True
     """
     require_run(ds, "energy_budget")
     out = xr.Dataset({k: ds[k] for k in ENERGY_TERMS})
@@ -553,6 +618,14 @@ def end_forces(ds: xr.Dataset) -> xr.Dataset:
     xarray.Dataset
         ``force_a_<c>``, ``force_b_<c>`` (N, as on file) and
         ``force_a_magnitude``, ``force_b_magnitude`` (N).
+
+    Examples
+    --------
+    At rest the two supports carry the weight ``w l`` (= 1 here) between them:
+
+    >>> f = analysis.end_forces(ds).isel(time=-1)
+    >>> round(float(f.force_a_z + f.force_b_z), 6), f.force_a_magnitude.attrs["units"]
+    (1.0, 'N')
     """
     require_run(ds, "end_forces")
     names = components(dimension_of(ds))
@@ -575,6 +648,12 @@ def peak_tension(ds: xr.Dataset) -> xr.DataArray:
     xarray.DataArray
         0-d, units of ``tension``, with scalar coordinates ``s`` and ``time``
         of the peak.
+
+    Examples
+    --------
+    >>> peak = analysis.peak_tension(ds)
+    >>> peak.attrs["units"], bool(peak >= ds.tension.isel(time=-1).max())
+    ('N', True)
     """
     require_run(ds, "peak_tension")
     ten = ds["tension"]
@@ -591,6 +670,16 @@ def sag(ds: xr.Dataset) -> xr.DataArray:
     -------
     xarray.DataArray
         0-d, in m.
+
+    Examples
+    --------
+    The settled run sags as deep as its closed-form static shape, to the
+    discretisation error:
+
+    >>> from catenaria.output import static_dataset
+    >>> static = static_dataset(cat.solve_static(case), case)
+    >>> bool(abs(analysis.sag(ds) - analysis.sag(static)) < 5e-3 * case.string.length)  # N = 10
+    True
     """
     z = ds["z"].isel(time=-1, drop=True) if "time" in ds["z"].dims else ds["z"]
     depth = np.minimum(z.isel(s=0, drop=True), z.isel(s=-1, drop=True)) - z.min("s")
@@ -625,6 +714,14 @@ def relaxation_metrics(ds: xr.Dataset, *, tolerance: float | None = None,
         be had (no static equilibrium, no oscillation: an overdamped creep
         with fitted damping rate >= 2 pi f) is NaN and its reason is in the
         attribute ``notes``.
+
+    Examples
+    --------
+    >>> m = analysis.relaxation_metrics(ds)
+    >>> m.settle_time.attrs["units"], bool(m.settle_time < ds.time[-1])
+    ('s', True)
+    >>> bool(m.distance_decay_rate > 0)
+    True
     """
     from .errors import CatenariaError
 
@@ -708,6 +805,17 @@ def modal_amplitudes(ds: xr.Dataset, modes: xr.Dataset, *, velocity: bool = Fals
     -------
     xarray.DataArray
         Over ``(time, mode)``, units ``kg1/2 m`` (``kg1/2 m s-1``).
+
+    Examples
+    --------
+    A run started along mode 1 moves along mode 1 only (to first order):
+
+    >>> modes = cat.modes(ring, count=3)
+    >>> q = analysis.modal_amplitudes(ringing, modes)
+    >>> q.dims, q.attrs["units"]
+    (('time', 'mode'), 'kg1/2 m')
+    >>> int(abs(q).max("time").argmax("mode")) + 1
+    1
     """
     require_run(ds, "modal_amplitudes")
     names = components(dimension_of(ds))
@@ -750,6 +858,12 @@ def modal_fit(ds: xr.Dataset, modes: xr.Dataset, mode: int | Sequence[int] | Non
         Over ``mode``: ``measured_frequency``, ``predicted_frequency`` (Hz),
         ``measured_decay_rate``, ``predicted_decay_rate`` (s-1), their
         uncertainties and relative errors, ``amplitude`` (of the modal coordinate).
+
+    Examples
+    --------
+    >>> fit = analysis.modal_fit(ringing, cat.modes(ring, count=3), 1)
+    >>> bool(abs(fit.frequency_error.sel(mode=1)) < 1e-3), bool(abs(fit.decay_rate_error.sel(mode=1)) < 1e-2)
+    (True, True)
     """
     q = modal_amplitudes(ds, modes)
     if mode is None:

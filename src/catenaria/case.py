@@ -414,6 +414,16 @@ class Case(BaseModel):
     """A complete, validated simulation case.
 
     Build one with :func:`load_case` (file or mapping, with overrides).
+
+    Examples
+    --------
+    >>> case = cat.load_case({"ends": {"b": {"kind": "fixed", "position": [0.8, 0.0]}}})
+    >>> case.dimension, case.string.mass
+    (2, 1.0)
+    >>> case.initial.shape  # resolved from the ends: two supports closer than the length
+    'parabola'
+    >>> print(case.to_toml().splitlines()[0])
+    title = "untitled"
     """
 
     model_config = ConfigDict(extra="forbid", validate_default=True)
@@ -547,7 +557,9 @@ class Case(BaseModel):
 
         Examples
         --------
-        >>> case.updated({"mesh.segments": 100, "string.stiffness": 2.0})  # doctest: +SKIP
+        >>> stiffer = case.updated({"mesh.segments": 100, "string.stiffness": 2.0})
+        >>> stiffer.mesh.segments, stiffer.string.stiffness, case.mesh.segments
+        (100, 2.0, 10)
         """
         data = self.to_dict()
         for key, value in (overrides or {}).items():
@@ -745,7 +757,14 @@ def _known_keys(model: type[BaseModel], loc: list[str]) -> list[str]:
 
 
 def case_from_dict(data: Mapping[str, Any]) -> Case:
-    """Validate plain data into a :class:`Case`; raises :class:`CaseError`."""
+    """Validate plain data into a :class:`Case`; raises :class:`CaseError`.
+
+    Examples
+    --------
+    >>> from catenaria.case import case_from_dict
+    >>> case_from_dict({"mesh": {"segments": 20}}).mesh.segments
+    20
+    """
     try:
         return Case.model_validate(copy.deepcopy(dict(data)))
     except ValidationError as err:
@@ -777,6 +796,17 @@ def load_case(
     ------
     CaseError
         The file cannot be read, is not TOML, or a field is invalid.
+
+    Examples
+    --------
+    >>> import catenaria as cat
+    >>> case = cat.load_case("cases/sag/default.toml", {"mesh.segments": 50})
+    >>> case.mesh.segments, case.string.model
+    (50, 'elastic')
+    >>> cat.load_case({"string": {"stiffness": -1}})
+    Traceback (most recent call last):
+    ...
+    catenaria.errors.CaseError: invalid case: string.stiffness = -1: must be a positive number or 'inf'
     """
     if isinstance(source, Mapping):
         try:

@@ -15,7 +15,16 @@ class CatenariaError(Exception):
 
 
 class CaseError(CatenariaError, ValueError):
-    """A case file or override is invalid; the message names the field."""
+    """A case file or override is invalid; the message names the field.
+
+    Examples
+    --------
+    >>> try:
+    ...     cat.load_case({"mesh": {"segments": 1}})
+    ... except cat.CaseError as err:
+    ...     print(err.exit_code, err)
+    2 invalid case: mesh.segments = 1: Input should be greater than or equal to 2
+    """
 
     exit_code = 2
 
@@ -30,6 +39,15 @@ class NoEquilibrium(CatenariaError):
     threshold : float or None
         The smallest stiffness ``SE`` for which a smooth equilibrium exists
         for this geometry, when known.
+
+    Examples
+    --------
+    >>> wire = cat.load_case("cases/paper/fig7.toml", {"string.stiffness": 0.1})
+    >>> try:
+    ...     cat.solve_static(wire)
+    ... except cat.NoEquilibrium as err:
+    ...     print(err.exit_code, round(err.threshold, 6))
+    3 0.136127
     """
 
     exit_code = 3

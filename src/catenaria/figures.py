@@ -87,7 +87,16 @@ def _views(ds: xr.Dataset) -> list[tuple[str, int]]:
 
 
 def save(fig: Figure, path: str | Path) -> Path:
-    """Write ``fig`` as PNG at :data:`DPI` and return the path."""
+    """Write ``fig`` as PNG at :data:`DPI` and return the path.
+
+    Examples
+    --------
+    >>> fig = figures.energy_figure(ds)
+    >>> path = figures.save(fig, "energy.png")
+    >>> from PIL import Image
+    >>> Image.open(path).size == tuple(int(v * figures.DPI) for v in figures.SIZES["energy"])
+    True
+    """
     path = Path(path)
     fig.savefig(path, dpi=DPI, format="png")
     return path
@@ -143,6 +152,12 @@ def shape_snapshots(ds: xr.Dataset, static: str | StaticSolution | None = "discr
     n : int
         Largest number of snapshots, spread over the part of the run that
         visibly moves (evenly in log distance to static, down to 1 %).
+
+    Examples
+    --------
+    >>> fig = figures.shape_snapshots(ds, n=5)
+    >>> fig.axes[0].get_xlabel(), fig.axes[0].get_ylabel()
+    ('x [m]', 'z [m]')
     """
     sol, why = _try_static(ds, static)
     fig = _figure("shapes")
@@ -179,6 +194,13 @@ def static_shape(ds: xr.Dataset) -> Figure:
     ----------
     ds : xarray.Dataset
         A static file (``catenaria statics``, :func:`catenaria.output.static_dataset`).
+
+    Examples
+    --------
+    >>> from catenaria.output import static_dataset
+    >>> fig = figures.static_shape(static_dataset(cat.solve_static(case), case))
+    >>> fig.axes[1].get_xlabel()
+    's [m]'
     """
     fig = _figure("static")
     views = _views(ds)
@@ -210,6 +232,12 @@ def field_maps(ds: xr.Dataset, static: str | StaticSolution | None = "discrete")
     When the run settles early, only its moving part is drawn (until the
     distance to static stays below 0.1 % of its largest value), so the
     colours are not spent on a long static tail; the title says so.
+
+    Examples
+    --------
+    >>> fig = figures.field_maps(ds)
+    >>> [ax.get_xlabel() for ax in fig.axes[:2]], fig.axes[0].get_ylabel()
+    (['s [m]', 's [m]'], 'time [s]')
     """
     sol, _ = _try_static(ds, static)
     t = ds["time"].values
@@ -232,7 +260,14 @@ def field_maps(ds: xr.Dataset, static: str | StaticSolution | None = "discrete")
 
 
 def energy_figure(ds: xr.Dataset) -> Figure:
-    """Energy budget over time (linear) and kinetic energy and balance error (log)."""
+    """Energy budget over time (linear) and kinetic energy and balance error (log).
+
+    Examples
+    --------
+    >>> fig = figures.energy_figure(ds)
+    >>> fig.axes[0].get_title()
+    'energy budget'
+    """
     eb = an.energy_budget(ds)
     t = ds["time"].values
     fig = _figure("energy")
@@ -286,6 +321,12 @@ def distance_figure(ds: xr.Dataset, static: str | StaticSolution = "discrete",
     The closed-form distance (what ``catenaria compare`` reports) is drawn
     too when the reference is the discrete one: it levels off at the
     discretisation error.
+
+    Examples
+    --------
+    >>> fig = figures.distance_figure(ds)
+    >>> fig.axes[0].get_yscale()
+    'log'
     """
     fig = _figure("distance")
     ax = fig.add_subplot()
@@ -331,6 +372,12 @@ def paper_panels(runs: Sequence[xr.Dataset], labels: Sequence[str] | None = None
         Run files; the last output time of each is drawn.
     labels : sequence of str, optional
         Legend entries; default ``title, SE = ...``.
+
+    Examples
+    --------
+    >>> fig = figures.paper_panels([ds])
+    >>> len(fig.axes)
+    3
     """
     fig = _figure("paper")
     axes = fig.subplots(1, 3)
@@ -391,6 +438,11 @@ def animate(ds: xr.Dataset, path: str | Path, static: str | StaticSolution | Non
     label; the frames are then written by Pillow's GIF encoder with the
     same settings PillowWriter uses (``save_all``, ``duration = 1000 / fps``,
     ``loop = 0``).
+
+    Examples
+    --------
+    >>> figures.animate(ds, "sag.gif", max_frames=5).name
+    'sag.gif'
     """
     from PIL import Image
 
@@ -467,6 +519,12 @@ def mode_shapes(modes: xr.Dataset | None, n: int = 6, *, scale: float = 0.1, not
         Number of modes drawn.
     scale : float
         Largest drawn displacement as a fraction of the static state's extent.
+
+    Examples
+    --------
+    >>> fig = figures.mode_shapes(cat.modes(case, count=3), n=3)
+    >>> len(fig.axes[0].get_lines())  # the static state and 3 modes
+    4
     """
     fig = _figure("modes")
     if modes is None:
@@ -513,6 +571,14 @@ def frequency_sweep(modes: Sequence[xr.Dataset], values: Sequence[float], parame
         The parameter value of each case.
     parameter : str
         Its name (axis label), e.g. ``"string.stiffness"``.
+
+    Examples
+    --------
+    >>> values = [1.0, 2.0, 4.0]
+    >>> modes = [cat.modes(case.updated({"string.stiffness": v}), count=2) for v in values]
+    >>> fig = figures.frequency_sweep(modes, values, "string.stiffness", n=2)
+    >>> fig.axes[0].get_xlabel()
+    'string.stiffness'
     """
     fig = _figure("frequency_sweep")
     ax = fig.subplots()

@@ -79,6 +79,14 @@ class RunResult:
     t_final : float
     stats : dict
         Solver statistics (also stored in the file).
+
+    Examples
+    --------
+    >>> result = cat.simulate(case, None, progress=False)  # in memory: no file is kept
+    >>> result.path is None, result.status
+    (True, 'settled')
+    >>> bool(result.settle_time < result.t_final <= case.run.t_end)
+    True
     """
 
     path: Path
@@ -474,6 +482,16 @@ def simulate(
         A physical event stopped the run; the file holds everything up to it.
     SolverFailure
         IDA failed; the file holds everything up to the last output.
+
+    Examples
+    --------
+    >>> case = cat.load_case("cases/sag/default.toml", {"mesh.segments": 10, "run.t_end": 20.0})
+    >>> result = cat.simulate(case, "sag.nc", progress=False)
+    >>> result.status, result.settled
+    ('settled', True)
+    >>> ds = result.dataset()
+    >>> ds.sizes["s"], ds.x.attrs["units"]
+    (11, 'm')
     """
     if path is None:
         return _simulate_in_memory(case, progress=progress, restart=restart)

@@ -403,6 +403,20 @@ def modes(case: Case, count: int = 6, *, time: float | None = None) -> xr.Datase
         ``count`` out of range.
     NoEquilibrium
         No discrete static equilibrium.
+
+    Examples
+    --------
+    A hanging chain: ``f_n = (alpha_n / 2) sqrt(g / l) / (2 pi)`` with ``alpha_n``
+    the zeros of the Bessel function ``J_0``.
+
+    >>> from scipy.special import jn_zeros
+    >>> hanging = cat.load_case({"string": {"stiffness": 1e4}, "mesh": {"segments": 200}})
+    >>> m = cat.modes(hanging, count=3)
+    >>> m.frequency.attrs["units"], list(m.polarisation.values)
+    ('Hz', ['in-plane', 'in-plane', 'in-plane'])
+    >>> f = jn_zeros(0, 3) / 2 / (2 * np.pi)
+    >>> bool(np.allclose(m.frequency, f, rtol=1e-3))
+    True
     """
     from .output import _global_attrs, components, static_dataset
 
@@ -516,6 +530,13 @@ def write_modes(ds: xr.Dataset, path: str | os.PathLike[str], *, overwrite: bool
     ------
     CaseError
         The file exists (and ``overwrite`` is false) or cannot be written.
+
+    Examples
+    --------
+    >>> path = cat.write_modes(cat.modes(case, count=2), "modes.nc")
+    >>> with xr.open_dataset(path) as m:
+    ...     print(m.attrs["kind"], m.sizes["mode"])
+    modes 2
     """
     from .output import check_writable, partial_path
 

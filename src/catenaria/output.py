@@ -763,6 +763,14 @@ def open_output(path: str | os.PathLike[str], kind: str | None = None, *, what: 
     CaseError
         The file is missing, not a regular file, not netCDF, not a
         catenaria output, damaged (see :func:`validate`) or of another kind.
+
+    Examples
+    --------
+    >>> cat.simulate(case, "sag.nc", overwrite=True, progress=False).status
+    'settled'
+    >>> with cat.open_output("sag.nc") as ds:
+    ...     print(ds.attrs["kind"], ds.sizes["s"], ds.tension.attrs["units"])
+    run 11 N
     """
     path = input_file(path, what)
     try:

@@ -248,6 +248,14 @@ def write_report(run_path: str | Path, out_dir: str | Path, *, tolerance: float 
     ------
     CaseError
         Not a run file, no output time, or a report file exists.
+
+    Examples
+    --------
+    >>> cat.simulate(case, "sag.nc", overwrite=True, progress=False).status
+    'settled'
+    >>> summary = cat.write_report("sag.nc", "sag_report", animation=False)
+    >>> summary.name, sorted(p.name for p in summary.parent.glob("*.png"))[:2]
+    ('summary.md', ['distance.png', 'energy.png'])
     """
     run_path = Path(run_path)
     out_dir = Path(out_dir)

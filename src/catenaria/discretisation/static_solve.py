@@ -119,6 +119,18 @@ def discrete_static(case: Case, t: float = 0.0, tol: float = 1e-11, max_iter: in
     ------
     NoEquilibrium
         Newton did not converge (e.g. below the existence threshold).
+
+    Examples
+    --------
+    The discrete chain's equilibrium differs from the closed form by the
+    discretisation error, second order in the segment length:
+
+    >>> errors = []
+    >>> for n in (20, 40):
+    ...     c = cat.load_case("cases/paper/fig4.toml", {"mesh.segments": n})
+    ...     errors.append(np.abs(cat.discrete_static(c).position - cat.solve_static(c).position).max())
+    >>> bool(3.5 < errors[0] / errors[1] < 4.5)
+    True
     """
     # the configuration at time t (moved supports, releases, forces, gravity), then statics at 0
     mesh = Mesh.from_case(case) if mesh is None else mesh

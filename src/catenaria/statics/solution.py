@@ -38,6 +38,14 @@ class StaticSolution:
         ``"hanging"``, ``"both_fixed"`` or ``"end_force"``.
     method : str
         ``"closed_form"`` or ``"discrete"``.
+
+    Examples
+    --------
+    >>> sol = cat.solve_static(cat.load_case({"string": {"stiffness": 4.0}}))  # hanging, l = w = 1
+    >>> sol.position.shape  # N + 1 nodes, columns (x, z)
+    (201, 2)
+    >>> bool(np.allclose(sol.force_a, [0.0, 1.0]))  # the support carries the weight w l
+    True
     """
 
     s: np.ndarray

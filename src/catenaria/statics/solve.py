@@ -762,6 +762,19 @@ def solve_static(case: Case, s: np.ndarray | None = None) -> StaticSolution:
         A geometry the model cannot take: chord ``>= l`` for ``SE = inf``
         (or a non-vertical chord equal to ``l`` for the redistribution wire),
         or ``g = 0`` with both ends fixed and a slack chord.
+
+    Examples
+    --------
+    Hanging from one end (the paper's eq 23): the stretch at the support is
+    ``1 + w l / SE``.
+
+    >>> case = cat.load_case("cases/paper/fig3.toml", {"string.stiffness": 2.0})
+    >>> sol = cat.solve_static(case)
+    >>> sol.configuration, sol.method
+    ('hanging', 'closed_form')
+    >>> w, l = case.weight_per_length, case.string.length
+    >>> bool(np.isclose(sol.stretch[0], 1 + w * l / 2.0))
+    True
     """
     nodes = _nodes(case, s)
     plan = _plan(case)
@@ -844,6 +857,16 @@ def threshold(case: Case) -> float:
     equal to ``l`` (the straight wire's stretch tends to 1 for every ``SE``,
     although :func:`solve_static` rejects that taut geometry), or a geometry
     whose equilibrium persists down to ``SE = 1e-12 w l``.
+
+    Examples
+    --------
+    Hanging from one end the threshold is ``w l / 2`` (the paper's eq 73-74):
+
+    >>> hanging = cat.load_case({"string": {"model": "redistribution"}})  # end a fixed at the origin, b free
+    >>> round(float(cat.threshold(hanging)), 9)
+    0.5
+    >>> round(float(cat.threshold(cat.load_case("cases/paper/fig7.toml"))), 6)  # both ends fixed, d = 0.5
+    0.136127
     """
     plan = replace(_plan(case), model="redistribution", law=None)
     l, w = plan.l, plan.w

@@ -229,8 +229,11 @@ def sweep(
 
     Examples
     --------
-    >>> ds = cat.sweep("cases/sag/default.toml", {"damping.drag": [1, 2, 4]}, "out/drag")  # doctest: +SKIP
-    >>> ds.settle_time.plot()  # doctest: +SKIP
+    >>> sw = cat.sweep(case, {"string.stiffness": [1.0, 2.0]}, "stiffness", kind="statics", workers=1)
+    >>> list(sw.status.values), sw.sag.dims
+    (['complete', 'complete'], ('string_stiffness',))
+    >>> bool(sw.sag[0] > sw.sag[1])  # the softer string sags deeper
+    True
     """
     spec = build_spec(base, grid, kind=kind, title=title, count=count)
     return run_sweep(spec, out_dir, client, scheduler=scheduler, workers=workers, resume=resume,
