@@ -72,5 +72,8 @@ for t in (0.5, 1.0, 1.5):
 # %%
 # Tension and stretch over (s, t)
 # -------------------------------
-# The snap starts at the supports, where the line first becomes taut.
+# The line becomes taut from the supports inwards (stretch 0.8 is the slack
+# straight start, 80 m of chord for 100 m of line); the snap load comes when
+# the two taut fronts meet in the middle: the peak nodal tension above, at
+# s = l / 2.
 axes = ds.catenaria.plot.fields()

@@ -55,6 +55,9 @@ print((out / "summary.md").read_text()[:1200])
 # %%
 # Sag against stiffness, each run next to its closed form
 # -------------------------------------------------------
+# The elastic string lengthens as it softens and sags deeper; the
+# redistribution wire keeps its length, so its sag hardly changes. The runs
+# differ from the closed forms by the O(h^2) error of the 20-segment chain.
 import matplotlib.pyplot as plt
 
 fig, ax = plt.subplots(figsize=(7, 4), layout="constrained")
