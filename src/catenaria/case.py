@@ -121,6 +121,14 @@ class StringSpec(_Section):
         return self.table is None and math.isinf(self.stiffness)
 
     @property
+    def stiffness_label(self) -> str:
+        """``SE`` for text and figures: ``"SE = 2"``, or ``"tabulated law (4 points, EA up to 14.3)"``."""
+        table = self.table
+        if table is None:
+            return f"SE = {self.stiffness:g}"
+        return f"tabulated law ({len(table)} points, EA up to {self.axial_stiffness:.3g})"
+
+    @property
     def mass(self) -> float:
         return self.density * self.length
 

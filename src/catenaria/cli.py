@@ -136,7 +136,7 @@ def cmd_report(args: argparse.Namespace) -> int:
     from .report import write_report
 
     run = Path(args.run)
-    out = Path(args.output) if args.output else run.with_name(f"{run.stem}_report")
+    out = args.output if args.output is not None else run.with_name(f"{run.stem}_report")  # "" is refused
     summary = write_report(run, out, tolerance=args.tolerance, static=args.static, variable=args.variable,
                            s=args.s, animation=not args.no_animation, overwrite=args.overwrite,
                            modes=args.modes)
@@ -172,8 +172,10 @@ def cmd_sweep(args: argparse.Namespace) -> int:
         raise CaseError("--workers sizes the local cluster; a --scheduler has its own workers (give one of them)")
     if args.workers is not None and args.workers < 1:
         raise CaseError(f"--workers {args.workers}: must be >= 1")
+    from .paths import check_directory
+
+    out = check_directory(args.output, "sweep output")  # before the points are built
     spec = load_sweep(args.sweep, overrides=list(args.set or []))
-    out = Path(args.output)
     print(f"{args.sweep}: {len(spec.points)} points ({spec.kind}) -> {out}")
     try:
         ds = run_sweep(spec, out, scheduler=args.scheduler, workers=args.workers, resume=args.resume,

@@ -304,7 +304,7 @@ def paper_panels(runs: Sequence[xr.Dataset], labels: Sequence[str] | None = None
     colours = cm.tab10.colors
     for k, ds in enumerate(runs):
         case = case_of(ds)
-        label = labels[k] if labels is not None else f"{case.title}, SE = {case.string.stiffness:g}"
+        label = labels[k] if labels is not None else f"{case.title}, {case.string.stiffness_label}"
         c = colours[k % len(colours)]
         sol, _ = _try_static(ds, "closed_form")
         suffix = ""

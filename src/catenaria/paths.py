@@ -16,6 +16,26 @@ from .errors import CaseError
 PARTIAL_SUFFIX = ".partial"
 
 
+def _usable_text(path: str | os.PathLike[str], what: str) -> str:
+    """The path as text, refusing what no system call takes: an empty path or an embedded NUL byte.
+
+    Both would otherwise surface as a ``ValueError`` from deep inside
+    :mod:`pathlib` or :func:`os.stat` (``embedded null byte``, ``PosixPath('.')
+    has an empty name``); an empty ``-o`` would also silently mean ``.``.
+    """
+    try:
+        text = os.fspath(path)
+    except TypeError:
+        raise CaseError(f"{what} {path!r}: must be a path (text)") from None
+    if isinstance(text, bytes):
+        text = os.fsdecode(text)
+    if text == "":
+        raise CaseError(f"{what} '': the path is empty; give a name")
+    if "\x00" in text:
+        raise CaseError(f"{what} {text[:80]!r}: the path contains a NUL byte (\\x00), which no file name may hold")
+    return text
+
+
 def input_file(path: str | os.PathLike[str], what: str) -> Path:
     """Check that ``path`` is an existing regular file that may be read.
 
@@ -39,7 +59,7 @@ def input_file(path: str | os.PathLike[str], what: str) -> Path:
     CaseError
         Missing, not a regular file, or not readable.
     """
-    path = Path(path)
+    path = Path(_usable_text(path, what))
     try:
         mode = path.stat().st_mode
     except FileNotFoundError:
@@ -96,9 +116,9 @@ def check_writable(path: str | os.PathLike[str], overwrite: bool = False) -> Pat
         temporary ``.NAME.partial`` beside it) is longer than the file
         system allows.
     """
-    text = os.fspath(path)
-    path = Path(path)
-    if text.endswith(("/", os.sep)):
+    text = _usable_text(path, "output")
+    path = Path(text)
+    if text.endswith(("/", os.sep)) or path.name in ("", ".", ".."):
         raise CaseError(
             f"output {text!r} is a directory; -o names the file to write, e.g. {str(path / 'OUT.nc')!r}"
         )
@@ -133,4 +153,60 @@ def check_writable(path: str | os.PathLike[str], overwrite: bool = False) -> Pat
     return path
 
 
-__all__ = ["PARTIAL_SUFFIX", "check_writable", "input_file", "partial_path"]
+def check_directory(path: str | os.PathLike[str], what: str) -> Path:
+    """Check, before any work, that an output directory (``-o DIR``) may be created or written into.
+
+    Parameters
+    ----------
+    path : path-like
+        The directory (it may not exist yet: its nearest existing ancestor
+        must then be writable).
+    what : str
+        How the directory was given, for the message (``"sweep output"``, ...).
+
+    Returns
+    -------
+    Path
+
+    Raises
+    ------
+    CaseError
+        An empty path or one with a NUL byte, a name longer than the file
+        system allows, an existing file, or a directory that cannot be
+        written (or created).
+    """
+    text = _usable_text(path, what)
+    path = Path(text)
+    try:
+        existing = path
+        while not existing.exists():  # the nearest existing ancestor is where the directory gets created
+            parent = existing.parent if str(existing.parent) else Path(".")
+            name = os.fsencode(existing.name)
+            if len(name) > _name_max(parent):
+                raise CaseError(f"{what} {text[:40]!r}...: a name in it is {len(name)} bytes long; the file "
+                                f"system allows {_name_max(parent)}")
+            if parent == existing:  # pragma: no cover - a root that does not exist
+                break
+            existing = parent
+        if not existing.is_dir():
+            target = "is a file" if existing == path else f"lies under the file {str(existing)!r}"
+            raise CaseError(f"{what} {text[:80]!r} {target}; give a directory")
+    except OSError as err:  # a component too long, a loop of symbolic links, ...
+        raise CaseError(f"{what} {text[:80]!r}: {err.strerror}") from None
+    if not os.access(existing, os.W_OK | os.X_OK):
+        where = "" if existing == path else f": directory {str(existing)!r}"
+        raise CaseError(f"{what} {text[:80]!r}{where} is not writable")
+    return path
+
+
+def make_directory(path: str | os.PathLike[str], what: str) -> Path:
+    """:func:`check_directory`, then create the directory (and its parents); a failure is a :class:`CaseError`."""
+    path = check_directory(path, what)
+    try:
+        path.mkdir(parents=True, exist_ok=True)
+    except OSError as err:  # what the access check cannot see: root, read-only mounts, /proc
+        raise CaseError(f"{what} {str(path)[:80]!r}: cannot be created ({err.strerror})") from None
+    return path
+
+
+__all__ = ["PARTIAL_SUFFIX", "check_directory", "make_directory", "check_writable", "input_file", "partial_path"]

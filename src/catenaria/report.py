@@ -134,7 +134,7 @@ def _summary(ds: xr.Dataset, run_path: Path, metrics: xr.Dataset, files: dict[st
     lines += [
         "| | |", "| --- | --- |",
         f"| run file | `{run_path}` |",
-        f"| model | {a.get('model', '')} (SE = {case.string.stiffness:g}, l = {case.string.length:g}, "
+        f"| model | {a.get('model', '')} ({case.string.stiffness_label}, l = {case.string.length:g}, "
         f"lam = {case.string.density:g}, g = {case.gravity.g:g}) |",
         f"| configuration | {a.get('configuration', '')}, {len(names)}-D ({', '.join(names)}) |",
         f"| segments N | {n} |",
@@ -249,9 +249,10 @@ def write_report(run_path: str | Path, out_dir: str | Path, *, tolerance: float 
     CaseError
         Not a run file, no output time, or a report file exists.
     """
+    from .paths import check_directory, input_file, make_directory
+
     run_path = Path(run_path)
-    out_dir = Path(out_dir)
-    from .paths import input_file
+    out_dir = check_directory(out_dir, "report directory")
     from .sweeps import is_sweep_file, write_sweep_report
 
     if is_sweep_file(input_file(run_path, "run file")):  # a sweep's sweep.nc: its summary and metric figures
@@ -262,9 +263,7 @@ def write_report(run_path: str | Path, out_dir: str | Path, *, tolerance: float 
         ds = ds.load()
     an.require_run(ds, "report")
     require_finite(ds, run_path, "run file")  # every figure reads every record
-    if out_dir.exists() and not out_dir.is_dir():
-        raise CaseError(f"report directory {str(out_dir)!r} is a file")
-    out_dir.mkdir(parents=True, exist_ok=True)
+    make_directory(out_dir, "report directory")
     roles = [r for r in REPORT_FILES if animation or r != "animation"]
     paths = {r: check_writable(out_dir / REPORT_FILES[r], overwrite) for r in roles}
     try:  # solved once here, not once per figure

@@ -47,8 +47,9 @@ def _prepare(out_dir: Path, resume: bool) -> Path:
     if not resume and ((out_dir / "sweep.nc").exists() or (runs.is_dir() and any(runs.glob("*.nc")))):
         raise CaseError(f"sweep output {str(out_dir)!r} holds an earlier sweep; pass --resume "
                         "(resume=True) to continue it, or choose another directory")
-    runs.mkdir(parents=True, exist_ok=True)
-    return runs
+    from ..paths import make_directory
+
+    return make_directory(runs, "sweep output")
 
 
 def _local_client(workers: int | None):
@@ -115,7 +116,9 @@ def run_sweep(
     from distributed import Client, as_completed
     from tqdm.auto import tqdm
 
-    out_dir = Path(out_dir).resolve()
+    from ..paths import check_directory
+
+    out_dir = check_directory(out_dir, "sweep output").resolve()  # never '' for the current directory
     runs = _prepare(out_dir, resume)
     paths = [runs / f"{p.id}.nc" for p in spec.points]
     todo = [not (resume and is_done(path, p.case, spec.kind, spec.count)) for p, path in zip(spec.points, paths)]

@@ -42,11 +42,17 @@ else:  # pragma: no cover
     import tomli as tomllib
 
 #: the keys of a sweep file
-SPEC_KEYS = ("title", "base", "kind", "set", "grid", "points", "count")
+SPEC_KEYS = ("title", "base", "kind", "set", "grid", "points", "count", "max_points")
 #: what a point computes
 KINDS = ("run", "statics", "modes")
 #: modes per point of a ``kind = "modes"`` sweep unless ``count`` says otherwise
 DEFAULT_COUNT = 6
+#: most points a sweep may have unless its ``max_points`` says otherwise: every point is validated (a
+#: case built) before anything runs, ~10 kB and ~1 ms each, so 10^4 points cost ~0.1 GB and ~10 s
+#: up front; a larger grid is refused before a single point is built
+DEFAULT_MAX_POINTS = 10_000
+#: invalid points named in full in one error (the others are counted)
+ERRORS_SHOWN = 5
 
 
 @dataclass(frozen=True)
@@ -131,7 +137,16 @@ def _check_key(where: str, key: Any) -> str:
     return key
 
 
-def _points_of(spec: Mapping[str, Any], where: str) -> tuple[str, tuple[str, ...], dict[str, list[Any]],
+def _check_max_points(where: str, max_points: Any) -> int:
+    if max_points is None:
+        return DEFAULT_MAX_POINTS
+    if isinstance(max_points, bool) or not isinstance(max_points, int) or max_points < 1:
+        raise CaseError(f"{where}: max_points = {str(max_points)[:40]!r}: must be a positive integer (the largest "
+                        f"number of points this sweep may have; default {DEFAULT_MAX_POINTS})")
+    return max_points
+
+
+def _points_of(spec: Mapping[str, Any], where: str, max_points: int = DEFAULT_MAX_POINTS) -> tuple[str, tuple[str, ...], dict[str, list[Any]],
                                                                list[tuple[tuple[int, ...], dict[str, Any]]]]:
     grid, points = spec.get("grid"), spec.get("points")
     if grid is not None and points is not None:
@@ -153,15 +168,25 @@ def _points_of(spec: Mapping[str, Any], where: str) -> tuple[str, tuple[str, ...
                 raise CaseError(f"{where}: grid.{key!r} = {list(vals)!r}: values must not repeat")
             values[key] = list(vals)
         keys = tuple(values)
+        total = 1
+        for k in keys:
+            total *= len(values[k])
+        if total > max_points:  # before a single point is built: a 10^6 grid would take GBs to validate
+            sizes = " x ".join(str(len(values[k])) for k in keys)
+            raise CaseError(f"{where}: the grid has {sizes} = {total} points, more than max_points = "
+                            f"{max_points}; split the sweep or raise max_points in the sweep file")
         combos = [(idx, {k: values[k][i] for k, i in zip(keys, idx)})
                   for idx in itertools.product(*(range(len(values[k])) for k in keys))]
         return "grid", keys, values, combos
     if not isinstance(points, (list, tuple)) or len(points) == 0:
         raise CaseError(f"{where}: points must be a non-empty list of [[points]] tables of dotted keys")
+    if len(points) > max_points:
+        raise CaseError(f"{where}: {len(points)} [[points]], more than max_points = {max_points}; split the sweep "
+                        "or raise max_points in the sweep file")
     combos, keys_seen, seen = [], {}, {}
     for i, p in enumerate(points):
         if not isinstance(p, Mapping) or not p:
-            raise CaseError(f"{where}: points[{i}] must be a non-empty table of dotted keys, got {p!r}")
+            raise CaseError(f"{where}: points[{i}] must be a non-empty table of dotted keys, got {str(p)[:80]!r}")
         for key in p:
             keys_seen.setdefault(_check_key(f"{where}: points[{i}]", key), None)
         pid = point_id(p)
@@ -181,6 +206,7 @@ def build_spec(
     overrides: Mapping[str, Any] | list[str] | None = None,
     where: str = "sweep",
     count: int | None = None,
+    max_points: int | None = None,
 ) -> SweepSpec:
     """Validate a sweep given as Python data.
 
@@ -200,6 +226,9 @@ def build_spec(
         How errors name the sweep (the file name).
     count : int, optional
         Modes per point, ``kind = "modes"`` only (default 6).
+    max_points : int, optional
+        The most points the sweep may have (default :data:`DEFAULT_MAX_POINTS`);
+        a larger grid is refused before any point is built.
 
     Returns
     -------
@@ -211,7 +240,8 @@ def build_spec(
         Anything invalid, every bad point listed with its overrides.
     """
     raw = {"points": list(grid)} if isinstance(grid, (list, tuple)) else {"grid": grid}
-    return _build(base, raw, kind=kind, title=title, overrides=overrides, where=where, count=count)
+    return _build(base, raw, kind=kind, title=title, overrides=overrides, where=where, count=count,
+                  max_points=max_points)
 
 
 def _mode_limit(case: Case) -> int:
@@ -235,18 +265,19 @@ def _check_count(where: str, kind: str, count: Any) -> int:
 
 def _build(base: str | Path | Mapping[str, Any] | Case, raw: Mapping[str, Any], *, kind: str,
            title: str | None, overrides: Mapping[str, Any] | list[str] | None, where: str,
-           count: Any = None) -> SweepSpec:
+           count: Any = None, max_points: Any = None) -> SweepSpec:
     """:func:`build_spec` with the sweep as the file's ``grid`` / ``points`` entries."""
-    if kind not in KINDS:
-        raise CaseError(f"{where}: kind = {kind!r}: must be one of {', '.join(map(repr, KINDS))}")
+    if not isinstance(kind, str) or kind not in KINDS:
+        raise CaseError(f"{where}: kind = {str(kind)[:40]!r}: must be one of {', '.join(map(repr, KINDS))}")
     count = _check_count(where, kind, count)
+    max_points = _check_max_points(where, max_points)
     if isinstance(overrides, list):
         overrides = dict(parse_override(o) for o in overrides)
     if isinstance(base, Case):
         base_case = base.updated(overrides or {})
     else:
         base_case = load_case(base, overrides=overrides)
-    layout, keys, values, combos = _points_of(raw, where)
+    layout, keys, values, combos = _points_of(raw, where, max_points)
     points, errors = [], []
     if kind == "run":
         from ..integrate import check_runnable
@@ -264,8 +295,10 @@ def _build(base: str | Path | Mapping[str, Any] | Case, raw: Mapping[str, Any], 
             continue
         points.append(Point(point_id(ov), ov, idx, case))
     if errors:
+        more = len(errors) - ERRORS_SHOWN
         raise CaseError(f"{where}: {len(errors)} of {len(combos)} points are invalid (nothing was run):\n  "
-                        + "\n  ".join(errors))
+                        + "\n  ".join(errors[:ERRORS_SHOWN])
+                        + (f"\n  ... and {more} more invalid point(s)" if more > 0 else ""))
     return SweepSpec(title or base_case.title, base_case, kind, layout, keys, values, points,  # type: ignore[arg-type]
                      count)
 
@@ -291,23 +324,25 @@ def load_sweep(path: str | Path, overrides: Mapping[str, Any] | list[str] | None
         The file cannot be read or is not TOML, an unknown key, an empty
         grid, a missing base case, a bad ``count``, or an invalid point.
     """
-    path = Path(path)
+    from ..case import parse_toml
+    from ..paths import input_file
+
+    path = input_file(path, "sweep file")  # a FIFO, a directory, a missing file: refused before reading
     where = f"sweep file {str(path)!r}"
     try:
-        data = tomllib.loads(path.read_text())
+        raw_bytes = path.read_bytes()
     except OSError as err:
         raise CaseError(f"{where}: cannot be read ({err.strerror})") from None
-    except tomllib.TOMLDecodeError as err:
-        raise CaseError(f"{where}: not valid TOML: {err}") from None
+    # the case reader's protections: invalid UTF-8, huge integer literals, deep nesting
+    data = parse_toml(raw_bytes, where)
     unknown = [k for k in data if k not in SPEC_KEYS]
     if unknown:
-        raise CaseError(f"{where}: unknown key {unknown[0]!r}; known keys: {', '.join(SPEC_KEYS)}")
+        raise CaseError(f"{where}: unknown key {str(unknown[0])[:60]!r}; known keys: {', '.join(SPEC_KEYS)}")
     base = data.get("base")
     if not isinstance(base, str) or not base:
         raise CaseError(f"{where}: base: required, the path of a case file relative to the sweep file")
     base_path = (path.parent / base) if not Path(base).is_absolute() else Path(base)
-    if not base_path.is_file():
-        raise CaseError(f"{where}: base = {base!r}: case file {str(base_path)!r} does not exist")
+    input_file(base_path, f"{where}: base = {base[:60]!r}: case file")
     fixed = data.get("set", {})
     if not isinstance(fixed, Mapping):
         raise CaseError(f"{where}: set must be a table of dotted keys applied to every point")
@@ -320,7 +355,8 @@ def load_sweep(path: str | Path, overrides: Mapping[str, Any] | list[str] | None
     if title is not None and not isinstance(title, str):
         raise CaseError(f"{where}: title = {title!r}: must be a string")
     return _build(base_path, {k: data[k] for k in ("grid", "points") if k in data}, kind=str(data.get("kind", "run")),
-                  title=title, overrides=fixed, where=where, count=data.get("count"))
+                  title=title, overrides=fixed, where=where, count=data.get("count"),
+                  max_points=data.get("max_points"))
 
 
-__all__ = ["DEFAULT_COUNT", "KINDS", "SPEC_KEYS", "Point", "SweepSpec", "build_spec", "load_sweep", "point_id"]
+__all__ = ["DEFAULT_COUNT", "DEFAULT_MAX_POINTS", "KINDS", "SPEC_KEYS", "Point", "SweepSpec", "build_spec", "load_sweep", "point_id"]
