@@ -464,6 +464,19 @@ class Case(BaseModel):
             down = [0.0] * self.dimension
             down[-1] = -1.0 if a.kind in anchored else 1.0
             init.direction = down
+            forced = b if b.kind == "force" else a if a.kind == "force" else None
+            if self.string.model == "redistribution" and forced is not None and forced.force_function is not None:
+                # The wire starts with a uniform stretch, so its consistent Theta makes the tension uniform and
+                # equal to F . e at the forced end: hanging straight down, an upward end force puts the whole
+                # wire in compression, at the switch T = 0 of the transverse relaxation, and the tension then
+                # swings through zero until IDA's step collapses. Start along the force instead: the tangent
+                # of every static state at a force end is parallel to its force (T e = F), and the start is
+                # taut (T = |F|). Along +F from end a to a forced end b; along -F from a forced end a to b.
+                force = [float(c) for c in forced.force_function.value(0.0)]
+                size = math.hypot(*force)
+                if size > 0 and math.isfinite(size):
+                    sign = 1.0 if forced is b else -1.0
+                    init.direction = [sign * c / size for c in force]
 
     # ------------------------------------------------------------------ helpers
     @property
