@@ -351,9 +351,10 @@ class RunSpec(_Section):
     max_num_steps: Annotated[int, Field(ge=10)] | None = Field(
         None,
         description=(
-            "IDA's step limit per output interval; default max(100000, 100 N): a release from slack "
-            "takes steps in proportion to its N segments' snaps, so a fixed number would stop a "
-            "healthy run on a fine mesh"
+            "window of the step limit: every this many step attempts the run fails if, at that "
+            "window's pace, reaching t_end would take more than 1000 windows (stuck), else it goes on; "
+            "default max(100000, 100 N): a release from slack takes steps in proportion to its N "
+            "segments' snaps"
         ),
     )
     max_step: NonNegativeFloat = 0.0

@@ -57,6 +57,15 @@ CHORD_MARGIN = 5e-3
 LENGTH_TOLERANCE = 1e-11
 #: step attempts between two progress notes inside one call of IDA (normal mode)
 PROGRESS_STEPS = 500
+#: the progress bar says "collapsed" only once the mean advance per step attempt has stayed below
+#: COLLAPSED_STEP x run.output_interval for this many progress notes in a row (COLLAPSED_NOTES x
+#: PROGRESS_STEPS attempts): a snap resolves in a few hundred tiny steps and is no collapse
+COLLAPSED_NOTES = 4
+COLLAPSED_STEP = 1e-6
+#: the step limit's rule (:func:`step_limit`): IDA checks in every run.max_num_steps step attempts; the
+#: run fails there only if, at the pace of that window, reaching t_end would take more than this many
+#: windows (stuck: the step collapsed for good). A run that resolves many snaps but moves on continues
+STUCK_WINDOWS = 1000
 #: atol on the multipliers: keeps them out of IDA's error test (no IDASetSuppressAlg in scikit-sundae)
 MULTIPLIER_ATOL = 1e6
 
@@ -211,9 +220,13 @@ class _Solver:
         # scikit-sundae exposes no step count: a step (or a retried one) is a new time at which IDA
         # evaluates the residual, so count those (step attempts, failed ones included)
         self.steps, last_t = 0, [math.nan]
+        #: the furthest time IDA has evaluated the residual at, and its value at the previous note
+        #: (IDA's trial times go back after a failed step: a difference of two of them is no progress)
+        reached = [t, t]
 
-        #: called every PROGRESS_STEPS step attempts with (t, last step): a long call between two
-        #: outputs still says how small its steps are (and Ctrl-C is handled in these callbacks)
+        #: called every PROGRESS_STEPS step attempts with (t reached, mean advance per attempt >= 0):
+        #: a long call between two outputs still says how small its steps are (and Ctrl-C is
+        #: handled in these callbacks)
         self.on_steps = None
 
         self.interrupts: _Interrupts | None = None
@@ -223,8 +236,11 @@ class _Solver:
             if self.interrupts is not None:
                 self.interrupts.check()
             if t != last_t[0]:
+                if t > reached[0]:
+                    reached[0] = t
                 if self.steps % PROGRESS_STEPS == PROGRESS_STEPS - 1 and self.on_steps is not None:
-                    self.on_steps(t, t - last_t[0])
+                    self.on_steps(reached[0], (reached[0] - reached[1]) / PROGRESS_STEPS)
+                    reached[1] = reached[0]
                 last_t[0] = t
                 self.steps += 1
             chain.residual(t, y, yp, res)
@@ -416,13 +432,18 @@ def _settle_scales(case: Case, mesh: Mesh) -> tuple[float, float, float, float]:
 
 
 def step_limit(case: Case) -> int:
-    """IDA's step limit per output interval: ``run.max_num_steps``, by default ``max(100000, 100 N)``.
+    """The window of the step limit: ``run.max_num_steps``, by default ``max(100000, 100 N)``.
 
-    A release from slack costs steps in proportion to the segments' slack ->
-    taut snaps, so the number of snaps in an output interval, and with it a
-    healthy run's steps, grows with N (~9000 per interval at N = 200 on the
-    benchmark line of ``bench/bench_moordyn.py``); a fixed limit would stop
-    such a run on a fine mesh only.
+    The limit stops a solver that is stuck, not one that progresses: IDA
+    checks in after every ``step_limit`` step attempts without reaching the
+    next output (its ``max_num_steps`` per call), and the run fails there
+    only if, at the pace of that window, the rest of the run would take more
+    than :data:`STUCK_WINDOWS` windows (the step collapsed for good);
+    otherwise it goes on. The rule does not depend on how often output is
+    written. A release from slack costs steps in proportion to the
+    segments' slack -> taut snaps, so a healthy run's steps grow with N
+    (~9000 per output interval at N = 200 on the benchmark line of
+    ``bench/bench_moordyn.py``); hence the default grows with N too.
     """
     return case.run.max_num_steps or max(100_000, 100 * case.mesh.segments)
 
@@ -438,7 +459,7 @@ def simulate(
     path: str | Path | None,
     *,
     overwrite: bool = False,
-    progress: bool = True,
+    progress: bool = False,
     restart: str | Path | None = None,
 ) -> RunResult:
     """Run a case in time with IDA and stream the output to netCDF.
@@ -455,8 +476,10 @@ def simulate(
         path is noted on the exception.
     overwrite : bool
         Allow replacing an existing ``path``.
-    progress : bool
-        Show a tqdm progress bar (only if the run lasts more than a second).
+    progress : bool, default False
+        Show a tqdm progress bar on stderr (only if the run lasts more than a
+        second). Off unless asked: a library call is quiet (the command line
+        asks for it unless ``--quiet``).
     restart : path-like, optional
         Continue from the last state of this earlier output (time,
         positions, velocities, accumulated energies); the multipliers are
@@ -614,11 +637,18 @@ class _Run:
         """
         run, st = self.case.run, self.stats
         solver = _Solver(chain, self.case, self.t)
-        solver.on_steps = lambda t, h: self.bar.set_postfix_str(_step_note(self.case, chain, h, False))
+        collapsed = [0]  # progress notes in a row whose mean advance per attempt was below the collapse rule
+
+        def on_steps(t: float, mean: float) -> None:
+            collapsed[0] = collapsed[0] + 1 if mean < COLLAPSED_STEP * run.output_interval else 0
+            self.bar.set_postfix_str(_progress_note(self.case, chain, mean, collapsed[0] >= COLLAPSED_NOTES))
+
+        solver.on_steps = on_steps
         solver.interrupts = self.interrupts
         self.chains.append(chain)
         solver.start(self.t, y, yp)
         st["solver_phases"] += 1
+        window_start = self.t  # time at the start of the current window of max_num_steps attempts
         while self.t < phase_end * (1 - 1e-14) - 1e-300:
             target = min(self.next_out, phase_end)
             before = solver.steps
@@ -632,11 +662,20 @@ class _Run:
                 st["solver_last_step"] = span / steps  # mean of this call (IDA's own h is not exposed)
             if not res.success:
                 said = " ".join(sundials.getvalue().split())
-                if res.status == -1:  # IDA_TOO_MUCH_WORK: max_num_steps before the output
+                if res.status == -1:  # IDA_TOO_MUCH_WORK: a window of max_num_steps attempts ended
+                    advance = float(res.t) - window_start
+                    remaining = run.t_end - float(res.t)
+                    if advance > 0 and remaining <= STUCK_WINDOWS * advance:  # moving on: a checkpoint only
+                        self.bar.update(span)
+                        self.t, y, window_start = float(res.t), res.y, float(res.t)
+                        continue
+                    pace = (f"it advanced {advance:.3g} in the last {step_limit(self.case)} step attempts "
+                            f"(run.max_num_steps), so the remaining {remaining:.6g} would take more than "
+                            f"{STUCK_WINDOWS} x run.max_num_steps steps")
                     raise SolverFailure(
-                        f"IDA could not reach the next output time {target:.6g} in run.max_num_steps = "
-                        f"{step_limit(self.case)} steps (at t = {res.t:.6g}, last step {st['solver_last_step']:.3g}; "
-                        f"steps {st['solver_steps']}; {_step_note(self.case, chain, st['solver_last_step'])}); "
+                        f"IDA could not reach the next output time {target:.6g}, it is stuck: {pace} (at t = {res.t:.6g}, last "
+                        f"step {st['solver_last_step']:.3g} (mean of the window); steps {st['solver_steps']}; "
+                        f"{_step_note(self.case, chain, st['solver_last_step'])}); "
                         "the output holds the run up to the last completed output time"
                     )
                 raise SolverFailure(
@@ -645,7 +684,7 @@ class _Run:
                     "the output holds the run up to the last completed output time"
                 )
             self.bar.update(span)
-            self.t, y = float(res.t), res.y
+            self.t, y, window_start = float(res.t), res.y, float(res.t)
             if res.status == 2:  # IDA_ROOT_RETURN
                 # i_events: one row of IDAGetRootInfo flags per occurrence; the last row is this one
                 flags = np.atleast_2d(res.i_events)[-1]
@@ -723,14 +762,26 @@ def _event_message(case: Case, chain: Chain, t: float, y: np.ndarray, names: lis
     )
 
 
-def _step_note(case: Case, chain: Chain, step: float, advice: bool = True) -> str:
+def _progress_note(case: Case, chain: Chain, mean: float, collapsed: bool) -> str:
+    """The progress bar's note: the mean advance per step attempt (never negative), "collapsed" by the rule.
+
+    "collapsed" only once the mean advance has stayed below
+    ``COLLAPSED_STEP x run.output_interval`` for :data:`COLLAPSED_NOTES`
+    notes in a row; IDA's own step sizes (trial values, negative after a
+    failed step) are never shown.
+    """
+    if not collapsed:
+        return f"mean step {mean:.2g}"
+    wave = float(np.min(chain.h)) * math.sqrt(case.string.density / chain.stiffness)
+    return f"mean step {mean:.2g}: collapsed (axial wave time {wave:.2g})"
+
+
+def _step_note(case: Case, chain: Chain, step: float) -> str:
     """Why a run is slow: its step size against the output interval and the chain's fastest time scale."""
     interval = case.run.output_interval
     wave = float(np.min(chain.h)) * math.sqrt(case.string.density / chain.stiffness)
-    if step >= 1e-6 * interval:
+    if step >= COLLAPSED_STEP * interval:
         return f"step {step:.2g}"
-    if not advice:
-        return f"step {step:.2g}: collapsed (axial wave time {wave:.2g})"
     return (f"the step size collapsed to {step:.2g} = {step / interval:.1g} x run.output_interval (the axial "
             f"wave crosses a segment in {wave:.2g}; IDA resolves time scales the damping does not remove: "
             "raise damping.internal, lower string.stiffness or mesh.segments, or loosen run.rtol)")
