@@ -129,7 +129,9 @@ def test_full_disk_mid_run_stops_cleanly_and_keeps_a_readable_file(sag, tmp_path
     assert n_whole == 181
 
     out = tmp_path / "full.nc"
-    p = _cli("run", str(sag), "-o", str(out), "--quiet", preexec_fn=_limit_file_size(3 * 2**19))
+    # below the whole output (~0.8 MB): before issue 20 the writer kept a 1 MiB margin, and 1.5 MB (3 * 2**19)
+    # was "full" although the whole run fits in it (and now does)
+    p = _cli("run", str(sag), "-o", str(out), "--quiet", preexec_fn=_limit_file_size(2**19))
     assert p.wait(timeout=300) == 4
     err = p.stderr.read()
     assert err.startswith("catenaria: error: output") and "Traceback" not in err

@@ -330,8 +330,12 @@ class RunWriter:
     ...     w.set_status("complete")
     """
 
-    #: bytes kept free beyond the estimate of a flush (HDF5 metadata, attributes, B-tree growth)
-    ROOM_MARGIN = 2**20
+    #: bytes kept free beyond the estimate of a flush (HDF5 metadata, attributes, chunk index growth)
+    ROOM_MARGIN = 2**16
+    #: the output times of one chunk are capped so that a chunk of every variable takes at most this
+    #: share of the room there is when the file is created: under a tight file-size limit (or on a
+    #: nearly full disk) the room is used in small allocations and no output time that fits is lost
+    ROOM_SHARE_PER_CHUNK = 1 / 16
 
     def __init__(
         self,
@@ -400,16 +404,28 @@ class RunWriter:
         nc.createDimension("time", None)
         nc.createDimension("s", n)
         nc.createDimension("s_mid", n - 1)
-        # about 1 MB per chunk, at most 64 output times
-        ct = int(min(64, max(1, 2**20 // (8 * n))))
+        # about 1 MB per chunk, at most 64 output times (node fields) or 512 (time series); fewer when
+        # the first chunk of every variable would take more than ROOM_SHARE_PER_CHUNK of the room
+        ct, cs = int(min(64, max(1, 2**20 // (8 * n)))), 512
+        node_bytes = sum(8 * math.prod(self._sizes[d] for d in v.dims) for v in self._schema
+                         if not v.coordinate and v.dims)
+        series = 1 + sum(1 for v in self._schema if not v.coordinate and not v.dims)  # and time itself
+        try:
+            room = self.ROOM_SHARE_PER_CHUNK * (_room(self.tmp_path.parent, self.tmp_path.stat().st_size)
+                                                - self.ROOM_MARGIN)
+        except OSError:
+            room = math.inf
+        if ct * node_bytes + 8 * cs * series > room:
+            scale = max(room, 0.0) / (ct * node_bytes + 8 * cs * series)
+            ct, cs = max(1, int(ct * scale)), max(1, int(cs * scale))
         self._chunks: dict[str, int] = {}  # records per chunk, for the room estimate
         for v in self._schema:
             dims = v.file_dims("run")
             if v.coordinate:
-                chunks = (512,) if dims == ("time",) else None
+                chunks = (cs,) if dims == ("time",) else None
                 fill: Any = False
             else:
-                chunks = (ct, *(self._sizes[d] for d in v.dims)) if v.dims else (512,)
+                chunks = (ct, *(self._sizes[d] for d in v.dims)) if v.dims else (cs,)
                 fill = np.nan
             var = nc.createVariable(v.name, "f8", dims, fill_value=fill, chunksizes=chunks)
             var.setncatts(v.attrs())
@@ -525,17 +541,39 @@ class RunWriter:
     def _write_pending(self) -> None:
         if not self._pending or self._broken:
             return
-        recs, v = self._pending, self._vars
+        recs = self._pending
         i0 = self._written
-        i1 = i0 + len(recs)
-        need = self._bytes_needed(i0, i1) + self.ROOM_MARGIN
+        need = self._bytes_needed(i0, i0 + len(recs)) + self.ROOM_MARGIN
         try:
             room = _room(self.tmp_path.parent, self.tmp_path.stat().st_size)
         except OSError:
             room = math.inf
-        if need > room:
-            self._fail(f"no room for the next {len(recs)} output time(s) ({need / 2**20:.1f} MiB needed, "
-                       f"{max(room, 0) / 2**20:.1f} MiB left on the disk or under the file-size limit)")
+        if need <= room:
+            self._write_records(recs, i0, rest=[])
+            return
+        # write the output times that fit (a chunk is allocated whole by its first record), drop the rest
+        fits = max((k for k in range(len(recs)) if self._bytes_needed(i0, i0 + k) + self.ROOM_MARGIN <= room),
+                   default=0)
+        if fits:
+            self._write_records(recs[:fits], i0, rest=recs[fits:])
+            try:
+                self._nc.sync()
+                self._synced_time = self._written_time
+            except (OSError, RuntimeError) as err:
+                self._fail(f"flushing failed ({err})", damaged=True)
+        next_one = self._bytes_needed(self._written, self._written + 1) + self.ROOM_MARGIN
+        left = room - self._bytes_needed(i0, self._written)
+        self._fail(f"no room for the next {len(recs) - fits} output time(s) ({next_one / 2**20:.2f} MiB needed "
+                   f"for the next one, {max(left, 0) / 2**20:.2f} MiB left on the disk or under the file-size limit)")
+
+    def _write_records(self, recs: list[dict[str, Any]], i0: int, rest: list[dict[str, Any]]) -> None:
+        """Write ``recs`` as the records ``i0 ..`` (one slab per variable); the caller checked the room.
+
+        ``rest`` is what stays pending, set with the records (a Ctrl-C held back until the end of
+        the write is raised after it, and the records must not be written twice).
+        """
+        v = self._vars
+        i1 = i0 + len(recs)
         stacked = {key: np.stack([r[key] for r in recs]) for key in recs[0] if key != "time"}
         try:
             with _DeferSignals():
@@ -545,8 +583,9 @@ class RunWriter:
                 v["time"][i0:i1] = np.array([r["time"] for r in recs])  # last: the records are complete
                 self._written = i1
                 self._written_time = recs[-1]["time"]
-                self._pending = []
+                self._pending = rest
         except (OSError, RuntimeError) as err:  # netCDF4 reports HDF5 write failures as RuntimeError
+            self._pending = recs
             self._fail(f"writing failed ({err})", damaged=True)
 
     def sync(self) -> None:
