@@ -146,7 +146,7 @@ def _check_static_exists(case: Case) -> None:
 
 def _along_modes(case: Case, r: np.ndarray, v: np.ndarray, notes: list[str]) -> tuple[np.ndarray, np.ndarray]:
     """``initial.mode`` / ``initial.velocity_mode``: the static shape displaced / set moving along natural modes."""
-    from .modal import mode_shape, modes
+    from .modal import degrees_of_freedom, mode_shape, modes
 
     if case.gravity.ramp_time > 0:
         raise CaseError(
@@ -154,6 +154,11 @@ def _along_modes(case: Case, r: np.ndarray, v: np.ndarray, notes: list[str]) -> 
             f"but gravity.ramp_time = {case.gravity.ramp_time:g}; set gravity.ramp_time = 0"
         )
     starts = {k: getattr(case.initial, k) for k in ("mode", "velocity_mode") if getattr(case.initial, k) is not None}
+    limit = degrees_of_freedom(case)
+    for key, spec in starts.items():
+        if spec.number > limit:
+            raise CaseError(f"initial.{key}.number = {spec.number}: this chain has {limit} modes "
+                            f"(mesh.segments = {case.mesh.segments}); allowed 1..{limit}")
     ds = modes(case, count=max(spec.number for spec in starts.values()))
     for key, spec in starts.items():
         shape = mode_shape(ds, spec.number)  # largest node displacement 1

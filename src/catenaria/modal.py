@@ -53,14 +53,14 @@ import scipy.linalg as la
 import scipy.sparse as sp
 import xarray as xr
 from scipy.optimize import linear_sum_assignment
-from scipy.sparse.linalg import LinearOperator, eigs, eigsh, splu
+from scipy.sparse.linalg import ArpackError, LinearOperator, eigs, eigsh, splu
 from threadpoolctl import threadpool_limits
 
 from .case import Case
-from .errors import CaseError
+from .errors import CaseError, SolverFailure
 from .statics.solution import StaticSolution
 
-__all__ = ["modes", "write_modes", "open_modes", "mode_shape", "LinearisedChain", "linearise"]
+__all__ = ["modes", "write_modes", "open_modes", "mode_shape", "LinearisedChain", "linearise", "degrees_of_freedom"]
 
 #: families with at most this many unknowns are solved densely (LAPACK); otherwise densely only when
 #: nearly all their modes are asked for. Shift-invert keeps the low eigenvalues' relative accuracy,
@@ -69,6 +69,23 @@ DENSE_LIMIT = 0
 
 #: relative size below which in-plane / out-of-plane couplings count as zero
 _DECOUPLED = 1e-10
+
+#: a system of at most this many unknowns is solved densely (LAPACK) when ARPACK fails on it (ARPACK
+#: cannot build a Krylov space of a handful of vectors with a singular mass block, or does not converge
+#: on a heavily overdamped pencil); larger ones are a SolverFailure naming the mode
+DENSE_FALLBACK = 2400
+
+#: omega^2 within this share of the largest K_ii / m_i of zero (the eigen-solve's round-off: LAPACK's
+#: error is ~ eps ||M^-1 K||) is a zero-frequency mechanism: no restoring force
+_NO_RESTORING = 10 * np.finfo(float).eps
+
+
+def degrees_of_freedom(case: Case) -> int:
+    """The most modes the chain of ``case`` has: ``dim`` per node not held, less one for the length constraint."""
+    from .physics.ends import ends_from_case
+
+    free = case.mesh.segments + 1 - sum(bool(e.held) for e in ends_from_case(case))
+    return case.dimension * free - (1 if case.string.model == "redistribution" else 0)
 
 
 @dataclass
@@ -206,7 +223,23 @@ def _undamped(K: sp.csr_matrix, m: np.ndarray, b: np.ndarray | None, k: int, sig
     """The ``k`` lowest ``omega^2`` and mass-normalised shapes of ``K x = omega^2 M x`` (with ``b^T x = 0``)."""
     n = K.shape[0]
     k = min(k, n - (1 if b is not None else 0))
-    if n <= DENSE_LIMIT or k >= n - 1 - (1 if b is not None else 0):
+    dense = n <= DENSE_LIMIT or k >= n - 1 - (1 if b is not None else 0)
+    if not dense:
+        if b is not None:
+            A = sp.bmat([[K, sp.csr_matrix(b[:, None])], [sp.csr_matrix(b[None, :]), None]], format="csc")
+            Mb = sp.diags(np.r_[m, 0.0], format="csc")
+        else:
+            A, Mb = K.tocsc(), sp.diags(m, format="csc")
+        v0 = np.random.default_rng(0).standard_normal(A.shape[0])  # fixed start: reproducible to the last bit
+        try:
+            w, V = eigsh(A, k=k, M=Mb, sigma=sigma, which="LM", v0=v0)
+            order = np.argsort(w)
+            w, V = w[order], V[:n, order]
+        except (ArpackError, RuntimeError) as err:  # ArpackNoConvergence is an ArpackError
+            if n > DENSE_FALLBACK:
+                raise SolverFailure(f"modes: the sparse eigen-solver (ARPACK) failed on {n} unknowns ({err})") from None
+            dense = True
+    if dense:
         Kd, Md = K.toarray(), np.diag(m)
         if b is not None:
             Z = la.null_space(b[None, :])
@@ -215,16 +248,6 @@ def _undamped(K: sp.csr_matrix, m: np.ndarray, b: np.ndarray | None, k: int, sig
         else:
             w, V = la.eigh(Kd, Md)
         w, V = w[:k], V[:, :k]
-    else:
-        if b is not None:
-            A = sp.bmat([[K, sp.csr_matrix(b[:, None])], [sp.csr_matrix(b[None, :]), None]], format="csc")
-            Mb = sp.diags(np.r_[m, 0.0], format="csc")
-        else:
-            A, Mb = K.tocsc(), sp.diags(m, format="csc")
-        v0 = np.random.default_rng(0).standard_normal(A.shape[0])  # fixed start: reproducible to the last bit
-        w, V = eigsh(A, k=k, M=Mb, sigma=sigma, which="LM", v0=v0)
-        order = np.argsort(w)
-        w, V = w[order], V[:n, order]
     V = V / np.sqrt(np.einsum("i,ij,ij->j", m, V, V))[None, :]
     # deterministic sign: the largest displacement component is positive
     big = np.argmax(np.abs(V), axis=0)
@@ -264,7 +287,8 @@ def _damped(K, C, m, b, shapes: np.ndarray, omega2: np.ndarray) -> tuple[np.ndar
 
     out = np.full(k, np.nan + 0j)
     match = np.zeros(k)
-    if n <= DENSE_LIMIT or size < 4:
+
+    def dense() -> tuple[np.ndarray, np.ndarray]:
         lam, X = la.eig(A.toarray(), E.toarray())
         keep = np.isfinite(lam) & (lam.imag >= -1e-9 * np.abs(lam))
         lam, X = lam[keep], X[:, keep]
@@ -272,15 +296,27 @@ def _damped(K, C, m, b, shapes: np.ndarray, omega2: np.ndarray) -> tuple[np.ndar
         rows, cols = linear_sum_assignment(-corr)
         out[rows], match[rows] = lam[cols], corr[rows, cols]
         return _slow_root(out), match
+
+    if n <= DENSE_LIMIT or size < 4:
+        return dense()
     delta = 0.5 * np.einsum("ij,ij->j", shapes, C @ shapes)
     for j in range(k):
         disc = omega2[j] - delta[j] ** 2
-        sigma = -delta[j] + (1j * np.sqrt(disc) if disc > 0 else np.sqrt(-disc))
-        lu = splu((A - sigma * E).tocsc().astype(complex))
-        op = LinearOperator((size, size), matvec=lambda x: lu.solve(E @ x), dtype=complex)
-        # start from the undamped shape moving at the estimated eigenvalue: a few Arnoldi steps suffice
+        # overdamped: the slower root -delta + sqrt(delta^2 - omega^2), written without cancellation
+        sigma = -delta[j] + 1j * np.sqrt(disc) if disc > 0 else -omega2[j] / (delta[j] + np.sqrt(-disc))
+        if sigma == 0:  # a shift on the eigenvalue itself: the pencil is singular there
+            sigma = -1e-6 * max(abs(delta[j]), np.sqrt(abs(omega2[j])), 1e-300)
         v0 = np.r_[shapes[:, j], sigma * shapes[:, j], np.zeros(nc)]
-        nu, X = eigs(op, k=1, which="LM", v0=v0, ncv=min(8, size - 1))
+        try:
+            lu = splu((A - sigma * E).tocsc().astype(complex))
+            op = LinearOperator((size, size), matvec=lambda x: lu.solve(E @ x), dtype=complex)
+            # start from the undamped shape moving at the estimated eigenvalue: a few Arnoldi steps suffice
+            nu, X = eigs(op, k=1, which="LM", v0=v0, ncv=min(8, size - 1))
+        except (ArpackError, RuntimeError) as err:  # no convergence (heavily overdamped), singular shift
+            if size > DENSE_FALLBACK:
+                raise SolverFailure(f"modes: the damped eigenvalue of mode {j + 1} was not found by the sparse "
+                                    f"eigen-solver (ARPACK) on {size} unknowns ({err})") from None
+            return dense()
         out[j], match[j] = sigma + 1.0 / nu[0], correlation(X[:n])[j, 0]
     return _slow_root(out), match
 
@@ -308,6 +344,13 @@ def _solve_family(lin: LinearisedChain, idx: np.ndarray, count: int, sigma: floa
     if b is not None and not np.any(b):
         b = None
     w, V = _undamped(K, m, b, count, sigma)
+    scale = float(np.max(K.diagonal() / m)) if m.size else 0.0
+    if w.size and not w[0] > _NO_RESTORING * scale:
+        tension = float(np.max(np.abs(lin.static.segment_tension))) if lin.static.segment_tension is not None else 0.0
+        raise CaseError(
+            f"modes: the static state has no restoring force (its lowest omega^2 = {w[0]:.3g} is zero against "
+            f"the chain's {scale:.3g}; largest tension {tension:.3g}): a slack line without gravity or end force "
+            "is a mechanism, its natural modes are undefined; give it tension (gravity.g > 0, a chord, an end force)")
     if damped:
         lam, match = _damped(K, lin.damping[idx][:, idx], m, b, V, w)
     else:

@@ -244,14 +244,6 @@ def build_spec(
                   max_points=max_points)
 
 
-def _mode_limit(case: Case) -> int:
-    """Degrees of freedom of the chain of ``case`` (the most modes it has), as :func:`catenaria.modes` counts them."""
-    from ..physics.ends import ends_from_case
-
-    free = case.mesh.segments + 1 - sum(bool(e.held) for e in ends_from_case(case))
-    return case.dimension * free - (1 if case.string.model == "redistribution" else 0)
-
-
 def _check_count(where: str, kind: str, count: Any) -> int:
     if count is None:
         return DEFAULT_COUNT
@@ -281,14 +273,17 @@ def _build(base: str | Path | Mapping[str, Any] | Case, raw: Mapping[str, Any], 
     points, errors = [], []
     if kind == "run":
         from ..integrate import check_runnable
+    elif kind == "modes":
+        from ..modal import degrees_of_freedom
     for idx, ov in combos:
         try:
             case = base_case.updated(ov)
             if kind == "run":
                 check_runnable(case)
-            elif kind == "modes" and count > _mode_limit(case):
-                raise CaseError(f"count = {count} exceeds the {_mode_limit(case)} degrees of freedom of this "
-                                f"chain (mesh.segments = {case.mesh.segments}); allowed 1..{_mode_limit(case)}")
+            elif kind == "modes" and count > degrees_of_freedom(case):
+                limit = degrees_of_freedom(case)
+                raise CaseError(f"count = {count} exceeds the {limit} degrees of freedom of this "
+                                f"chain (mesh.segments = {case.mesh.segments}); allowed 1..{limit}")
         except CaseError as err:
             text = ", ".join(f"{k} = {json.dumps(v, default=str)}" for k, v in ov.items())
             errors.append(f"point ({text}): {str(err).replace(chr(10), chr(10) + '    ')}")
