@@ -709,8 +709,13 @@ def modal_amplitudes(ds: xr.Dataset, modes: xr.Dataset, *, velocity: bool = Fals
     xarray.DataArray
         Over ``(time, mode)``, units ``kg1/2 m`` (``kg1/2 m s-1``).
     """
+    from .modal import check_modes
+
     require_run(ds, "modal_amplitudes")
     names = components(dimension_of(ds))
+    if check_modes(modes, "modal_amplitudes: the modes") != len(names):  # x and z exist in both: no silent mix
+        raise CaseError(f"modal_amplitudes: {5 - len(names)}-D modes for a {len(names)}-D run; compute the modes "
+                        "of the run's own case")
     if ds.sizes["s"] != modes.sizes["s"] or not np.allclose(ds["s"].values, modes["s"].values, rtol=0,
                                                                 atol=1e-12 * float(ds["s"].values[-1])):
         raise CaseError(f"modal_amplitudes: the run has {ds.sizes['s']} nodes, the modes {modes.sizes['s']}; "

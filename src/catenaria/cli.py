@@ -269,12 +269,17 @@ def _print_derived_info(path: str) -> bool:
                 rows += [(f"mode {int(m.mode)}", f"{float(m.frequency):.6g} Hz, decay {float(m.decay_rate):.6g} s-1, "
                           f"{m.polarisation.values}, {m.symmetry.values}") for m in (ds.isel(mode=k) for k in range(ds.sizes["mode"]))]
             elif kind == "sweep":
+                from .sweeps.assemble import check_sweep
+
+                check_sweep(ds, f"sweep file {path!r}")
                 rows = [("file", path), ("title", ds.attrs.get("title", "")), ("kind", "sweep"),
                         ("method", ds.attrs.get("method", "")), ("points", ds.sizes.get("point", ds["status"].size)),
                         ("failed", int(ds.attrs.get("n_failed", 0))),
                         ("swept", ", ".join(d for d in ds["status"].dims))]
             else:
                 return False
+    except CaseError:  # a modes or sweep file that is damaged: say so (CaseError is a ValueError too)
+        raise
     except (OSError, ValueError):
         return False  # not netCDF: open_output says what is wrong
     width = max(len(k) for k, _ in rows)

@@ -60,7 +60,8 @@ from .case import Case
 from .errors import CaseError, SolverFailure
 from .statics.solution import StaticSolution
 
-__all__ = ["modes", "write_modes", "open_modes", "mode_shape", "LinearisedChain", "linearise", "degrees_of_freedom"]
+__all__ = ["modes", "write_modes", "open_modes", "mode_shape", "LinearisedChain", "linearise", "degrees_of_freedom",
+           "check_modes"]
 
 #: families with at most this many unknowns are solved densely (LAPACK); otherwise densely only when
 #: nearly all their modes are asked for. Shift-invert keeps the low eigenvalues' relative accuracy,
@@ -593,4 +594,39 @@ def open_modes(path: str | os.PathLike[str]) -> xr.Dataset:
         ds.close()
         raise CaseError(f"{str(path)!r} is not a catenaria modes file (kind = {ds.attrs.get('kind')!r}); "
                         "write one with: catenaria modes CASE.toml -o MODES.nc")
+    try:
+        check_modes(ds, f"modes file {str(path)!r}")
+    except CaseError:
+        ds.close()
+        raise
     return ds
+
+
+#: what every modes dataset holds (besides ``shape_<c>`` and the static ``<c>`` of each component)
+MODES_VARIABLES = ("frequency", "decay_rate", "damped_frequency", "damping_ratio", "polarisation", "symmetry",
+                   "node_mass")
+
+
+def check_modes(ds: xr.Dataset, where: str = "modes") -> int:
+    """Check that ``ds`` holds what the readers of modes use; returns its dimension (2 or 3).
+
+    Raises
+    ------
+    CaseError
+        A variable or coordinate is missing, or has the wrong dimensions.
+    """
+    if "mode" not in ds.coords or "s" not in ds.dims:
+        raise CaseError(f"{where}: no 'mode' coordinate or 's' dimension; write it with `catenaria modes`")
+    dim = 3 if "shape_y" in ds.variables else 2
+    names = ["x", "y", "z"] if dim == 3 else ["x", "z"]
+    wanted = {**{v: ("mode",) for v in MODES_VARIABLES if v != "node_mass"}, "node_mass": ("s",),
+              **{f"shape_{c}": ("mode", "s") for c in names}, **{c: ("s",) for c in names}}
+    missing = [v for v in wanted if v not in ds.variables]
+    if missing:
+        raise CaseError(f"{where} is damaged or incomplete: missing {', '.join(missing[:5])}"
+                        + (f" (and {len(missing) - 5} more)" if len(missing) > 5 else ""))
+    wrong = [f"{v} over {ds[v].dims}" for v, dims in wanted.items() if tuple(ds[v].dims) != dims]
+    if wrong:
+        raise CaseError(f"{where} is damaged: {', '.join(wrong[:3])} (expected: mode variables over ('mode',), "
+                        "shapes over ('mode', 's'), node_mass and the static state over ('s',))")
+    return dim

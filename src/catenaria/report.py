@@ -53,6 +53,16 @@ REPORT_FILES = {
 #: modal amplitude above which a mode counts as excited (and is fitted)
 REPORT_MODES = 6
 EXCITED_SHARE = 0.05
+#: a measured frequency is compared with the prediction only for a mode that is lightly damped (predicted
+#: damping ratio at most MAX_DAMPING_RATIO: its amplitude falls by at most exp(-2 pi 0.2 / sqrt(1 - 0.2^2))
+#: = 0.28 per period, so a damped-sinusoid fit can tell the frequency from the decay; at 0.36 it is 0.09,
+#: at 0.6 0.009) and shows at least MIN_PERIODS periods while it rings freely: after the forcing has ended
+#: and before it has decayed by VISIBLE_DECAY (a thousandth of its amplitude)
+MAX_DAMPING_RATIO = 0.2
+MIN_PERIODS = 1.0
+VISIBLE_DECAY = 1e-3
+#: and only if the output samples the period at least this many times (Nyquist: 2)
+MIN_SAMPLES_PER_PERIOD = 4.0
 
 
 def _num(value: float, fmt: str = ".4g") -> str:
@@ -75,17 +85,62 @@ def _closed_form_distance(ds: xr.Dataset) -> tuple[xr.Dataset | None, str]:
         return None, str(err)
 
 
+def _ringing(ds: xr.Dataset, modes: xr.Dataset, k: int, quiet: float) -> str:
+    """Why mode ``k`` cannot be measured in the run ("" if it can): overdamped, too few periods, too coarse."""
+    m = modes.sel(mode=k)
+    ratio, f, decay = float(m.damping_ratio), float(m.damped_frequency), float(m.decay_rate)
+    if not ratio < 1.0 or not f > 0:
+        return (f"mode {k}: overdamped (predicted damping ratio {ratio:.3g} >= 1): its coordinate decays "
+                "without oscillating, there is no frequency to measure")
+    if ratio > MAX_DAMPING_RATIO:
+        per_period = math.exp(-2 * math.pi * ratio / math.sqrt(1 - ratio * ratio))
+        return (f"mode {k}: too strongly damped to measure its frequency (predicted damping ratio {ratio:.3g} > "
+                f"{MAX_DAMPING_RATIO:g}: its amplitude falls to {per_period:.2g} of itself in one period)")
+    t = ds["time"].values
+    if not math.isfinite(quiet):
+        return f"mode {k}: the forcing is periodic (a sine), so the modal coordinates are driven, not ringing freely"
+    free = float(t[-1]) - max(float(t[0]), quiet)
+    visible = math.log(1.0 / VISIBLE_DECAY) / decay if decay > 0 else math.inf
+    periods = f * min(free, visible)
+    if periods < MIN_PERIODS:
+        limit = ("it decays by a factor 1000 within " f"{visible:.3g} s (damping ratio {ratio:.3g})" if visible < free
+                 else f"the run rings freely for {max(free, 0):.3g} s after the forcing ends")
+        return (f"mode {k}: only {periods:.2g} periods observable at the predicted {f:.4g} Hz ({limit}; a "
+                f"comparison needs {MIN_PERIODS:g})")
+    interval = float(np.median(np.diff(t))) if t.size > 1 else math.inf
+    if f * interval > 1.0 / MIN_SAMPLES_PER_PERIOD:
+        return (f"mode {k}: the output interval {interval:.3g} s samples its period {1 / f:.3g} s fewer than "
+                f"{MIN_SAMPLES_PER_PERIOD:g} times")
+    return ""
+
+
 def _modal_comparison(ds: xr.Dataset, modes: xr.Dataset) -> tuple[xr.Dataset | None, str]:
-    """Measured against predicted frequency and decay of the excited modes, or why there is none."""
+    """Measured against predicted frequency and decay of the excited modes that ring, or why there is none.
+
+    A mode is compared only if it oscillates and rings long enough to be
+    measured (:func:`_ringing`: damping ratio below 1, at least
+    :data:`MIN_PERIODS` periods after the forcing ends and before it has
+    decayed, sampled finely enough); the fit then starts where the forcing
+    ends. Otherwise the summary says why not, instead of presenting a fit of
+    a non-oscillating coordinate as a measured frequency.
+    """
+    from .integrate import _forcing_quiet_after
+
     try:
         q = np.abs(an.modal_amplitudes(ds, modes)).max("time")
     except CatenariaError as err:
         return None, str(err)
     excited = [int(k) for k in q["mode"].values if float(q.sel(mode=k)) >= EXCITED_SHARE * float(q.max())]
+    quiet = _forcing_quiet_after(case_of(ds))
     fits, notes = [], []
     for k in excited:
+        why = _ringing(ds, modes, k, quiet)
+        if why:
+            notes.append(why)
+            continue
+        start = quiet if quiet > float(ds["time"].values[0]) else None
         try:
-            fits.append(an.modal_fit(ds, modes, k))
+            fits.append(an.modal_fit(ds, modes, k, start=start))
         except ValueError as err:
             notes.append(f"mode {k}: {err}")
     if not fits:
@@ -111,8 +166,11 @@ def _modal_lines(modal: xr.Dataset | None, note: str) -> list[str]:
             f"| {_num(m.relative_residual, '.2e')} |")
     lines += ["", "Modes whose modal coordinate reaches 5 % of the largest one are fitted (damped sinusoid); "
               "the prediction is the damped eigenvalue of the chain linearised about its static state "
-              "(`catenaria modes`). A large fit residual means the coordinate is not a single decaying "
-              "oscillation (nonlinear or overdamped motion), and the comparison does not apply."]
+              "(`catenaria modes`). A mode is compared only if it is lightly damped (predicted damping ratio "
+              f"at most {MAX_DAMPING_RATIO:g}) and rings for at least {MIN_PERIODS:g} period after the forcing "
+              "ends and before it has decayed a thousandfold, sampled at least 4 times a period; the fit starts where the forcing ends. A large "
+              "fit residual means the coordinate is not a single decaying oscillation (nonlinear motion), "
+              "and the comparison does not apply."]
     if note:
         lines += ["", f"Notes: {note}"]
     return lines
@@ -209,6 +267,31 @@ def _summary(ds: xr.Dataset, run_path: Path, metrics: xr.Dataset, files: dict[st
     return "\n".join(lines)
 
 
+def _check_modes_belong(ds: xr.Dataset, modes: xr.Dataset, what: str | Path) -> None:
+    """Refuse modes of another case: another dimension, mesh, model or physics than the run's."""
+    from .modal import check_modes
+
+    where = f"--modes {str(what)!r}" if not isinstance(what, str) or what != "the modes given" else what
+    run_dim, modes_dim = dimension_of(ds), check_modes(modes, where)
+    if run_dim != modes_dim:
+        raise CaseError(f"{where}: {modes_dim}-D modes for a {run_dim}-D run; compute the modes of the run's own case "
+                        "(catenaria modes CASE.toml -o MODES.nc)")
+    if modes.sizes["s"] != ds.sizes["s"]:
+        raise CaseError(f"{where}: modes on {modes.sizes['s'] - 1} segments for a run on {ds.sizes['s'] - 1}; "
+                        "compute the modes of the run's own case")
+    if "case" not in modes.attrs:
+        return  # modes built in memory without their case: the mesh and dimension are all there is to check
+    try:
+        mine, theirs = case_of(ds), case_of(modes)
+    except CatenariaError as err:
+        raise CaseError(f"{where}: its case cannot be read ({err})") from None
+    differ = [name for name in ("string", "gravity", "ends", "mesh", "damping")
+              if getattr(mine, name) != getattr(theirs, name)]
+    if differ:
+        raise CaseError(f"{where}: the modes belong to another case ({', '.join(f'[{d}]' for d in differ)} "
+                        "differ from the run's); compute the modes of the run's own case")
+
+
 def write_report(run_path: str | Path, out_dir: str | Path, *, tolerance: float | None = None,
                  static: str | StaticSolution = "discrete", variable: str | None = None,
                  s: float | Sequence[float] | None = None, animation: bool = True,
@@ -263,6 +346,29 @@ def write_report(run_path: str | Path, out_dir: str | Path, *, tolerance: float 
         ds = ds.load()
     an.require_run(ds, "report")
     require_finite(ds, run_path, "run file")  # every figure reads every record
+    # the modes before any file or directory: a MODES file that is damaged or belongs to another case leaves nothing
+    modal_note, mds = "", None
+    try:
+        if modes is None:
+            from .modal import modes as compute_modes
+
+            mds = compute_modes(case_of(ds), count=min(REPORT_MODES, ds.sizes["s"] - 2))
+        elif isinstance(modes, xr.Dataset):
+            from .modal import check_modes
+
+            check_modes(modes, "modes")
+            mds = modes
+        else:
+            from .modal import open_modes
+
+            with open_modes(modes) as f:
+                mds = f.load()
+    except CatenariaError as err:
+        if modes is not None:
+            raise
+        modal_note = f"the modes could not be computed ({err})"
+    if modes is not None:
+        _check_modes_belong(ds, mds, modes if not isinstance(modes, xr.Dataset) else "the modes given")
     make_directory(out_dir, "report directory")
     roles = [r for r in REPORT_FILES if animation or r != "animation"]
     paths = {r: check_writable(out_dir / REPORT_FILES[r], overwrite) for r in roles}
@@ -284,23 +390,7 @@ def write_report(run_path: str | Path, out_dir: str | Path, *, tolerance: float 
         written[role] = fg.save(build(), paths[role])
     if animation:
         written["animation"] = fg.animate(ds, paths["animation"], static)
-    modal, modal_note, mds = None, "", None
-    try:
-        if modes is None:
-            from .modal import modes as compute_modes
-
-            mds = compute_modes(case_of(ds), count=min(REPORT_MODES, ds.sizes["s"] - 2))
-        elif isinstance(modes, xr.Dataset):
-            mds = modes
-        else:
-            from .modal import open_modes
-
-            with open_modes(modes) as f:
-                mds = f.load()
-    except CatenariaError as err:
-        if modes is not None:
-            raise
-        modal_note = f"the modes could not be computed ({err})"
+    modal = None
     if mds is not None:
         modal, modal_note = _modal_comparison(ds, mds)
     written["modes"] = fg.save(fg.mode_shapes(mds, note=modal_note), paths["modes"])

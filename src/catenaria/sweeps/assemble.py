@@ -439,6 +439,29 @@ def is_sweep_file(path: str | Path) -> bool:
         return False
 
 
+#: the per-point variables every sweep dataset holds (over the swept dimensions)
+SWEEP_VARIABLES = ("status", "message", "id")
+
+
+def check_sweep(ds: xr.Dataset, where: str = "sweep") -> None:
+    """Check that a sweep dataset holds its per-point variables, all over the same dimensions.
+
+    Raises
+    ------
+    CaseError
+        A variable is missing or its dimensions differ from ``status``'s.
+    """
+    missing = [v for v in SWEEP_VARIABLES if v not in ds.variables]
+    if missing:
+        raise CaseError(f"{where} is damaged or incomplete: missing {', '.join(missing)} (every sweep.nc has "
+                        f"{', '.join(SWEEP_VARIABLES)} per point)")
+    dims = ds["status"].dims
+    wrong = [f"{v} over {ds[v].dims}" for v in SWEEP_VARIABLES[1:] if ds[v].dims != dims]
+    if wrong or not dims:
+        raise CaseError(f"{where} is damaged: {', '.join(wrong) or 'status has no dimension'} "
+                        f"(expected every per-point variable over {dims})")
+
+
 def write_sweep_report(sweep: str | Path | xr.Dataset, out_dir: str | Path, *, overwrite: bool = False) -> Path:
     """Write ``summary.md`` and the metric figures of a sweep.
 
@@ -456,18 +479,21 @@ def write_sweep_report(sweep: str | Path | xr.Dataset, out_dir: str | Path, *, o
     Path
         The summary.
     """
-    out_dir = Path(out_dir)
-    if out_dir.exists() and not out_dir.is_dir():
-        raise CaseError(f"report directory {str(out_dir)!r} is a file")
-    out_dir.mkdir(parents=True, exist_ok=True)
-    summary = check_writable(out_dir / "summary.md", overwrite)
+    from ..paths import make_directory
+
     if isinstance(sweep, xr.Dataset):
         ds = sweep
     else:
-        with xr.open_dataset(sweep, engine="netcdf4", decode_times=False) as f:
-            ds = f.load()
+        try:
+            with xr.open_dataset(sweep, engine="netcdf4", decode_times=False) as f:
+                ds = f.load()
+        except (OSError, ValueError, RuntimeError) as err:  # netCDF4 raises OSError, xarray ValueError
+            raise CaseError(f"sweep file {str(sweep)!r} is not a readable netCDF file ({err})") from None
         if ds.attrs.get("kind") != "sweep":
             raise CaseError(f"{str(sweep)!r} is not a sweep file (kind = {ds.attrs.get('kind')!r})")
+    check_sweep(ds, f"sweep file {str(sweep)!r}" if not isinstance(sweep, xr.Dataset) else "sweep")
+    out_dir = make_directory(out_dir, "report directory")  # after the input: a damaged file leaves nothing
+    summary = check_writable(out_dir / "summary.md", overwrite)
     figures = frequency_figures(ds, out_dir, overwrite) if "mode" in ds.dims else metric_figures(ds, out_dir, overwrite)
     summary.write_text(summary_text(ds, figures) + "\n", encoding="utf-8")
     return summary
