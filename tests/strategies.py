@@ -153,14 +153,36 @@ def case_dicts(draw, decades: int = DECADES, max_segments: int = 10, dynamic: bo
         if draw(st.integers(0, 3)) == 0:
             initial["perturbation"] = {"amplitude": draw(vectors(dim, 0.05 * length, 1)),
                                        "mode": draw(st.integers(1, 3))}
+        if shape == "static" and draw(st.integers(0, 2)) == 0:  # a mode start (sometimes beyond the chain)
+            key = draw(st.sampled_from(["mode", "velocity_mode"]))
+            scale = 0.01 * length if key == "mode" else 0.01 * length / t_scale
+            initial[key] = {"number": draw(st.integers(1, 2 * (max_segments + 1) * dim + 2)),
+                            "amplitude": draw(signed(1)) * scale}
         if initial:
             case["initial"] = initial
         t_end = draw(st.floats(0.05, 0.5)) * t_scale
         case["run"] = {"t_end": t_end, "output_interval": t_end / draw(st.integers(1, 3)),
                        "max_num_steps": 1000, "stop_when_settled": draw(st.booleans())}
-        if draw(st.integers(0, 3)) == 0:
+        damping = draw(st.sampled_from(["default", "default", "absolute", "relative", "mixed", "both"]))
+        if damping == "absolute":
             case["damping"] = {"drag": draw(st.floats(0.0, 5.0)) / t_scale,
                                "internal": draw(st.floats(0.0, 1.0)) * t_scale}
+        elif damping != "default":  # the scaled keys; "both" gives a key and its relative twin (refused)
+            relative = {"drag_rate": draw(st.floats(0.0, 5.0)), "internal_ratio": draw(st.floats(0.0, 1.0)),
+                        "transverse_ratio": draw(st.one_of(st.floats(0.0, 1.0), magnitudes(3)))}
+            keep = draw(st.lists(st.sampled_from(sorted(relative)), min_size=1, max_size=3, unique=True))
+            case["damping"] = {k: relative[k] for k in keep}
+            if damping in ("mixed", "both"):
+                absolute = {"drag_rate": "drag", "internal_ratio": "internal", "transverse_ratio": "transverse"}
+                twin = absolute[keep[0]]
+                if damping == "both":
+                    case["damping"][twin] = draw(st.floats(0.0, 1.0))
+                else:
+                    others = [a for r, a in absolute.items() if r not in keep]
+                    if others:
+                        case["damping"][others[0]] = draw(st.floats(0.0, 1.0)) * t_scale
+        if draw(st.integers(0, 3)) == 0:
+            case["run"]["kernels"] = draw(st.sampled_from(["compiled", "numpy"]))
         if kinds[1] == "fixed" and draw(st.integers(0, 5)) == 0:
             case["ends"]["b"]["release_time"] = draw(st.floats(0.1, 0.9)) * t_end
     return case
@@ -271,3 +293,64 @@ def overrides(draw) -> str:
         st.integers(200, 4000).map(lambda d: "[" * d + "]" * d),
         st.text(max_size=40)))
     return f"{key}={value}"
+
+
+# ---------------------------------------------------------------------- sweep files
+#: dotted keys a sweep may vary, with values that stay cheap (small meshes), plus unknown ones
+SWEEP_KEYS = {
+    "string.stiffness": st.one_of(magnitudes(2), st.just(-1.0), st.just("stiff")),
+    "mesh.segments": st.one_of(st.integers(2, 8), st.just(0), st.just(2.5)),
+    "damping.drag": st.floats(0.0, 5.0),
+    "damping.internal_ratio": st.floats(0.0, 1.0),
+    "gravity.g": st.one_of(st.just(0.0), magnitudes(1)),
+    "string.model": st.sampled_from(["elastic", "redistribution", "rubber"]),
+    "ends.b.position": st.sampled_from([[0.5, 0.0], [0.7, 0.0], [0.5, 0.0, 0.0], [2.0, 0.0]]),
+    "run.t_end": st.one_of(st.floats(0.1, 1.0), st.just(-1.0)),
+    "mesh.segmnts": st.integers(2, 8),
+    "string": st.just(1.0),
+}
+
+
+@st.composite
+def sweep_documents(draw) -> bytes:
+    """Bytes of a sweep file over the base case ``base.toml`` (beside it: ``basedir/``, no ``missing.toml``).
+
+    Valid grids and point lists, and everything a user gets wrong: a missing
+    or directory base, unknown kind or keys, empty, huge or repeating grids,
+    duplicate points, wrong types, bad ``count`` / ``max_points``, damage.
+    """
+    doc: dict[str, Any] = {}
+    base = draw(st.sampled_from(["base.toml"] * 6 + ["missing.toml", "basedir", "", None, 7]))
+    if base is not None:
+        doc["base"] = base
+    kind = draw(st.sampled_from([None, "run", "statics", "statics", "modes", "modes", "static", 3]))
+    if kind is not None:
+        doc["kind"] = kind
+    if draw(st.integers(0, 3)) == 0:
+        doc["count"] = draw(st.one_of(st.integers(-1, 12), st.just("six"), st.just(10**6)))
+    if draw(st.integers(0, 4)) == 0:
+        doc["max_points"] = draw(st.one_of(st.integers(-1, 20), st.just(True), st.just(1.5)))
+    if draw(st.integers(0, 3)) == 0:
+        doc["set"] = draw(st.one_of(st.just({"mesh.segments": 4}), st.just({"run.t_end": 0.2}),
+                                    st.just({"nope": 1}), st.just([1, 2])))
+    if draw(st.integers(0, 9)) == 0:
+        doc[draw(st.text(min_size=1, max_size=20))] = draw(JUNK)
+    keys = st.sampled_from(sorted(SWEEP_KEYS))
+    layout = draw(st.sampled_from(["grid", "grid", "points", "both", "none", "huge"]))
+    if layout in ("grid", "both"):
+        grid = {}
+        for key in draw(st.lists(keys, min_size=0, max_size=3, unique=True)):
+            grid[key] = draw(st.one_of(st.lists(SWEEP_KEYS[key], min_size=0, max_size=3), SWEEP_KEYS[key]))
+        doc["grid"] = grid
+    if layout == "huge":  # beyond the default max_points: refused before a point is built
+        doc["grid"] = {"damping.drag": [0.1 * i for i in range(40)], "gravity.g": [1.0 + i for i in range(40)],
+                       "run.t_end": [1.0 + 0.1 * i for i in range(10)]}
+    if layout in ("points", "both"):
+        points = []
+        for _ in range(draw(st.integers(0, 4))):
+            point = {k: draw(SWEEP_KEYS[k]) for k in draw(st.lists(keys, min_size=0, max_size=2, unique=True))}
+            points.append(point)
+        if points and draw(st.booleans()):
+            points.append(dict(points[0]))  # a duplicate point
+        doc["points"] = points
+    return draw(damaged(toml_bytes(doc)))

@@ -37,7 +37,8 @@ from catenaria.errors import CaseError, CatenariaError, NoEquilibrium
 from catenaria.discretisation.mesh import Mesh
 from catenaria.physics.ends import end_from_spec
 
-from strategies import FUZZ, case_dicts, examples, invalid_case_dicts, overrides, toml_bytes, toml_documents
+from strategies import (FUZZ, case_dicts, examples, invalid_case_dicts, overrides, sweep_documents, toml_bytes,
+                        toml_documents)
 
 #: outcome counts per input path, printed by ``make fuzz``
 OUTCOMES: dict[str, collections.Counter] = collections.defaultdict(collections.Counter)
@@ -289,6 +290,269 @@ def test_short_runs_end_cleanly():
     """A short run at tiny N ends complete or settled with its ends on their supports, or raises a project error."""
     _runs()
     _fail_on_defects("run")
+
+
+def _cli(argv: list[str], capsys) -> int:
+    """``main(argv)``: exit 0, or exit 2 / 3 with one ``catenaria: error:`` line (raised as that error)."""
+    capsys.readouterr()
+    rc = main(argv)
+    err = capsys.readouterr().err
+    if rc not in (0, 2, 3):
+        raise Defect(f"exit {rc}: {err[:300]!r}")
+    lines = [ln for ln in err.splitlines() if ln.strip()]
+    if rc != 0 and (len(lines) != 1 or not lines[0].startswith("catenaria: error: ")):
+        raise Defect(f"exit {rc} with {len(lines)} lines on stderr: {err[:300]!r}")
+    if rc != 0:
+        raise CaseError(lines[0]) if rc == 2 else NoEquilibrium(lines[0])
+    return rc
+
+
+@settings(max_examples=examples(20), **SETTINGS)
+@given(data=st.one_of(case_dicts(dynamic=False, max_segments=12), case_dicts(max_segments=8)),
+       count=st.one_of(st.integers(1, 8), st.sampled_from([0, -3, 10**6]), st.integers(9, 60)))
+def _cli_modes(folder, capsys, data, count):
+    from catenaria.modal import open_modes
+
+    (folder / "case.toml").write_bytes(toml_bytes(data))
+    out = folder / "modes.nc"
+
+    def check():
+        rc = _cli(["modes", str(folder / "case.toml"), "-o", str(out), "--overwrite", "--count", str(count)], capsys)
+        with open_modes(out) as ds:  # exit 0: the file holds the modes asked for, ordered and normalised
+            f = ds["frequency"].values
+            if ds.sizes["mode"] != count or not np.all(np.isfinite(f)) or np.any(np.diff(f) < -1e-9 * f.max()):
+                raise Defect(f"{ds.sizes['mode']} modes for --count {count}, frequencies {f.tolist()[:8]}")
+            names = [c for c in ("x", "y", "z") if f"shape_{c}" in ds]
+            norm = sum((ds["node_mass"] * ds[f"shape_{c}"] ** 2).sum("s") for c in names).values
+            if not np.allclose(norm, 1.0, rtol=1e-8):
+                raise Defect(f"shapes not mass-normalised: {norm.tolist()[:8]}")
+        return rc
+
+    outcome("cli modes", (count, data), check)
+
+
+def test_cli_modes_exits_2_or_3_or_gives_the_modes_asked_for(tmp_path, capsys):
+    """``catenaria modes`` on any case and ``--count``: the modes asked for, or one line and exit 2 / 3."""
+    _cli_modes(tmp_path, capsys)
+    _fail_on_defects("cli modes")
+
+
+SWEEP_BASE = """\
+[string]
+stiffness = 2.0
+[ends.a]
+kind = "fixed"
+position = [0.0, 0.0]
+[ends.b]
+kind = "fixed"
+position = [0.5, 0.0]
+[mesh]
+segments = 4
+[run]
+t_end = 0.5
+output_interval = 0.25
+"""
+
+
+@settings(max_examples=examples(40), **SETTINGS)
+@given(document=sweep_documents())
+def _sweep_files(folder, capsys, document):
+    from catenaria.sweeps import load_sweep
+    from catenaria.sweeps.spec import DEFAULT_MAX_POINTS
+
+    path = folder / "sweep.toml"
+    path.write_bytes(document)
+
+    def check():
+        try:
+            spec = load_sweep(path)
+        except CaseError:  # the command line says the same in one line, exit 2, before any work
+            _cli(["sweep", str(path), "-o", str(folder / "out"), "--quiet"], capsys)
+            raise Defect("load_sweep refused the file but `catenaria sweep` exited 0") from None
+        expected = (math.prod(len(v) for v in spec.values.values()) if spec.layout == "grid"
+                    else len({p.id for p in spec.points}))
+        if len(spec.points) != expected or len({p.id for p in spec.points}) != len(spec.points):
+            raise Defect(f"{len(spec.points)} points, {expected} expected, {len({p.id for p in spec.points})} ids")
+        if len(spec.points) > DEFAULT_MAX_POINTS:
+            raise Defect(f"{len(spec.points)} points accepted")
+        if (folder / "out").exists():
+            raise Defect("a refused or validated sweep wrote its output directory")
+        return spec
+
+    outcome("sweep file", document[:300], check)
+
+
+def test_sweep_files_validate_or_say_why(tmp_path, capsys):
+    """Any sweep file: a spec with one validated point per grid combination, or one CaseError (CLI: exit 2)."""
+    (tmp_path / "base.toml").write_text(SWEEP_BASE)
+    (tmp_path / "basedir").mkdir()
+    _sweep_files(tmp_path, capsys)
+    _fail_on_defects("sweep file")
+
+
+@pytest.fixture(scope="module")
+def derived(tmp_path_factory) -> dict[str, Path]:
+    """A short run, its modes, and a statics sweep and a modes sweep of its case (no dask: the tasks run here)."""
+    from catenaria.modal import modes, write_modes
+    from catenaria.sweeps import build_spec
+    from catenaria.sweeps.assemble import combine, write_dataset
+    from catenaria.sweeps.task import run_point
+
+    root = tmp_path_factory.mktemp("derived")
+    (root / "case.toml").write_text(SWEEP_BASE)
+    case = load_case(root / "case.toml")
+    from catenaria.integrate import simulate
+
+    simulate(case, root / "run.nc")
+    write_modes(modes(case, count=3), root / "modes.nc")
+    files = {"case": root / "case.toml", "run": root / "run.nc", "modes": root / "modes.nc"}
+    for kind in ("statics", "modes"):
+        spec = build_spec(case, {"string.stiffness": [1.0, 2.0]}, kind=kind, count=2 if kind == "modes" else None)
+        (root / kind).mkdir()
+        records = [run_point(p.case.to_toml(), str(root / kind / f"{p.id}.nc"), kind, True, 2) for p in spec.points]
+        files[f"sweep_{kind}"] = write_dataset(combine(spec, records), root / f"sweep_{kind}.nc")
+        files[f"point_{kind}"] = root / kind / f"{spec.points[0].id}.nc"
+        files[f"point_{kind}_case"] = spec.points[0].case
+    return files
+
+
+#: what each derived file needs (a damage to one of these must never give exit 0)
+NEEDED = {
+    "modes": ("frequency", "decay_rate", "damped_frequency", "damping_ratio", "node_mass", "shape_x", "shape_z",
+              "x", "z", "polarisation", "symmetry"),
+    "sweep_statics": ("status", "message", "id"),
+    "sweep_modes": ("status", "message", "id"),
+}
+
+
+@st.composite
+def damages(draw, names: list[str]):
+    """A damage of a netCDF file: (kind, argument)."""
+    kind = draw(st.sampled_from(["drop", "drop", "nan", "attr", "attr_drop", "truncate", "bytes", "rename_dim"]))
+    if kind in ("drop", "nan"):
+        return kind, draw(st.sampled_from(names))
+    if kind == "attr":
+        return kind, (draw(st.sampled_from(["kind", "case", "title", "status", "n_failed", "sweep_keys"])),
+                      draw(st.one_of(st.text(max_size=30), st.sampled_from(["modes", "sweep", "run", "[x"]))))
+    if kind == "attr_drop":
+        return kind, draw(st.sampled_from(["kind", "case", "title", "sweep_keys", "n_failed", "mode_count"]))
+    if kind == "rename_dim":
+        return kind, draw(st.sampled_from(["s", "mode", "point", "string_stiffness"]))
+    return kind, draw(st.floats(0.0, 1.0))
+
+
+def _damage(src: Path, dst: Path, damage) -> bool:
+    """Write a damaged copy; True if the damage hits what the file's readers need (exit 0 is then wrong)."""
+    import xarray as xr
+
+    kind, arg = damage
+    if kind in ("truncate", "bytes"):
+        data = bytearray(src.read_bytes())
+        at = int(arg * (len(data) - 1))
+        if kind == "truncate":
+            data = data[:at]
+        else:
+            data[at:at + 8] = bytes((b ^ 0xA5) for b in data[at:at + 8])
+        dst.write_bytes(bytes(data))
+        return kind == "truncate"
+    with xr.open_dataset(src, decode_times=False) as ds:
+        ds = ds.load()
+    needed = NEEDED[src.stem]
+    harmful = False
+    if kind == "drop" and arg in ds.variables:
+        ds = ds.drop_vars(arg)
+        harmful = arg in needed
+    elif kind == "nan" and arg in ds.variables and ds[arg].dtype.kind == "f":
+        ds[arg] = ds[arg].copy(data=np.full(ds[arg].shape, np.nan))
+        harmful = arg in needed and arg not in ("status", "message", "id")
+    elif kind == "attr":
+        ds.attrs[arg[0]] = arg[1]
+    elif kind == "attr_drop":
+        ds.attrs.pop(arg, None)
+    elif kind == "rename_dim" and arg in ds.dims:
+        ds = ds.rename_dims({arg: arg + "_x"})
+    ds.to_netcdf(dst)
+    return harmful
+
+
+@settings(max_examples=examples(12), **SETTINGS)
+@given(which=st.sampled_from(["modes", "sweep_statics", "sweep_modes"]), data=st.data())
+def _derived_files(folder, capsys, files, which, data):
+    import xarray as xr
+
+    with xr.open_dataset(files[which], decode_times=False) as ds:
+        names = sorted(ds.variables)
+    damage = data.draw(damages(names))
+    bad = folder / f"{which}.nc"
+    harmful = _damage(files[which], bad, damage)
+    report = data.draw(st.integers(0, 3)) == 0  # a report is slower: one example in four
+    commands = [["info", str(bad)]]
+    if report:
+        out = str(folder / f"rep{data.draw(st.integers(0, 10**9))}")
+        commands.append(["report", str(files["run"]), "-o", out, "--modes", str(bad), "--no-animation"]
+                        if which == "modes" else ["report", str(bad), "-o", out])
+
+    def check():
+        for argv in commands:
+            _cli(argv, capsys)
+            if harmful:
+                raise Defect(f"`catenaria {argv[0]}` exited 0 on a file damaged where it matters ({damage})")
+        return True
+
+    outcome(f"damaged {which.split('_')[0]}", (damage, report), check)
+
+
+def test_damaged_modes_and_sweep_files_say_why(tmp_path, capsys, derived):
+    """``info`` and ``report`` of damaged MODES and sweep files: one line and exit 2, never exit 0 on missing data."""
+    _derived_files(tmp_path, capsys, derived)
+    _fail_on_defects("damaged modes")
+    _fail_on_defects("damaged sweep")
+
+
+@settings(max_examples=examples(10), **SETTINGS)
+@given(which=st.sampled_from(["statics", "modes"]), damage=damages(["x", "z", "frequency", "node_mass", "shape_x",
+                                                                      "tension", "theta"]))
+def _resume_points(folder, files, which, damage):
+    from catenaria.sweeps.task import is_done, summarise
+
+    src, case = files[f"point_{which}"], files[f"point_{which}_case"]
+    bad = folder / src.name
+    kind, arg = damage
+    if kind in ("truncate", "bytes"):
+        data = bytearray(src.read_bytes())
+        at = int(arg * (len(data) - 1))
+        bad.write_bytes(bytes(data[:at]) if kind == "truncate" else
+                        bytes(data[:at]) + bytes(b ^ 0xA5 for b in data[at:at + 8]) + bytes(data[at + 8:]))
+    else:
+        import xarray as xr
+
+        with xr.open_dataset(src, decode_times=False) as ds:
+            ds = ds.load()
+        if kind == "drop" and arg in ds.variables:
+            ds = ds.drop_vars(arg)
+        elif kind == "nan" and arg in ds.variables and ds[arg].dtype.kind == "f":
+            ds[arg] = ds[arg].copy(data=np.full(ds[arg].shape, np.nan))
+        elif kind == "attr":
+            ds.attrs[arg[0]] = arg[1]
+        elif kind == "attr_drop":
+            ds.attrs.pop(arg, None)
+        ds.to_netcdf(bad)
+
+    def check():
+        done = is_done(bad, case, which, 2)  # --resume skips a point only if this is True
+        if done:
+            record = summarise(bad, case, which, "complete", "")
+            if record.attrs.get("notes"):
+                raise Defect(f"--resume would skip a point whose file cannot be summarised: {record.attrs['notes']}")
+        return done
+
+    outcome("resume point", damage, check)
+
+
+def test_resume_skips_only_points_whose_file_is_whole(tmp_path, derived):
+    """``--resume`` on damaged point files: a point counts as done only if its file is complete and readable."""
+    _resume_points(tmp_path, derived)
+    _fail_on_defects("resume point")
 
 
 # ------------------------------------------------------------------ the examples of issue #11

@@ -629,4 +629,10 @@ def check_modes(ds: xr.Dataset, where: str = "modes") -> int:
     if wrong:
         raise CaseError(f"{where} is damaged: {', '.join(wrong[:3])} (expected: mode variables over ('mode',), "
                         "shapes over ('mode', 's'), node_mass and the static state over ('s',))")
+    numeric = [v for v in wanted if v not in ("polarisation", "symmetry")]
+    bad = [v for v in numeric if ds[v].dtype.kind not in "fiu" or not np.all(np.isfinite(ds[v].values))]
+    if bad:
+        raise CaseError(f"{where} is damaged: {', '.join(bad[:5])} not finite numbers")
+    if not np.all(ds["node_mass"].values > 0):
+        raise CaseError(f"{where} is damaged: node_mass must be positive")
     return dim
