@@ -21,6 +21,7 @@ The issue's examples (#11) are pinned below the properties.
 from __future__ import annotations
 
 import collections
+import itertools
 import math
 import re
 import traceback
@@ -416,6 +417,8 @@ def derived(tmp_path_factory) -> dict[str, Path]:
     return files
 
 
+_COPIES = itertools.count()
+
 #: what each derived file needs (a damage to one of these must never give exit 0)
 NEEDED = {
     "modes": ("frequency", "decay_rate", "damped_frequency", "damping_ratio", "node_mass", "shape_x", "shape_z",
@@ -483,7 +486,8 @@ def _derived_files(folder, capsys, files, which, data):
     with xr.open_dataset(files[which], decode_times=False) as ds:
         names = sorted(ds.variables)
     damage = data.draw(damages(names))
-    bad = folder / f"{which}.nc"
+    bad = folder / f"{next(_COPIES)}" / f"{which}.nc"  # a new file each time: HDF5 keeps read files locked
+    bad.parent.mkdir()
     harmful = _damage(files[which], bad, damage)
     report = data.draw(st.integers(0, 3)) == 0  # a report is slower: one example in four
     commands = [["info", str(bad)]]
@@ -516,7 +520,8 @@ def _resume_points(folder, files, which, damage):
     from catenaria.sweeps.task import is_done, summarise
 
     src, case = files[f"point_{which}"], files[f"point_{which}_case"]
-    bad = folder / src.name
+    bad = folder / f"{next(_COPIES)}" / src.name  # a new file each time: HDF5 keeps read files locked
+    bad.parent.mkdir()
     kind, arg = damage
     if kind in ("truncate", "bytes"):
         data = bytearray(src.read_bytes())

@@ -280,8 +280,8 @@ def _print_derived_info(path: str) -> bool:
                 return False
     except CaseError:  # a modes or sweep file that is damaged: say so (CaseError is a ValueError too)
         raise
-    except (OSError, ValueError):
-        return False  # not netCDF: open_output says what is wrong
+    except Exception:  # noqa: BLE001 - not netCDF, or damaged (netCDF4 raises OSError, RuntimeError,
+        return False  # AttributeError, ...): open_output says what is wrong
     width = max(len(k) for k, _ in rows)
     for key, value in rows:
         print(f"{key:<{width}}  {value}")

@@ -342,7 +342,9 @@ def _solve_family(lin: LinearisedChain, idx: np.ndarray, count: int, sigma: floa
     m = lin.mass[idx]
     K = lin.stiffness[idx][:, idx]
     b = None if lin.constraint is None else lin.constraint[idx]
-    if b is not None and not np.any(b):
+    # a family the constraint does not reach (the out-of-plane one): its column is round-off, not a
+    # constraint (kept, it would remove a mode from the family that has none to lose)
+    if b is not None and not np.abs(b).max() > _DECOUPLED * np.abs(lin.constraint).max():
         b = None
     w, V = _undamped(K, m, b, count, sigma)
     scale = float(np.max(K.diagonal() / m)) if m.size else 0.0
@@ -366,10 +368,13 @@ def _frequency_order(omega2: np.ndarray, family: np.ndarray) -> np.ndarray:
     hanging chain in 3-D) would depend on round-off, i.e. on ``count``.
     """
     order = list(np.argsort(omega2, kind="stable"))
-    tol = 1e-9 * float(np.max(np.abs(omega2))) if omega2.size else 0.0
+
+    def tied(a: float, b: float) -> bool:  # relative to the pair itself, not to the largest omega^2
+        return abs(a - b) <= 1e-9 * max(abs(a), abs(b))
+
     for i in range(1, len(order)):
         j = i
-        while j > 0 and abs(omega2[order[j]] - omega2[order[j - 1]]) <= tol and family[order[j]] < family[order[j - 1]]:
+        while j > 0 and tied(omega2[order[j]], omega2[order[j - 1]]) and family[order[j]] < family[order[j - 1]]:
             order[j - 1], order[j] = order[j], order[j - 1]
             j -= 1
     return np.array(order, dtype=int)
@@ -583,22 +588,18 @@ def open_modes(path: str | os.PathLike[str]) -> xr.Dataset:
     CaseError
         Missing, unreadable, or not a modes file.
     """
-    path = Path(path)
-    if not path.is_file():
-        raise CaseError(f"modes file {str(path)!r} does not exist")
-    try:
-        ds = xr.open_dataset(path, engine="netcdf4")
-    except Exception as err:  # netCDF4 raises OSError, xarray ValueError
+    from .paths import input_file
+
+    path = input_file(path, "modes file")
+    try:  # read whole (a modes file is small): damage deep in the file shows here, not in a reader later
+        with xr.open_dataset(path, engine="netcdf4") as f:
+            ds = f.load()
+    except Exception as err:  # netCDF4 raises OSError, RuntimeError, AttributeError (attributes), xarray ValueError
         raise CaseError(f"modes file {str(path)!r} is not a readable netCDF file ({err})") from None
     if ds.attrs.get("kind") != "modes" or "mode" not in ds.coords:
-        ds.close()
         raise CaseError(f"{str(path)!r} is not a catenaria modes file (kind = {ds.attrs.get('kind')!r}); "
                         "write one with: catenaria modes CASE.toml -o MODES.nc")
-    try:
-        check_modes(ds, f"modes file {str(path)!r}")
-    except CaseError:
-        ds.close()
-        raise
+    check_modes(ds, f"modes file {str(path)!r}")
     return ds
 
 

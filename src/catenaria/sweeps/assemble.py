@@ -487,7 +487,7 @@ def write_sweep_report(sweep: str | Path | xr.Dataset, out_dir: str | Path, *, o
         try:
             with xr.open_dataset(sweep, engine="netcdf4", decode_times=False) as f:
                 ds = f.load()
-        except (OSError, ValueError, RuntimeError) as err:  # netCDF4 raises OSError, xarray ValueError
+        except Exception as err:  # noqa: BLE001 - netCDF4 raises OSError, RuntimeError, AttributeError; xarray ValueError
             raise CaseError(f"sweep file {str(sweep)!r} is not a readable netCDF file ({err})") from None
         if ds.attrs.get("kind") != "sweep":
             raise CaseError(f"{str(sweep)!r} is not a sweep file (kind = {ds.attrs.get('kind')!r})")
