@@ -38,6 +38,7 @@ from catenaria.errors import CaseError, CatenariaError, NoEquilibrium
 from catenaria.discretisation.mesh import Mesh
 from catenaria.physics.ends import end_from_spec
 
+from test_cli_errors import CASE_TEXT
 from strategies import (FUZZ, case_dicts, examples, invalid_case_dicts, overrides, sweep_documents, toml_bytes,
                         toml_documents)
 
@@ -338,21 +339,8 @@ def test_cli_modes_exits_2_or_3_or_gives_the_modes_asked_for(tmp_path, capsys):
     _fail_on_defects("cli modes")
 
 
-SWEEP_BASE = """\
-[string]
-stiffness = 2.0
-[ends.a]
-kind = "fixed"
-position = [0.0, 0.0]
-[ends.b]
-kind = "fixed"
-position = [0.5, 0.0]
-[mesh]
-segments = 4
-[run]
-t_end = 0.5
-output_interval = 0.25
-"""
+#: the base case of the sweep and derived-file properties: an elastic string between two supports, N = 8
+SWEEP_BASE = CASE_TEXT
 
 
 @settings(max_examples=examples(40), **SETTINGS)
@@ -444,8 +432,8 @@ def damages(draw, names: list[str]):
     return kind, draw(st.floats(0.0, 1.0))
 
 
-def _damage(src: Path, dst: Path, damage) -> bool:
-    """Write a damaged copy; True if the damage hits what the file's readers need (exit 0 is then wrong)."""
+def _damage(src: Path, dst: Path, damage, needed: tuple[str, ...] = ()) -> bool:
+    """Write a damaged copy; True if the damage hits what the file's readers need (``needed``: exit 0 is wrong)."""
     import xarray as xr
 
     kind, arg = damage
@@ -460,7 +448,6 @@ def _damage(src: Path, dst: Path, damage) -> bool:
         return kind == "truncate"
     with xr.open_dataset(src, decode_times=False) as ds:
         ds = ds.load()
-    needed = NEEDED[src.stem]
     harmful = False
     if kind == "drop" and arg in ds.variables:
         ds = ds.drop_vars(arg)
@@ -488,7 +475,7 @@ def _derived_files(folder, capsys, files, which, data):
     damage = data.draw(damages(names))
     bad = folder / f"{next(_COPIES)}" / f"{which}.nc"  # a new file each time: HDF5 keeps read files locked
     bad.parent.mkdir()
-    harmful = _damage(files[which], bad, damage)
+    harmful = _damage(files[which], bad, damage, NEEDED[which])
     report = data.draw(st.integers(0, 3)) == 0  # a report is slower: one example in four
     commands = [["info", str(bad)]]
     if report:
@@ -522,26 +509,7 @@ def _resume_points(folder, files, which, damage):
     src, case = files[f"point_{which}"], files[f"point_{which}_case"]
     bad = folder / f"{next(_COPIES)}" / src.name  # a new file each time: HDF5 keeps read files locked
     bad.parent.mkdir()
-    kind, arg = damage
-    if kind in ("truncate", "bytes"):
-        data = bytearray(src.read_bytes())
-        at = int(arg * (len(data) - 1))
-        bad.write_bytes(bytes(data[:at]) if kind == "truncate" else
-                        bytes(data[:at]) + bytes(b ^ 0xA5 for b in data[at:at + 8]) + bytes(data[at + 8:]))
-    else:
-        import xarray as xr
-
-        with xr.open_dataset(src, decode_times=False) as ds:
-            ds = ds.load()
-        if kind == "drop" and arg in ds.variables:
-            ds = ds.drop_vars(arg)
-        elif kind == "nan" and arg in ds.variables and ds[arg].dtype.kind == "f":
-            ds[arg] = ds[arg].copy(data=np.full(ds[arg].shape, np.nan))
-        elif kind == "attr":
-            ds.attrs[arg[0]] = arg[1]
-        elif kind == "attr_drop":
-            ds.attrs.pop(arg, None)
-        ds.to_netcdf(bad)
+    _damage(src, bad, damage)
 
     def check():
         done = is_done(bad, case, which, 2)  # --resume skips a point only if this is True
