@@ -103,7 +103,7 @@ def _ringing(ds: xr.Dataset, modes: xr.Dataset, k: int, quiet: float) -> str:
     visible = math.log(1.0 / VISIBLE_DECAY) / decay if decay > 0 else math.inf
     periods = f * min(free, visible)
     if periods < MIN_PERIODS:
-        limit = ("it decays by a factor 1000 within " f"{visible:.3g} s (damping ratio {ratio:.3g})" if visible < free
+        limit = (f"it decays a thousandfold within {visible:.3g} s" if visible < free
                  else f"the run rings freely for {max(free, 0):.3g} s after the forcing ends")
         return (f"mode {k}: only {periods:.2g} periods observable at the predicted {f:.4g} Hz ({limit}; a "
                 f"comparison needs {MIN_PERIODS:g})")
@@ -117,11 +117,11 @@ def _ringing(ds: xr.Dataset, modes: xr.Dataset, k: int, quiet: float) -> str:
 def _modal_comparison(ds: xr.Dataset, modes: xr.Dataset) -> tuple[xr.Dataset | None, str]:
     """Measured against predicted frequency and decay of the excited modes that ring, or why there is none.
 
-    A mode is compared only if it oscillates and rings long enough to be
-    measured (:func:`_ringing`: damping ratio below 1, at least
-    :data:`MIN_PERIODS` periods after the forcing ends and before it has
-    decayed, sampled finely enough); the fit then starts where the forcing
-    ends. Otherwise the summary says why not, instead of presenting a fit of
+    A mode is compared only if it rings long enough to be measured
+    (:func:`_ringing`: predicted damping ratio at most
+    :data:`MAX_DAMPING_RATIO`, at least :data:`MIN_PERIODS` period after the
+    forcing ends and before it has decayed, sampled finely enough); the fit
+    then starts where the forcing ends. Otherwise the summary says why not, instead of presenting a fit of
     a non-oscillating coordinate as a measured frequency.
     """
     from .integrate import _forcing_quiet_after
@@ -168,8 +168,8 @@ def _modal_lines(modal: xr.Dataset | None, note: str) -> list[str]:
               "the prediction is the damped eigenvalue of the chain linearised about its static state "
               "(`catenaria modes`). A mode is compared only if it is lightly damped (predicted damping ratio "
               f"at most {MAX_DAMPING_RATIO:g}) and rings for at least {MIN_PERIODS:g} period after the forcing "
-              "ends and before it has decayed a thousandfold, sampled at least 4 times a period; the fit starts where the forcing ends. A large "
-              "fit residual means the coordinate is not a single decaying oscillation (nonlinear motion), "
+              "ends and before it has decayed a thousandfold, sampled at least 4 times a period; the fit "
+              "starts where the forcing ends. A large fit residual means the coordinate is not a single decaying oscillation (nonlinear motion), "
               "and the comparison does not apply."]
     if note:
         lines += ["", f"Notes: {note}"]
@@ -267,11 +267,10 @@ def _summary(ds: xr.Dataset, run_path: Path, metrics: xr.Dataset, files: dict[st
     return "\n".join(lines)
 
 
-def _check_modes_belong(ds: xr.Dataset, modes: xr.Dataset, what: str | Path) -> None:
+def _check_modes_belong(ds: xr.Dataset, modes: xr.Dataset, where: str) -> None:
     """Refuse modes of another case: another dimension, mesh, model or physics than the run's."""
     from .modal import check_modes
 
-    where = f"--modes {str(what)!r}" if not isinstance(what, str) or what != "the modes given" else what
     run_dim, modes_dim = dimension_of(ds), check_modes(modes, where)
     if run_dim != modes_dim:
         raise CaseError(f"{where}: {modes_dim}-D modes for a {run_dim}-D run; compute the modes of the run's own case "
@@ -368,7 +367,7 @@ def write_report(run_path: str | Path, out_dir: str | Path, *, tolerance: float 
             raise
         modal_note = f"the modes could not be computed ({err})"
     if modes is not None:
-        _check_modes_belong(ds, mds, modes if not isinstance(modes, xr.Dataset) else "the modes given")
+        _check_modes_belong(ds, mds, "the modes given" if isinstance(modes, xr.Dataset) else f"--modes {str(modes)!r}")
     make_directory(out_dir, "report directory")
     roles = [r for r in REPORT_FILES if animation or r != "animation"]
     paths = {r: check_writable(out_dir / REPORT_FILES[r], overwrite) for r in roles}
