@@ -460,6 +460,23 @@ def check_sweep(ds: xr.Dataset, where: str = "sweep") -> None:
     if wrong or not dims:
         raise CaseError(f"{where} is damaged: {', '.join(wrong) or 'status has no dimension'} "
                         f"(expected every per-point variable over {dims})")
+    swept = tuple(_dims(ds))
+    layout = ds.attrs.get("sweep_layout")
+    if swept != dims or layout not in ("grid", "points"):
+        raise CaseError(f"{where} is damaged: its attributes say {layout!r} over {swept}, its status is over {dims}")
+    keys = [k for k in str(ds.attrs.get("sweep_keys", "")).split("\n") if k]
+    # the swept values: one variable per key over the points, or one coordinate per grid dimension
+    needed = {dim_name(k): dims[0] for k in keys} if layout == "points" else {d: d for d in dims}
+    for name, first in needed.items():
+        if name not in ds.variables or ds[name].dims[:1] != (first,):
+            raise CaseError(f"{where} is damaged: the swept values {name!r} are missing or not over {first!r}")
+    if "mode" in ds.dims:  # a modes sweep: its tables and figures read the mode variables of every point
+        missing = [v for v in MODE_TABLES if v not in ds.variables]
+        wrong = [f"{v} over {ds[v].dims}" for v in MODE_TABLES if v in ds.variables
+                 and ds[v].dims != (*dims, "mode")]
+        if missing or wrong:
+            raise CaseError(f"{where} is damaged: " + ", ".join([f"missing {v}" for v in missing] + wrong)
+                            + f" (a modes sweep holds {', '.join(MODE_TABLES)} over {(*dims, 'mode')})")
 
 
 def write_sweep_report(sweep: str | Path | xr.Dataset, out_dir: str | Path, *, overwrite: bool = False) -> Path:
