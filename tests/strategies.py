@@ -319,7 +319,22 @@ def sweep_documents(draw) -> bytes:
     or directory base, unknown kind or keys, empty, huge or repeating grids,
     duplicate points, wrong types, bad ``count`` / ``max_points``, damage.
     """
-    doc: dict[str, Any] = {}
+    if draw(st.booleans()):  # a sweep that should validate: known keys, valid and distinct values
+        valid = {"string.stiffness": magnitudes(2), "damping.drag": st.floats(0.0, 5.0),
+                 "mesh.segments": st.integers(2, 8), "gravity.g": magnitudes(1),
+                 "string.model": st.sampled_from(["elastic", "redistribution"])}
+        kind = draw(st.sampled_from(["run", "statics", "modes"]))
+        doc: dict[str, Any] = {"base": "base.toml", "kind": kind}
+        if kind == "modes" and draw(st.booleans()):
+            doc["count"] = draw(st.integers(1, 6))
+        table = {k: draw(st.lists(valid[k], min_size=1, max_size=3, unique=True))
+                 for k in draw(st.lists(st.sampled_from(sorted(valid)), min_size=1, max_size=2, unique=True))}
+        if draw(st.booleans()):
+            doc["grid"] = table
+        else:  # the same values as explicit points (duplicates are refused)
+            doc["points"] = [dict(zip(table, combo)) for combo in zip(*table.values())]
+        return toml_bytes(doc)
+    doc = {}
     base = draw(st.sampled_from(["base.toml"] * 6 + ["missing.toml", "basedir", "", None, 7]))
     if base is not None:
         doc["base"] = base

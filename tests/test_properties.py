@@ -347,7 +347,7 @@ SWEEP_BASE = CASE_TEXT
 @given(document=sweep_documents())
 def _sweep_files(folder, capsys, document):
     from catenaria.sweeps import load_sweep
-    from catenaria.sweeps.spec import DEFAULT_MAX_POINTS
+    from catenaria.sweeps.spec import DEFAULT_MAX_POINTS, ERRORS_SHOWN
 
     path = folder / "sweep.toml"
     path.write_bytes(document)
@@ -355,7 +355,14 @@ def _sweep_files(folder, capsys, document):
     def check():
         try:
             spec = load_sweep(path)
-        except CaseError:  # the command line says the same in one line, exit 2, before any work
+        except CaseError as err:  # the command line says the same, exit 2, before any work
+            if " points are invalid (nothing was run):\n" in str(err):
+                # the one multi-line message (pinned by test_sweep_spec): a head line, then one per point
+                lines = str(err).splitlines()
+                shown = len([ln for ln in lines[1:] if ln.startswith("  point (")])
+                if shown > ERRORS_SHOWN or len(lines) > 1 + ERRORS_SHOWN * 3 + 1:
+                    raise Defect(f"an error of {len(lines)} lines naming {shown} points") from None
+                raise CaseError(lines[0]) from None  # counted as the refusal it is
             _cli(["sweep", str(path), "-o", str(folder / "out"), "--quiet"], capsys)
             raise Defect("load_sweep refused the file but `catenaria sweep` exited 0") from None
         expected = (math.prod(len(v) for v in spec.values.values()) if spec.layout == "grid"
