@@ -48,8 +48,8 @@ KINDS = ("run", "statics", "modes")
 #: modes per point of a ``kind = "modes"`` sweep unless ``count`` says otherwise
 DEFAULT_COUNT = 6
 #: most points a sweep may have unless its ``max_points`` says otherwise: every point is validated (a
-#: case built) before anything runs, ~10 kB and ~1 ms each, so 10^4 points cost ~0.1 GB and ~10 s
-#: up front; a larger grid is refused before a single point is built
+#: case built) before anything runs; 10^4 points take 6 s and 0.4 GB (measured: a 100 x 100 statics
+#: grid of cases/sag/default.toml), so a larger grid is refused before a single point is built
 DEFAULT_MAX_POINTS = 10_000
 #: invalid points named in full in one error (the others are counted)
 ERRORS_SHOWN = 5
