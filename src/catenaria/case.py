@@ -136,6 +136,14 @@ class StringSpec(_Section):
         return self.table is None and math.isinf(self.stiffness)
 
     @property
+    def stiffness_label(self) -> str:
+        """``SE`` for text and figures: ``"SE = 2"``, or ``"tabulated law (4 points, EA up to 14.3)"``."""
+        table = self.table
+        if table is None:
+            return f"SE = {self.stiffness:g}"
+        return f"tabulated law ({len(table)} points, EA up to {self.axial_stiffness:.3g})"
+
+    @property
     def mass(self) -> float:
         return self.density * self.length
 
@@ -376,9 +384,10 @@ class RunSpec(_Section):
     max_num_steps: Annotated[int, Field(ge=10)] | None = Field(
         None,
         description=(
-            "IDA's step limit per output interval; default max(100000, 100 N): a release from slack "
-            "takes steps in proportion to its N segments' snaps, so a fixed number would stop a "
-            "healthy run on a fine mesh"
+            "window of the step limit: every this many step attempts the run fails if, at that "
+            "window's pace, reaching t_end would take more than 1000 windows (stuck), else it goes on; "
+            "default max(100000, 100 N): a release from slack takes steps in proportion to its N "
+            "segments' snaps"
         ),
     )
     max_step: NonNegativeFloat = Field(0.0, description="largest IDA time step (s); 0 = no limit")
@@ -503,6 +512,19 @@ class Case(BaseModel):
             down = [0.0] * self.dimension
             down[-1] = -1.0 if a.kind in anchored else 1.0
             init.direction = down
+            forced = b if b.kind == "force" else a if a.kind == "force" else None
+            if self.string.model == "redistribution" and forced is not None and forced.force_function is not None:
+                # The wire starts with a uniform stretch, so its consistent Theta makes the tension uniform and
+                # equal to F . e at the forced end: hanging straight down, an upward end force puts the whole
+                # wire in compression, at the switch T = 0 of the transverse relaxation, and the tension then
+                # swings through zero until IDA's step collapses. Start along the force instead: the tangent
+                # of every static state at a force end is parallel to its force (T e = F), and the start is
+                # taut (T = |F|). Along +F from end a to a forced end b; along -F from a forced end a to b.
+                force = [float(c) for c in forced.force_function.value(0.0)]
+                size = math.hypot(*force)
+                if size > 0 and math.isfinite(size):
+                    sign = 1.0 if forced is b else -1.0
+                    init.direction = [sign * c / size for c in force]
 
     # ------------------------------------------------------------------ helpers
     @property

@@ -136,7 +136,7 @@ def cmd_report(args: argparse.Namespace) -> int:
     from .report import write_report
 
     run = Path(args.run)
-    out = Path(args.output) if args.output else run.with_name(f"{run.stem}_report")
+    out = args.output if args.output is not None else run.with_name(f"{run.stem}_report")  # "" is refused
     summary = write_report(run, out, tolerance=args.tolerance, static=args.static, variable=args.variable,
                            s=args.s, animation=not args.no_animation, overwrite=args.overwrite,
                            modes=args.modes)
@@ -172,8 +172,10 @@ def cmd_sweep(args: argparse.Namespace) -> int:
         raise CaseError("--workers sizes the local cluster; a --scheduler has its own workers (give one of them)")
     if args.workers is not None and args.workers < 1:
         raise CaseError(f"--workers {args.workers}: must be >= 1")
+    from .paths import check_directory
+
+    out = check_directory(args.output, "sweep output")  # before the points are built
     spec = load_sweep(args.sweep, overrides=list(args.set or []))
-    out = Path(args.output)
     print(f"{args.sweep}: {len(spec.points)} points ({spec.kind}) -> {out}")
     try:
         ds = run_sweep(spec, out, scheduler=args.scheduler, workers=args.workers, resume=args.resume,
@@ -289,14 +291,19 @@ def _print_derived_info(path: str) -> bool:
                 rows += [(f"mode {int(m.mode)}", f"{float(m.frequency):.6g} Hz, decay {float(m.decay_rate):.6g} s-1, "
                           f"{m.polarisation.values}, {m.symmetry.values}") for m in (ds.isel(mode=k) for k in range(ds.sizes["mode"]))]
             elif kind == "sweep":
+                from .sweeps.assemble import check_sweep
+
+                check_sweep(ds, f"sweep file {path!r}")
                 rows = [("file", path), ("title", ds.attrs.get("title", "")), ("kind", "sweep"),
                         ("method", ds.attrs.get("method", "")), ("points", ds.sizes.get("point", ds["status"].size)),
                         ("failed", int(ds.attrs.get("n_failed", 0))),
                         ("swept", ", ".join(d for d in ds["status"].dims))]
             else:
                 return False
-    except (OSError, ValueError):
-        return False  # not netCDF: open_output says what is wrong
+    except CaseError:  # a modes or sweep file that is damaged: say so (CaseError is a ValueError too)
+        raise
+    except Exception:  # noqa: BLE001 - not netCDF, or damaged (netCDF4 raises OSError, RuntimeError,
+        return False  # AttributeError, ...): open_output says what is wrong
     width = max(len(k) for k, _ in rows)
     for key, value in rows:
         print(f"{key:<{width}}  {value}")

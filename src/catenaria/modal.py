@@ -53,14 +53,15 @@ import scipy.linalg as la
 import scipy.sparse as sp
 import xarray as xr
 from scipy.optimize import linear_sum_assignment
-from scipy.sparse.linalg import LinearOperator, eigs, eigsh, splu
+from scipy.sparse.linalg import ArpackError, LinearOperator, eigs, eigsh, splu
 from threadpoolctl import threadpool_limits
 
 from .case import Case
-from .errors import CaseError
+from .errors import CaseError, SolverFailure
 from .statics.solution import StaticSolution
 
-__all__ = ["modes", "write_modes", "open_modes", "mode_shape", "LinearisedChain", "linearise"]
+__all__ = ["modes", "write_modes", "open_modes", "mode_shape", "LinearisedChain", "linearise", "degrees_of_freedom",
+           "check_modes"]
 
 #: families with at most this many unknowns are solved densely (LAPACK); otherwise densely only when
 #: nearly all their modes are asked for. Shift-invert keeps the low eigenvalues' relative accuracy,
@@ -69,6 +70,23 @@ DENSE_LIMIT = 0
 
 #: relative size below which in-plane / out-of-plane couplings count as zero
 _DECOUPLED = 1e-10
+
+#: a system of at most this many unknowns is solved densely (LAPACK) when ARPACK fails on it (ARPACK
+#: cannot build a Krylov space of a handful of vectors with a singular mass block, or does not converge
+#: on a heavily overdamped pencil); larger ones are a SolverFailure naming the mode
+DENSE_FALLBACK = 2400
+
+#: omega^2 within this share of the largest K_ii / m_i of zero (the eigen-solve's round-off: LAPACK's
+#: error is ~ eps ||M^-1 K||) is a zero-frequency mechanism: no restoring force
+_NO_RESTORING = 10 * np.finfo(float).eps
+
+
+def degrees_of_freedom(case: Case) -> int:
+    """The most modes the chain of ``case`` has: ``dim`` per node not held, less one for the length constraint."""
+    from .physics.ends import ends_from_case
+
+    free = case.mesh.segments + 1 - sum(bool(e.held) for e in ends_from_case(case))
+    return case.dimension * free - (1 if case.string.model == "redistribution" else 0)
 
 
 @dataclass
@@ -206,7 +224,23 @@ def _undamped(K: sp.csr_matrix, m: np.ndarray, b: np.ndarray | None, k: int, sig
     """The ``k`` lowest ``omega^2`` and mass-normalised shapes of ``K x = omega^2 M x`` (with ``b^T x = 0``)."""
     n = K.shape[0]
     k = min(k, n - (1 if b is not None else 0))
-    if n <= DENSE_LIMIT or k >= n - 1 - (1 if b is not None else 0):
+    dense = n <= DENSE_LIMIT or k >= n - 1 - (1 if b is not None else 0)
+    if not dense:
+        if b is not None:
+            A = sp.bmat([[K, sp.csr_matrix(b[:, None])], [sp.csr_matrix(b[None, :]), None]], format="csc")
+            Mb = sp.diags(np.r_[m, 0.0], format="csc")
+        else:
+            A, Mb = K.tocsc(), sp.diags(m, format="csc")
+        v0 = np.random.default_rng(0).standard_normal(A.shape[0])  # fixed start: reproducible to the last bit
+        try:
+            w, V = eigsh(A, k=k, M=Mb, sigma=sigma, which="LM", v0=v0)
+            order = np.argsort(w)
+            w, V = w[order], V[:n, order]
+        except (ArpackError, RuntimeError) as err:  # ArpackNoConvergence is an ArpackError
+            if n > DENSE_FALLBACK:
+                raise SolverFailure(f"modes: the sparse eigen-solver (ARPACK) failed on {n} unknowns ({err})") from None
+            dense = True
+    if dense:
         Kd, Md = K.toarray(), np.diag(m)
         if b is not None:
             Z = la.null_space(b[None, :])
@@ -215,16 +249,6 @@ def _undamped(K: sp.csr_matrix, m: np.ndarray, b: np.ndarray | None, k: int, sig
         else:
             w, V = la.eigh(Kd, Md)
         w, V = w[:k], V[:, :k]
-    else:
-        if b is not None:
-            A = sp.bmat([[K, sp.csr_matrix(b[:, None])], [sp.csr_matrix(b[None, :]), None]], format="csc")
-            Mb = sp.diags(np.r_[m, 0.0], format="csc")
-        else:
-            A, Mb = K.tocsc(), sp.diags(m, format="csc")
-        v0 = np.random.default_rng(0).standard_normal(A.shape[0])  # fixed start: reproducible to the last bit
-        w, V = eigsh(A, k=k, M=Mb, sigma=sigma, which="LM", v0=v0)
-        order = np.argsort(w)
-        w, V = w[order], V[:n, order]
     V = V / np.sqrt(np.einsum("i,ij,ij->j", m, V, V))[None, :]
     # deterministic sign: the largest displacement component is positive
     big = np.argmax(np.abs(V), axis=0)
@@ -264,7 +288,8 @@ def _damped(K, C, m, b, shapes: np.ndarray, omega2: np.ndarray) -> tuple[np.ndar
 
     out = np.full(k, np.nan + 0j)
     match = np.zeros(k)
-    if n <= DENSE_LIMIT or size < 4:
+
+    def dense() -> tuple[np.ndarray, np.ndarray]:
         lam, X = la.eig(A.toarray(), E.toarray())
         keep = np.isfinite(lam) & (lam.imag >= -1e-9 * np.abs(lam))
         lam, X = lam[keep], X[:, keep]
@@ -272,15 +297,27 @@ def _damped(K, C, m, b, shapes: np.ndarray, omega2: np.ndarray) -> tuple[np.ndar
         rows, cols = linear_sum_assignment(-corr)
         out[rows], match[rows] = lam[cols], corr[rows, cols]
         return _slow_root(out), match
+
+    if n <= DENSE_LIMIT or size < 4:
+        return dense()
     delta = 0.5 * np.einsum("ij,ij->j", shapes, C @ shapes)
     for j in range(k):
         disc = omega2[j] - delta[j] ** 2
-        sigma = -delta[j] + (1j * np.sqrt(disc) if disc > 0 else np.sqrt(-disc))
-        lu = splu((A - sigma * E).tocsc().astype(complex))
-        op = LinearOperator((size, size), matvec=lambda x: lu.solve(E @ x), dtype=complex)
-        # start from the undamped shape moving at the estimated eigenvalue: a few Arnoldi steps suffice
+        # overdamped: the slower root -delta + sqrt(delta^2 - omega^2), written without cancellation
+        sigma = -delta[j] + 1j * np.sqrt(disc) if disc > 0 else -omega2[j] / (delta[j] + np.sqrt(-disc))
+        if sigma == 0:  # a shift on the eigenvalue itself: the pencil is singular there
+            sigma = -1e-6 * max(abs(delta[j]), np.sqrt(abs(omega2[j])), 1e-300)
         v0 = np.r_[shapes[:, j], sigma * shapes[:, j], np.zeros(nc)]
-        nu, X = eigs(op, k=1, which="LM", v0=v0, ncv=min(8, size - 1))
+        try:
+            lu = splu((A - sigma * E).tocsc().astype(complex))
+            op = LinearOperator((size, size), matvec=lambda x: lu.solve(E @ x), dtype=complex)
+            # start from the undamped shape moving at the estimated eigenvalue: a few Arnoldi steps suffice
+            nu, X = eigs(op, k=1, which="LM", v0=v0, ncv=min(8, size - 1))
+        except (ArpackError, RuntimeError) as err:  # no convergence (heavily overdamped), singular shift
+            if size > DENSE_FALLBACK:
+                raise SolverFailure(f"modes: the damped eigenvalue of mode {j + 1} was not found by the sparse "
+                                    f"eigen-solver (ARPACK) on {size} unknowns ({err})") from None
+            return dense()
         out[j], match[j] = sigma + 1.0 / nu[0], correlation(X[:n])[j, 0]
     return _slow_root(out), match
 
@@ -305,9 +342,18 @@ def _solve_family(lin: LinearisedChain, idx: np.ndarray, count: int, sigma: floa
     m = lin.mass[idx]
     K = lin.stiffness[idx][:, idx]
     b = None if lin.constraint is None else lin.constraint[idx]
-    if b is not None and not np.any(b):
+    # a family the constraint does not reach (the out-of-plane one): its column is round-off, not a
+    # constraint (kept, it would remove a mode from the family that has none to lose)
+    if b is not None and not np.abs(b).max() > _DECOUPLED * np.abs(lin.constraint).max():
         b = None
     w, V = _undamped(K, m, b, count, sigma)
+    scale = float(np.max(K.diagonal() / m)) if m.size else 0.0
+    if w.size and not w[0] > _NO_RESTORING * scale:
+        tension = float(np.max(np.abs(lin.static.segment_tension))) if lin.static.segment_tension is not None else 0.0
+        raise CaseError(
+            f"modes: the static state has no restoring force (its lowest omega^2 = {w[0]:.3g} is zero against "
+            f"the chain's {scale:.3g}; largest tension {tension:.3g}): a slack line without gravity or end force "
+            "is a mechanism, its natural modes are undefined; give it tension (gravity.g > 0, a chord, an end force)")
     if damped:
         lam, match = _damped(K, lin.damping[idx][:, idx], m, b, V, w)
     else:
@@ -322,10 +368,13 @@ def _frequency_order(omega2: np.ndarray, family: np.ndarray) -> np.ndarray:
     hanging chain in 3-D) would depend on round-off, i.e. on ``count``.
     """
     order = list(np.argsort(omega2, kind="stable"))
-    tol = 1e-9 * float(np.max(np.abs(omega2))) if omega2.size else 0.0
+
+    def tied(a: float, b: float) -> bool:  # relative to the pair itself, not to the largest omega^2
+        return abs(a - b) <= 1e-9 * max(abs(a), abs(b))
+
     for i in range(1, len(order)):
         j = i
-        while j > 0 and abs(omega2[order[j]] - omega2[order[j - 1]]) <= tol and family[order[j]] < family[order[j - 1]]:
+        while j > 0 and tied(omega2[order[j]], omega2[order[j - 1]]) and family[order[j]] < family[order[j - 1]]:
             order[j - 1], order[j] = order[j], order[j - 1]
             j -= 1
     return np.array(order, dtype=int)
@@ -560,15 +609,52 @@ def open_modes(path: str | os.PathLike[str]) -> xr.Dataset:
     CaseError
         Missing, unreadable, or not a modes file.
     """
-    path = Path(path)
-    if not path.is_file():
-        raise CaseError(f"modes file {str(path)!r} does not exist")
-    try:
-        ds = xr.open_dataset(path, engine="netcdf4")
-    except Exception as err:  # netCDF4 raises OSError, xarray ValueError
+    from .paths import input_file
+
+    path = input_file(path, "modes file")
+    try:  # read whole (a modes file is small): damage deep in the file shows here, not in a reader later
+        with xr.open_dataset(path, engine="netcdf4") as f:
+            ds = f.load()
+    except Exception as err:  # netCDF4 raises OSError, RuntimeError, AttributeError (attributes), xarray ValueError
         raise CaseError(f"modes file {str(path)!r} is not a readable netCDF file ({err})") from None
     if ds.attrs.get("kind") != "modes" or "mode" not in ds.coords:
-        ds.close()
         raise CaseError(f"{str(path)!r} is not a catenaria modes file (kind = {ds.attrs.get('kind')!r}); "
                         "write one with: catenaria modes CASE.toml -o MODES.nc")
+    check_modes(ds, f"modes file {str(path)!r}")
     return ds
+
+
+#: what every modes dataset holds (besides ``shape_<c>`` and the static ``<c>`` of each component)
+MODES_VARIABLES = ("frequency", "decay_rate", "damped_frequency", "damping_ratio", "polarisation", "symmetry",
+                   "node_mass")
+
+
+def check_modes(ds: xr.Dataset, where: str = "modes") -> int:
+    """Check that ``ds`` holds what the readers of modes use; returns its dimension (2 or 3).
+
+    Raises
+    ------
+    CaseError
+        A variable or coordinate is missing, or has the wrong dimensions.
+    """
+    if "mode" not in ds.coords or "s" not in ds.dims:
+        raise CaseError(f"{where}: no 'mode' coordinate or 's' dimension; write it with `catenaria modes`")
+    dim = 3 if "shape_y" in ds.variables else 2
+    names = ["x", "y", "z"] if dim == 3 else ["x", "z"]
+    wanted = {**{v: ("mode",) for v in MODES_VARIABLES if v != "node_mass"}, "node_mass": ("s",),
+              **{f"shape_{c}": ("mode", "s") for c in names}, **{c: ("s",) for c in names}}
+    missing = [v for v in wanted if v not in ds.variables]
+    if missing:
+        raise CaseError(f"{where} is damaged or incomplete: missing {', '.join(missing[:5])}"
+                        + (f" (and {len(missing) - 5} more)" if len(missing) > 5 else ""))
+    wrong = [f"{v} over {ds[v].dims}" for v, dims in wanted.items() if tuple(ds[v].dims) != dims]
+    if wrong:
+        raise CaseError(f"{where} is damaged: {', '.join(wrong[:3])} (expected: mode variables over ('mode',), "
+                        "shapes over ('mode', 's'), node_mass and the static state over ('s',))")
+    numeric = [v for v in wanted if v not in ("polarisation", "symmetry")]
+    bad = [v for v in numeric if ds[v].dtype.kind not in "fiu" or not np.all(np.isfinite(ds[v].values))]
+    if bad:
+        raise CaseError(f"{where} is damaged: {', '.join(bad[:5])} not finite numbers")
+    if not np.all(ds["node_mass"].values > 0):
+        raise CaseError(f"{where} is damaged: node_mass must be positive")
+    return dim
