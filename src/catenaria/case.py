@@ -144,6 +144,72 @@ class GravitySpec(_Section):
         return self.g / self.ramp_time
 
 
+#: the keys each field kind takes (besides 'kind'), and those it requires
+_FIELD_KEYS = {
+    "uniform": ({"force"}, {"force"}),
+    "central": ({"centre", "mu"}, {"centre", "mu"}),
+    "rotation": ({"point", "axis", "omega"}, {"axis", "omega"}),
+}
+
+
+class FieldSpec(_Section):
+    """``[[fields]]``: an external field added to ``[gravity]`` (any number of them)."""
+
+    kind: Literal["uniform", "central", "rotation"] = Field(
+        description=(
+            "'uniform': a force per unit rest length (a steady wind, a tilted gravity); 'central': "
+            "potential -lam mu / |r - centre| (the true catenary); 'rotation': a frame rotating about an "
+            "axis (centrifugal and Coriolis forces; 3-D cases)"
+        ),
+    )
+    force: Union[Vector, TimeFunction, None] = Field(
+        None, description="uniform: force per unit rest length (N m-1), a vector or a time function"
+    )
+    centre: Vector | None = Field(None, description="central: position of the attracting centre (m)")
+    mu: PositiveFloat | None = Field(
+        None, description="central: gravitational parameter G M of the centre (m3 s-2)"
+    )
+    point: Vector | None = Field(
+        None, description="rotation: a point on the rotation axis (m); default the origin"
+    )
+    axis: Vector | None = Field(None, description="rotation: direction of the rotation axis (1, normalised)")
+    omega: FiniteFloat | None = Field(
+        None, description="rotation: angular velocity about 'axis' (rad s-1, right-handed)"
+    )
+
+    @model_validator(mode="after")
+    def _kind_fields(self) -> "FieldSpec":
+        allowed, required = _FIELD_KEYS[self.kind]
+        for key in sorted(required):
+            if getattr(self, key) is None:
+                raise ValueError(f"kind = '{self.kind}' needs '{key}'")
+        for key in ("force", "centre", "mu", "point", "axis", "omega"):
+            if key not in allowed and getattr(self, key) is not None:
+                takes = sorted(k for k, (keys, _) in _FIELD_KEYS.items() if key in keys)
+                raise ValueError(
+                    f"'{key}' is only allowed with kind = {' or '.join(repr(k) for k in takes)}, not '{self.kind}'"
+                )
+        if self.axis is not None and not any(self.axis):
+            raise ValueError("'axis' must not be the zero vector (it gives the direction of the rotation axis)")
+        if self.kind == "rotation" and self.point is None:
+            self.point = [0.0] * len(self.axis)  # type: ignore[arg-type]
+        return self
+
+    @property
+    def force_function(self) -> TimeFunction | None:
+        """The uniform force as a time function (a plain vector becomes a constant)."""
+        if self.force is None:
+            return None
+        return constant(self.force) if isinstance(self.force, list) else self.force
+
+    def vectors(self) -> dict[str, int]:
+        """Component counts of this field's vectors, by key."""
+        out = {key: len(getattr(self, key)) for key in ("centre", "point", "axis") if getattr(self, key) is not None}
+        if self.force is not None:
+            out["force"] = self.force_function.vector_length()
+        return out
+
+
 #: the keys each end kind takes (besides 'kind'), and those it requires
 _END_KEYS = {
     "fixed": ({"position", "motion", "release_time"}, {"position"}),
@@ -384,6 +450,9 @@ class Case(BaseModel):
     title: str = "untitled"
     string: StringSpec = Field(default_factory=StringSpec)
     gravity: GravitySpec = Field(default_factory=GravitySpec)
+    fields: list[FieldSpec] = Field(
+        default_factory=list, description="external fields added to gravity ([[fields]] tables)"
+    )
     ends: EndsSpec = Field(default_factory=EndsSpec)
     mesh: MeshSpec = Field(default_factory=MeshSpec)
     damping: DampingSpec = Field(default_factory=DampingSpec)
@@ -402,6 +471,9 @@ class Case(BaseModel):
                 vectors[f"ends.{end_name}.force"] = end.force_function.vector_length()
             if end.motion is not None:
                 vectors[f"ends.{end_name}.motion"] = end.motion.vector_length()
+        for k, spec in enumerate(self.fields):
+            for key, n in spec.vectors().items():
+                vectors[f"fields[{k}].{key}"] = n
         if self.initial.direction is not None:
             vectors["initial.direction"] = len(self.initial.direction)
         if self.initial.perturbation is not None:
@@ -415,6 +487,12 @@ class Case(BaseModel):
                 raise ValueError(
                     f"{first[0]} has {first[1]} components, {name} has {n}; all vectors of a case "
                     "must have 2 (x, z) or all 3 (x, y, z) components"
+                )
+        for k, spec in enumerate(self.fields):
+            if spec.kind == "rotation" and len(spec.axis) != 3:  # type: ignore[arg-type]
+                raise ValueError(
+                    f"fields[{k}].axis has {len(spec.axis)} components: a rotating frame needs a 3-D case "  # type: ignore[arg-type]
+                    "(3 components: the Coriolis force leaves the plane of a planar motion)"
                 )
         if a.kind != "fixed" and b.kind != "fixed":
             raise ValueError(
@@ -495,6 +573,9 @@ class Case(BaseModel):
             elif spec.kind == "force":
                 end["force"] = [float(v) for v in spec.force_function.value(t)]
         data["gravity"] = {"g": self.gravity.value(t), "ramp_time": 0.0}
+        for spec, field in zip(self.fields, data.get("fields", [])):
+            if spec.force is not None:
+                field["force"] = [float(v) for v in spec.force_function.value(t)]
         return case_from_dict(data)
 
     def to_dict(self) -> dict[str, Any]:
@@ -764,6 +845,7 @@ __all__ = [
     "Case",
     "StringSpec",
     "GravitySpec",
+    "FieldSpec",
     "EndSpec",
     "MeshSpec",
     "DampingSpec",

@@ -44,7 +44,10 @@ import numpy as np
 from ..case import Case, GravitySpec
 from ..physics.damping import resolve_damping
 from ..physics.ends import EndCondition, ends_from_case
+from ..physics.fields import fields_from_case
 from ..physics.laws import StringLaw, law_from_case
+from ..physics.terms import Gravity, LinearDrag, NodeLoads, NodeTerm, add_loads, apply_jacobian, apply_loads, \
+    compiled_loads
 from . import kernels as _kernels
 from .constraint import UNCONSTRAINED, LengthConstraint, Unconstrained, length_gradient
 from .layout import StateLayout
@@ -97,11 +100,18 @@ class Chain:
         Residual and Jacobian from the numba kernels (:mod:`.kernels`) or
         from the numpy reference. Without numba, ``"compiled"`` falls back
         to numpy (with a one-time warning).
+    terms : sequence of NodeTerm
+        External loads besides gravity and drag (:mod:`catenaria.physics.terms`:
+        fields, buoyancy, ...); the chain adds their forces, blocks, powers
+        and energies without knowing what they are.
+    mass : ndarray, optional
+        Node masses (default the mesh's: ``lam h``); point masses add to them.
     """
 
     def __init__(self, mesh: Mesh, law: StringLaw, ends: tuple[EndCondition, EndCondition],
                  gravity: GravitySpec, *, dim: int, drag: float = 0.0, transverse: float = 0.0,
-                 constraint: Unconstrained = UNCONSTRAINED, kernels: str = "compiled") -> None:
+                 constraint: Unconstrained = UNCONSTRAINED, kernels: str = "compiled",
+                 terms: tuple[NodeTerm, ...] = (), mass: np.ndarray | None = None) -> None:
         self.mesh, self.law, self.gravity = mesh, law, gravity
         self.ends = tuple(ends)
         self.held = tuple(bool(e.held) for e in self.ends)
@@ -110,10 +120,15 @@ class Chain:
         self.dim = dim
         self.N = mesh.segments
         self.layout = StateLayout(self.N, dim, constraint.active)
-        self.s, self.h, self.mass = mesh.s, mesh.h, mesh.mass
+        self.s, self.h = mesh.s, mesh.h
+        self.mass = mesh.mass if mass is None else np.asarray(mass, float)
         self.stiffness = law.stiffness
         self.tau_t = transverse
         self.drag = drag
+        # every external load is a term; gravity and drag on the node masses run inside the core kernel
+        self.terms = (Gravity(self.mass, gravity, fused=True), LinearDrag(self.mass, drag, fused=True), *terms)
+        self._fused = [term for term in self.terms if term.fused]
+        self._extra = [term for term in self.terms if not term.fused]
         self.end_nodes = (0, self.N)
         free = np.ones(self.N + 1)
         for node, held in zip(self.end_nodes, self.held):
@@ -131,7 +146,9 @@ class Chain:
             self._kh = np.ascontiguousarray(self.h, dtype=float)
             self._ktable = tuple(law.kernel_table())
             # Python floats whatever the case gave: an int would be a new signature (a compile)
-            self._kdamp = (float(drag), float(transverse))
+            self._kdamp = (float(sum(term.core(0.0)[2] for term in self._fused)), float(transverse))
+            self._kloads = NodeLoads.zeros(self.N + 1, dim)
+            self._no_block = np.zeros((dim, dim))
             self._no_theta = np.zeros((self.N, dim))
             # held ends: their nodes, the W rows their reactions' power is booked on, and their
             # supports' (p, p', p'') stacked once if no support moves; loaded ends: flat slices
@@ -161,9 +178,10 @@ class Chain:
         constraint = LengthConstraint(case.string.length) if case.string.model == "redistribution" \
             else UNCONSTRAINED
         d = resolve_damping(case)  # absolute keys as given, relative ones scaled to the case
+        terms = fields_from_case(case, mesh.mass, mesh.mass / mesh.density)
         return cls(mesh, law_from_case(case), tuple(e.active(t) for e in ends_from_case(case)),
                    case.gravity, dim=case.dimension, drag=d.drag, transverse=d.transverse,
-                   constraint=constraint, kernels=case.run.kernels)
+                   constraint=constraint, kernels=case.run.kernels, terms=tuple(terms))
 
     @property
     def length(self) -> float:
@@ -207,10 +225,23 @@ class Chain:
         return [(node, end.load(t, r[node], v[node]))
                 for node, end in zip(self.end_nodes, self.ends) if not end.held]
 
-    def external_forces(self, t: float, r: np.ndarray, v: np.ndarray, loads: list | None = None) -> np.ndarray:
-        """Gravity, drag and end loads on every node (no reactions)."""
-        ext = -self.drag * self.mass[:, None] * v
-        ext[:, -1] -= self.mass * self.gravity.value(t)
+    def node_loads(self, t: float, r: np.ndarray, v: np.ndarray) -> NodeLoads:
+        """The terms' loads on every node (gravity, drag, fields, ...; numpy)."""
+        return add_loads(self.terms, t, r, v)
+
+    def _core_scalars(self, t: float) -> tuple[float, float]:
+        """``g(t), g'(t)`` of the fused terms, for the core kernel."""
+        g = grate = 0.0
+        for term in self._fused:
+            cg, cr, _ = term.core(t)
+            g += cg
+            grate += cr
+        return g, grate
+
+    def external_forces(self, t: float, r: np.ndarray, v: np.ndarray, loads: list | None = None,
+                        nodes: NodeLoads | None = None) -> np.ndarray:
+        """The terms' forces (gravity, drag, fields) and the end loads on every node (no reactions)."""
+        ext = (self.node_loads(t, r, v) if nodes is None else nodes).force.copy()
         for node, load in self.end_loads(t, r, v) if loads is None else loads:
             ext[node] += load.force
         return ext
@@ -227,8 +258,10 @@ class Chain:
         self.n_residual_calls += 1
         if self.kernels == "compiled":
             net = _kernels.residual(y, yp, res, self._kidx, self._kmass, self._kh, *self._kdamp,
-                                    float(self.gravity.value(t)), float(self.gravity.rate(t)),
-                                    float(self.constraint.length), *self._ktable)
+                                    *self._core_scalars(t), float(self.constraint.length), *self._ktable)
+            if self._extra:
+                acc = compiled_loads(self._extra, t, y, self._kidx, self._kloads, False)
+                apply_loads(res, net, self._kidx, acc.force, acc.power, acc.dissipation)
             self._end_rows(t, y, res, net)
             return
         lay = self.layout
@@ -238,15 +271,16 @@ class Chain:
         seg = self.segments(r, v, theta)
         F = self.internal_forces(seg)
         loads = self.end_loads(t, r, v)
-        ext = self.external_forces(t, r, v, loads)
+        nodes = self.node_loads(t, r, v)
+        ext = self.external_forces(t, r, v, loads, nodes)
         m = self.mass[:, None]
         R[:, lay.r] = Bp[:, lay.r] - v
         self.constraint.position_rows(R, lay, seg, mu)
         R[:, lay.v] = m * Bp[:, lay.v] - F - ext
-        # dissipation: drag on every node, Kelvin-Voigt and transverse lag of segment i at node i
-        diss = self.drag * self.mass * np.einsum("ij,ij->i", v, v)
+        # dissipation: the terms' (drag) on every node, Kelvin-Voigt and transverse lag of segment i at node i
+        diss = nodes.dissipation.copy()
         diss[:-1] += seg.viscous * seg.rate**2 / self.h + seg.lag * np.einsum("ij,ij->i", seg.perp, seg.perp)
-        power = self.gravity.rate(t) * self.mass * r[:, -1]
+        power = nodes.power.copy()  # the terms' external work (a gravity ramp, a varying field)
         for node, load in loads:
             power[node] += load.power
             diss[node] += load.dissipation
@@ -286,10 +320,14 @@ class Chain:
         """
         if self.kernels == "compiled":
             J, K, C, net, g_theta = _kernels.jacobian(
-                y, self._kidx, self._kmass, self._kh, *self._kdamp, float(self.gravity.value(t)),
-                float(self.gravity.rate(t)), float(cj), *self._ktable)
+                y, self._kidx, self._kmass, self._kh, *self._kdamp, *self._core_scalars(t), float(cj), *self._ktable)
+            acc = None
+            if self._extra:
+                acc = compiled_loads(self._extra, t, y, self._kidx, self._kloads, True)
+                apply_jacobian(J, self._kidx, *acc.arrays()[3:])
+                net += acc.force
             r, v, _, _ = self.unpack(y)
-            self._end_jacobian(J, t, r, v, K, C, net, g_theta if self.redistribution else None)
+            self._end_jacobian(J, t, r, v, K, C, net, g_theta if self.redistribution else None, acc)
             return J
         lay, dim, N = self.layout, self.dim, self.N
         p = lay.per_node
@@ -327,13 +365,16 @@ class Chain:
         J[:-1, 1, vs, vs] += C
         J[1:, 1, vs, vs] += C
         J[1:, 0, vs, vs] -= C
-        J[:, 1, vs, vs] += ((cj + self.drag) * m)[:, None, None] * eye
+        nodes = self.node_loads(t, r, v)
+        J[:, 1, vs, vs] += (cj * m)[:, None, None] * eye - nodes.force_dv
+        J[:, 1, vs, rs] -= nodes.force_dr
         # position rows: r' - v - mu G
         J[:, 1, rs, rs] += cj * eye
         J[:, 1, rs, vs] -= eye
         # dissipation rows
         J[:, 1, lay.D, lay.D] = cj
-        J[:, 1, lay.D, vs] -= 2 * self.drag * m[:, None] * v
+        J[:, 1, lay.D, vs] -= nodes.dissipation_dv
+        J[:, 1, lay.D, rs] -= nodes.dissipation_dr
         kv = 2 * visc * seg.rate / h  # d(c_KV rate^2 / h)/d rate
         J[:-1, 1, lay.D, vs] += kv[:, None] * e
         J[:-1, 2, lay.D, vs] -= kv[:, None] * e
@@ -346,18 +387,23 @@ class Chain:
         dd = (pp * da_dL)[:, None] * e - (2 * a * seg.rate / L)[:, None] * Pdu
         J[:-1, 2, lay.D, rs] -= dd
         J[:-1, 1, lay.D, rs] += dd
-        # work rows: W' - g'(t) m z - (end power)
+        # work rows: W' - (the terms' power) - (end power)
         J[:, 1, lay.W, lay.W] = cj
-        J[:, 1, lay.W, rs.start + dim - 1] -= self.gravity.rate(t) * m
+        J[:, 1, lay.W, rs] -= nodes.power_dr
+        J[:, 1, lay.W, vs] -= nodes.power_dv
         g_theta = self.theta_gradient(seg) if self.redistribution else None
         self.constraint.jacobian(self, J, seg, g_theta, Pm, Pdu, mu)
         # the reactions of held ends need the net forces once (a held end has no load)
-        net = self.internal_forces(seg) + self.external_forces(t, r, v, []) if any(self.held) else None
-        self._end_jacobian(J, t, r, v, K, C, net, g_theta)
+        net = self.internal_forces(seg) + self.external_forces(t, r, v, [], nodes) if any(self.held) else None
+        self._end_jacobian(J, t, r, v, K, C, net, g_theta, nodes)
         return J
 
-    def _end_jacobian(self, J, t, r, v, K, C, net, g_theta) -> None:
-        """Blocks of the end conditions: the loads' derivatives, the held nodes' rows."""
+    def _end_jacobian(self, J, t, r, v, K, C, net, g_theta, nodes: NodeLoads | None = None) -> None:
+        """Blocks of the end conditions: the loads' derivatives, the held nodes' rows.
+
+        ``nodes`` the terms' loads with their blocks (None: only the fused ones, which the
+        compiled held-node rows add themselves).
+        """
         lay, eye = self.layout, np.eye(self.dim)
         rs, vs = lay.r, lay.v
         for node, load in self.end_loads(t, r, v):
@@ -370,12 +416,14 @@ class Chain:
             if not end.held:
                 continue
             if self.kernels == "compiled":
+                ext_r, ext_v = (self._no_block, self._no_block) if nodes is None else \
+                    (nodes.force_dr[node], nodes.force_dv[node])
                 _kernels.held_node_jacobian(J, node, np.ascontiguousarray(v[node]),
                                             np.asarray(end.point(t)[2], float), self._kidx, self._kmass,
                                             self._kdamp[0], K, C, net,
-                                            g_theta if g_theta is not None else self._no_theta)
+                                            g_theta if g_theta is not None else self._no_theta, ext_r, ext_v)
             else:
-                self._held_node_jacobian(J, t, node, end, v, K, C, net[node], g_theta)
+                self._held_node_jacobian(J, t, node, end, v, K, C, net[node], g_theta, nodes)
 
     def theta_gradient(self, seg: SegmentState) -> np.ndarray:
         """``-df_j / dTheta_j`` for every segment (redistribution model).
@@ -385,7 +433,7 @@ class Chain:
         k = -seg.theta_coefficient
         return k[:, None] * (seg.e + (self.tau_t * seg.taut / seg.length)[:, None] * seg.perp)
 
-    def _held_node_jacobian(self, J, t, node, end, v, K, C, net_force, g_theta) -> None:
+    def _held_node_jacobian(self, J, t, node, end, v, K, C, net_force, g_theta, nodes: NodeLoads) -> None:
         """Rows of a prescribed node: algebraic position/velocity, reaction power."""
         lay, dim, N = self.layout, self.dim, self.N
         rs, vs = lay.r, lay.v
@@ -417,7 +465,8 @@ class Chain:
             dR_dr[0] -= K[node - 1]
             dR_dv[1] += C[node - 1]
             dR_dv[0] -= C[node - 1]
-        dR_dv[1] += self.drag * m * np.eye(dim)
+        dR_dr[1] -= nodes.force_dr[node]
+        dR_dv[1] -= nodes.force_dv[node]
         for k in range(3):
             jr[k, rs] -= vn @ dR_dr[k]
             jr[k, vs] -= vn @ dR_dv[k]
@@ -560,6 +609,7 @@ class Chain:
             else:
                 forces.append(by_node[node].force)
         g = self.gravity.value(t)
+        potential = sum(term.energy(t, r) for term in self.terms)
         th = float(np.ravel(theta)[0])  # Theta is uniform: its copies are equal
         # held nodes are written where their supports are (IDA solves r = p(t) only to round-off)
         position, velocity = r.copy(), v.copy()
@@ -579,7 +629,7 @@ class Chain:
             "gravity": g,
             "kinetic": float(0.5 * np.sum(self.mass * np.einsum("ij,ij->i", v, v))),
             "elastic": elastic + sum(load.energy for _, load in loads),
-            "gravitational": float(g * np.sum(self.mass * r[:, -1])),
+            "gravitational": float(potential),
             "dissipated": float(np.sum(B[:, lay.D])),
             "work": float(np.sum(B[:, lay.W])),
             "force_a": forces[0],

@@ -39,21 +39,8 @@ import warnings
 
 import numpy as np
 
-try:
-    from numba import njit as _njit
-except ImportError:  # pragma: no cover - exercised by monkeypatching AVAILABLE
-    AVAILABLE = False
-
-    def _jit(fn):
-        return fn
-else:
-    AVAILABLE = True
-
-    def _jit(fn):
-        # fastmath stays off: the kernels must round like the numpy reference; numpy's error
-        # model (x / 0 = inf, as in the reference) spares a zero test at every division
-        return _njit(cache=True, nogil=True, error_model="numpy")(fn)
-
+from ..jit import AVAILABLE, MAXDIM
+from ..jit import jit as _jit
 
 _noted = False
 
@@ -70,11 +57,6 @@ def resolve(kernels: str) -> str:
             _noted = True
         return "numpy"
     return kernels
-
-
-#: loops over components run to this constant bound (and stop at ``dim``): a fixed trip count
-#: lets LLVM unroll them, which the run-time ``dim`` (2 or 3) does not (~1.5x on the kernels)
-MAXDIM = 3
 
 
 def layout_index(layout) -> np.ndarray:
@@ -452,11 +434,13 @@ def scatter(src, src_index, dst, dst_index):
 
 
 @_jit
-def held_node_jacobian(J, node, vn, pa, idx, mass, drag, K, C, net, gth):
+def held_node_jacobian(J, node, vn, pa, idx, mass, drag, K, C, net, gth, ext_r, ext_v):
     """Rows of a held node (:meth:`Chain._held_node_jacobian`): ``r = p, v = p'`` and the reaction power.
 
     ``vn`` the node's velocity, ``pa`` the support's acceleration (the end
-    condition is evaluated in Python; only the row assembly is compiled).
+    condition is evaluated in Python; only the row assembly is compiled);
+    ``ext_r, ext_v`` the node's blocks ``dF/dr, dF/dv`` of the terms outside
+    the core kernel (fields).
     """
     p, dim, r0, v0, iW, ith = idx[0], idx[1], idx[2], idx[3], idx[5], idx[8]
     N = K.shape[0]
@@ -498,6 +482,11 @@ def held_node_jacobian(J, node, vn, pa, idx, mass, drag, K, C, net, gth):
                 dR_dv[1, c, q] += C[node - 1, c, q]
                 dR_dv[0, c, q] -= C[node - 1, c, q]
         dR_dv[1, c, c] += drag * m
+        for q in range(MAXDIM):
+            if q == dim:
+                break
+            dR_dr[1, c, q] -= ext_r[c, q]
+            dR_dv[1, c, q] -= ext_v[c, q]
     for k in range(3):
         for q in range(MAXDIM):
             if q == dim:
@@ -541,7 +530,8 @@ def _warm_up() -> None:
     table = (np.array([0.0, 1.0]), np.array([0.0, 1.0]), np.array([1.0]), 1.0, 0.0, False)
     residual(y, y.copy(), np.empty_like(y), idx, mass, h, 0.0, 0.0, 1.0, 0.0, math.nan, *table)
     J, K, C, net, gth = jacobian(y, idx, mass, h, 0.0, 0.0, 1.0, 0.0, 1.0, *table)
-    held_node_jacobian(J, 0, np.zeros(2), np.zeros(2), idx, mass, 0.0, K, C, net, gth)
+    held_node_jacobian(J, 0, np.zeros(2), np.zeros(2), idx, mass, 0.0, K, C, net, gth, np.zeros((2, 2)),
+                       np.zeros((2, 2)))
     scatter(J.ravel(), np.arange(2, dtype=np.int64), np.zeros(2), np.arange(2, dtype=np.int64))
     min_stretch(y, idx, h)
     held_rows(y, np.empty_like(y), net, idx, mass, np.zeros(1, dtype=np.int64), np.zeros((1, 2)), np.zeros((1, 2)),

@@ -1,0 +1,193 @@
+"""One consistency test for every physics term (:mod:`catenaria.physics.terms`), and the chain with fields.
+
+For every term: its force is minus the gradient of its potential (where it
+has one), its blocks and power gradients equal central differences, its
+energy identity ``dU/dt + Q - P = -F . v`` holds along any motion, and its
+compiled kernel equals its numpy reference. Then the chain that assembles
+them: Jacobian vs finite differences, compiled vs numpy, with held ends.
+"""
+
+import numpy as np
+import pytest
+
+from catenaria.case import GravitySpec, load_case
+from catenaria.discretisation import kernels
+from catenaria.discretisation.chain import Chain
+from catenaria.physics.fields import CentralField, Rotation, UniformField
+from catenaria.physics.terms import Gravity, LinearDrag, NodeLoads
+from catenaria.timefunctions import constant
+
+from test_chain import _random_state
+
+needs_numba = pytest.mark.skipif(not kernels.AVAILABLE, reason="numba is not installed")
+
+RAMP = {"type": "ramp", "start": [0.1, -0.2, 0.3], "end": [0.5, 0.4, -0.6], "t0": 0.0, "t1": 4.0}
+
+
+def _timefunction(data, dim):
+    from catenaria.case import FieldSpec
+
+    data = dict(data, start=data["start"][:dim], end=data["end"][:dim])
+    return FieldSpec(kind="uniform", force=data).force_function
+
+
+def _terms(dim, n):
+    """Every term kind, on random positive weights."""
+    rng = np.random.default_rng(3)
+    w = rng.uniform(0.5, 2.0, n)
+    terms = {
+        "gravity-ramp": Gravity(w, GravitySpec(g=1.7, ramp_time=4.0)),
+        "buoyancy": Gravity(-0.3 * w, GravitySpec(g=9.81)),
+        "drag": LinearDrag(w, 0.8),
+        "uniform": UniformField(w, constant([0.3, -0.1, 0.2][:dim])),
+        "uniform-ramp": UniformField(w, _timefunction(RAMP, dim)),
+        "central": CentralField(w, [0.2, -3.0, -4.0][:dim] if dim == 3 else [0.2, -5.0], 30.0),
+    }
+    if dim == 3:
+        terms["rotation"] = Rotation(w, [0.1, 0.2, -0.3], [0.3, -0.2, 1.0], 1.4)
+    return terms
+
+
+CASES = [(dim, name) for dim in (2, 3) for name in _terms(dim, 2)]
+
+
+def _state(dim, n, seed=0):
+    rng = np.random.default_rng(seed)
+    return rng.normal(size=(n, dim)), rng.normal(size=(n, dim))
+
+
+@pytest.mark.parametrize("dim,name", CASES)
+def test_term_consistency(dim, name):
+    n, t, eps = 5, 1.3, 1e-6
+    term = _terms(dim, n)[name]
+    r, v = _state(dim, n)
+    L = term.loads(t, r, v)
+    w = term.weight
+
+    def fd(f, x, k, c):
+        dx = np.zeros_like(x)
+        dx[k, c] = eps
+        return (f(x + dx) - f(x - dx)) / (2 * eps)
+
+    # force = -grad U (at rest: the velocity-dependent part is not conservative)
+    if term.potential(t, r) is not None:
+        at_rest = term.loads(t, r, np.zeros_like(v)).force
+        for k in range(n):
+            for c in range(dim):
+                grad = fd(lambda x: term.energy(t, x), r, k, c)
+                assert abs(grad + at_rest[k, c]) <= 1e-7 * max(1.0, abs(grad))
+    # blocks and gradients vs central differences (node i's loads depend on node i only)
+    for k in range(n):
+        for c in range(dim):
+            for part, wrt in (("r", 0), ("v", 1)):
+                def loads(x, wrt=wrt):
+                    return term.loads(t, x, v) if wrt == 0 else term.loads(t, r, x)
+                x = r if wrt == 0 else v
+                dF = fd(lambda x: loads(x).force, x, k, c)
+                dP = fd(lambda x: loads(x).power, x, k, c)
+                dQ = fd(lambda x: loads(x).dissipation, x, k, c)
+                block = L.force_dr if wrt == 0 else L.force_dv
+                assert np.allclose(dF[k], block[k, :, c], rtol=1e-6, atol=1e-8)
+                assert np.allclose(np.delete(dF, k, axis=0), 0.0)
+                assert np.isclose(dP[k], (L.power_dr if wrt == 0 else L.power_dv)[k, c], rtol=1e-6, atol=1e-8)
+                assert np.isclose(dQ[k], (L.dissipation_dr if wrt == 0 else L.dissipation_dv)[k, c],
+                                  rtol=1e-6, atol=1e-8)
+    # energy identity along r(t) = r + v t: dU/dt + Q - P = -F . v
+    dU = (term.energy(t + eps, r + eps * v) - term.energy(t - eps, r - eps * v)) / (2 * eps)
+    balance = dU + np.sum(L.dissipation) - np.sum(L.power) + np.sum(L.force * v)
+    assert abs(balance) <= 1e-7 * max(1.0, np.sum(np.abs(L.force * v)))
+    # dissipation is never negative
+    assert np.all(L.dissipation >= 0.0)
+    # compiled kernel = numpy reference (the chain's node-major state)
+    if kernels.AVAILABLE:
+        p = 2 * dim + 2
+        idx = np.array([p, dim, 0, dim, 2 * dim, 2 * dim + 1, -1, -1, -1, -1, 0], dtype=np.int64)
+        y = np.zeros(n * p)
+        B = y.reshape(n, p)
+        B[:, :dim], B[:, dim:2 * dim] = r, v
+        acc = NodeLoads.zeros(n, dim)
+        term.kernel(y, idx, w, np.asarray(term.parameters(t), float), True, *acc.arrays())
+        for got, ref in zip(acc.arrays(), L.arrays()):
+            assert np.allclose(got, ref, rtol=1e-13, atol=1e-13 * max(1.0, np.max(np.abs(ref))))
+
+
+def _field_case(dim, kind_b="fixed", model="elastic", N=6, fields=None):
+    zero = [0.0] * dim
+    end_b = {"kind": kind_b}
+    if kind_b in ("fixed", "spring"):
+        end_b["position"] = [0.5] + [0.0] * (dim - 1)
+    if kind_b == "spring":
+        end_b["stiffness"] = 3.0
+    if fields is None:
+        fields = [{"kind": "uniform", "force": {**RAMP, "start": RAMP["start"][:dim], "end": RAMP["end"][:dim]}},
+                  {"kind": "central", "centre": [0.1] * (dim - 1) + [-6.0], "mu": 40.0}]
+        if dim == 3:
+            fields.append({"kind": "rotation", "point": [0.0, 0.1, 0.0], "axis": [0.2, 0.0, 1.0], "omega": 1.3})
+    return load_case({
+        "string": {"model": model, "stiffness": 2.0},
+        "mesh": {"segments": N},
+        "gravity": {"g": 1.0, "ramp_time": 5.0},
+        "fields": fields,
+        "damping": {"drag": 0.7, "internal": 0.3, "transverse": 0.1},
+        "ends": {"a": {"kind": "fixed", "position": zero,
+                       "motion": {"type": "sine", "amplitude": [0.1] * dim, "frequency": 0.3}},
+                 "b": end_b},
+    })
+
+
+CHAIN_CASES = [(2, "fixed", "elastic"), (3, "free", "elastic"), (3, "fixed", "redistribution"),
+               (3, "spring", "elastic"), (2, "free", "redistribution")]
+
+
+@pytest.mark.parametrize("dim,kind_b,model", CHAIN_CASES)
+def test_chain_with_fields_jacobian_matches_finite_differences(dim, kind_b, model):
+    chain = Chain.from_case(_field_case(dim, kind_b, model))
+    assert len(chain._extra) == (3 if dim == 3 else 2)
+    rng = np.random.default_rng(2)
+    y = _random_state(chain, rng)
+    yp = rng.normal(size=y.size)
+    t, cj, eps = 1.3, 3.7, 1e-6
+    J = chain.jacobian_dense(t, y, cj)
+
+    def F(yy, yyp):
+        out = np.zeros(y.size)
+        chain.residual(t, yy, yyp, out)
+        return out
+
+    Jfd = np.zeros_like(J)
+    for k in range(y.size):
+        dy = np.zeros(y.size)
+        dy[k] = eps
+        Jfd[:, k] = (F(y + dy, yp) - F(y - dy, yp) + cj * (F(y, yp + dy) - F(y, yp - dy))) / (2 * eps)
+    assert np.max(np.abs(J - Jfd) / np.maximum(1.0, np.abs(Jfd))) < 1e-6
+
+
+@needs_numba
+@pytest.mark.parametrize("dim,kind_b,model", CHAIN_CASES)
+def test_chain_with_fields_compiled_matches_numpy(dim, kind_b, model):
+    case = _field_case(dim, kind_b, model)
+    ref = Chain.from_case(case.updated({"run.kernels": "numpy"}))
+    fast = Chain.from_case(case)
+    rng = np.random.default_rng(4)
+    for t in (1.3, 6.0):
+        y = _random_state(ref, rng)
+        yp = rng.normal(size=y.size)
+        a, b = np.full(y.size, np.nan), np.full(y.size, np.nan)
+        ref.residual(t, y, yp, a)
+        fast.residual(t, y, yp, b)
+        assert np.all(np.isfinite(b)) and np.max(np.abs(a - b)) <= 1e-12 * np.max(np.abs(a))
+        Ja, Jb = ref.jacobian_blocks(t, y, 2.5), fast.jacobian_blocks(t, y, 2.5)
+        assert np.max(np.abs(Ja - Jb)) <= 1e-12 * np.max(np.abs(Ja))
+
+
+def test_energy_diagnostics_include_the_fields():
+    """The potential written as 'gravitational' is the sum of every term's energy."""
+    case = _field_case(3, "free")
+    chain = Chain.from_case(case)
+    rng = np.random.default_rng(0)
+    y = _random_state(chain, rng)
+    r = chain.layout.blocks(y)[:, chain.layout.r]
+    diag = chain.diagnostics(2.0, y)
+    g = case.gravity.value(2.0)
+    expected = g * np.sum(chain.mass * r[:, -1]) + sum(term.energy(2.0, r) for term in chain._extra)
+    assert diag["gravitational"] == pytest.approx(expected, rel=1e-13)
