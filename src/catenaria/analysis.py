@@ -43,7 +43,7 @@ from scipy import optimize, signal, stats
 
 from .discretisation.mesh import Mesh
 from .discretisation.static_solve import discrete_static
-from .errors import CaseError
+from .errors import CaseError, NoClosedForm
 from .output import case_of, components, dimension_of, static_dataset
 from .schema import TIME_UNITS
 from .statics.solution import StaticSolution
@@ -134,7 +134,10 @@ def static_limit(ds: xr.Dataset, static: str | StaticSolution = "discrete") -> S
     if static == "closed_form":
         from .statics import solve_static  # looked up at call time (tests stand in for the statics)
 
-        return solve_static(case.at_time(t), mesh.s)
+        try:
+            return solve_static(case.at_time(t), mesh.s)
+        except NoClosedForm:  # a central or rotating field: the discrete chain's equilibrium is the statics
+            return discrete_static(case, t=t, mesh=mesh)
     raise ValueError(f"static must be 'discrete', 'closed_form' or a StaticSolution, got {static!r}")
 
 

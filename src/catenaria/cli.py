@@ -59,9 +59,9 @@ def cmd_statics(args: argparse.Namespace) -> int:
 
     case = _load(args)
     out = check_writable(args.output, args.overwrite)
-    from .statics import solve_static
+    from .discretisation.static_solve import static_equilibrium
 
-    sol = solve_static(case)
+    sol = static_equilibrium(case)  # the closed form; the discrete chain's equilibrium in a central/rotating field
     write_static(sol, case, out, overwrite=args.overwrite)
     tension = [float(t) for t in sol.tension]
     print(
@@ -340,7 +340,9 @@ def build_parser() -> argparse.ArgumentParser:
              "(the difference is how far the run is from having settled). compare defaults to the closed "
              "form because it checks a run against the paper's solution; `catenaria report` defaults to "
              "discrete because it measures the relaxation, which only the discrete equilibrium shows to "
-             "solver tolerance",
+             "solver tolerance. Closed forms cover gravity and uniform fields (a tilted gravity); in a "
+             "central or rotating field ([[fields]]) there is none and closed_form means the discrete "
+             "Newton solve of the same chain",
     )
     p.set_defaults(func=cmd_compare)
 

@@ -20,6 +20,15 @@ class CaseError(CatenariaError, ValueError):
     exit_code = 2
 
 
+class NoClosedForm(CaseError):
+    """The case has no closed-form statics (a central or rotating field): the discrete solve is the answer.
+
+    Callers that can fall back to the discrete Newton solve
+    (:func:`catenaria.discretisation.static_solve.static_equilibrium`) catch it;
+    elsewhere (a curvature mesh) it is a bad-input error naming the field.
+    """
+
+
 class NoEquilibrium(CatenariaError):
     """No smooth static equilibrium exists (redistribution model below its threshold).
 

@@ -16,8 +16,9 @@ import scipy.sparse as sp
 from scipy.sparse.linalg import spsolve
 
 from ..case import Case
-from ..errors import CatenariaError, NoEquilibrium, UnverifiedSolution
+from ..errors import CatenariaError, NoClosedForm, NoEquilibrium, UnverifiedSolution
 from ..physics.ends import configuration, ends_from_case
+from ..physics.fields import fields_from_case
 from ..physics.laws import law_from_case
 from ..statics import solve_static
 from ..statics.solution import StaticSolution
@@ -40,7 +41,10 @@ def _initial_guess(case: Case, mesh: Mesh) -> tuple[np.ndarray, float]:
     (redistribution).
     """
     try:
-        sol = solve_static(case, mesh.s)
+        try:
+            sol = solve_static(case, mesh.s)
+        except NoClosedForm:
+            sol = solve_static(_uniform_approximation(case), mesh.s)
         return sol.position.copy(), float(sol.theta)
     except (CatenariaError, NotImplementedError):
         l, N, dim = case.string.length, case.mesh.segments, case.dimension
@@ -60,6 +64,23 @@ def _initial_guess(case: Case, mesh: Mesh) -> tuple[np.ndarray, float]:
             if not a.anchored:
                 r = r[::-1]
         return r, (-strain if redis else 0.0)
+
+
+def _uniform_approximation(case: Case) -> Case:
+    """The case with every field replaced by the uniform field of its pull at the supports' centre.
+
+    A start for Newton in a central or rotating field: the tilted catenary
+    of the local field carries the right tension and sag to first order.
+    """
+    ends = [end for end in ends_from_case(case) if end.anchored]
+    point = np.mean([end.point(0.0)[0] for end in ends], axis=0)
+    lam = case.string.density
+    fields = []
+    for spec, term in zip(case.fields, fields_from_case(case, np.ones(1), np.ones(1))):
+        a, _, _ = term.acceleration(0.0, point[None, :], np.zeros((1, point.size)))
+        pull = a[0] if spec.kind != "uniform" else a[0] / lam  # a uniform field is per unit length already
+        fields.append({"kind": "uniform", "force": [float(x) for x in lam * pull]})
+    return case.updated(fields=fields)
 
 
 def _verify(chain: Chain, t: float, y: np.ndarray, r: np.ndarray, diag: dict, tol: float, scale: float) -> None:
@@ -212,3 +233,16 @@ def discrete_static(case: Case, t: float = 0.0, tol: float = 1e-11, max_iter: in
         method="discrete",
     )
 
+
+
+def static_equilibrium(case: Case, mesh: Mesh | None = None) -> StaticSolution:
+    """The static state of a case: its closed form where there is one, else :func:`discrete_static`.
+
+    Closed forms cover gravity and uniform fields (a tilted gravity); a
+    central or rotating field has none (:class:`~catenaria.errors.NoClosedForm`),
+    and the answer is then the equilibrium of the discrete chain on ``mesh``.
+    """
+    try:
+        return solve_static(case, None if mesh is None else mesh.s)
+    except NoClosedForm:
+        return discrete_static(case, mesh=mesh)

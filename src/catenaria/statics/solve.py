@@ -79,7 +79,7 @@ import numpy as np
 from scipy.optimize import brentq
 
 from ..case import Case
-from ..errors import CaseError, CatenariaError, NoEquilibrium, UnverifiedSolution
+from ..errors import CaseError, CatenariaError, NoClosedForm, NoEquilibrium, UnverifiedSolution
 from ..physics.ends import configuration as ends_configuration
 from ..physics.ends import ends_from_case
 from ..physics.laws import StringLaw, TabulatedLaw, law_from_case
@@ -727,6 +727,66 @@ def _nodes(case: Case, s: np.ndarray | None) -> np.ndarray:
     return s
 
 
+# ------------------------------------------------------------------ fields
+def _rotation_to_down(q: np.ndarray) -> np.ndarray:
+    """The proper rotation ``R`` with ``R q / |q| = -e_z`` (2 or 3 components)."""
+    a = q / np.linalg.norm(q)
+    if a.size == 2:
+        return np.array([[-a[1], a[0]], [-a[0], -a[1]]])
+    b = np.array([0.0, 0.0, -1.0])
+    c = float(a @ b)
+    if c < -1.0 + 1e-14:  # straight up: half a turn about x
+        return np.diag([1.0, -1.0, -1.0])
+    v = np.cross(a, b)
+    V = np.array([[0.0, -v[2], v[1]], [v[2], 0.0, -v[0]], [-v[1], v[0], 0.0]])
+    return np.eye(3) + V + V @ V / (1.0 + c)
+
+
+def _tilted(case: Case) -> tuple[Case, np.ndarray]:
+    """A case with uniform fields as the same case under a tilted gravity, and the rotation ``R`` to it.
+
+    The weight per unit length ``q = -lam g e_z + sum f`` is uniform, so in
+    the frame where ``q`` points down the case is the paper's catenary with
+    ``g' = |q| / lam``: supports, anchors and end forces are rotated by
+    ``R``, the solution is rotated back by ``R^T``.
+    """
+    kinds = sorted({spec.kind for spec in case.fields} - {"uniform"})
+    if kinds:
+        raise NoClosedForm(
+            f"fields: kind = {' and '.join(repr(k) for k in kinds)} has no closed-form statics; the static state "
+            "is the discrete chain's equilibrium (Newton on the run's residual)")
+    dim = case.dimension
+    q = np.zeros(dim)
+    q[-1] = -case.weight_per_length
+    for spec in case.fields:
+        q = q + np.asarray(spec.force_function.value(0.0), float)
+    data = case.to_dict()
+    data.pop("fields", None)
+    data.pop("initial", None)  # a start is not part of statics (and its vectors are in the old frame)
+    norm = float(np.linalg.norm(q))
+    R = np.eye(dim) if norm == 0.0 else _rotation_to_down(q)
+    data["gravity"] = {"g": norm / case.string.density, "ramp_time": 0.0}
+    for name in ("a", "b"):
+        spec, end = getattr(case.ends, name), data["ends"][name]
+        end.pop("motion", None)
+        if spec.position is not None:
+            end["position"] = [float(x) for x in R @ np.asarray(spec.position, float)]
+        if spec.force is not None:
+            end["force"] = [float(x) for x in R @ np.asarray(spec.force_function.value(0.0), float)]
+    from ..case import case_from_dict
+
+    return case_from_dict(data), R
+
+
+def _solve_tilted(case: Case, s: np.ndarray | None) -> StaticSolution:
+    nodes = _nodes(case, s)
+    tilted, R = _tilted(case)
+    sol = solve_static(tilted, nodes)
+    # rows of positions are vectors: r = R^T r' is r'_row @ R
+    return replace(sol, position=sol.position @ R, force_a=R.T @ sol.force_a, force_b=R.T @ sol.force_b,
+                   extra=dict(sol.extra, tilt=R))
+
+
 # ------------------------------------------------------------------ public
 def solve_static(case: Case, s: np.ndarray | None = None) -> StaticSolution:
     """Static equilibrium of a case, verified before it is returned.
@@ -763,6 +823,8 @@ def solve_static(case: Case, s: np.ndarray | None = None) -> StaticSolution:
         (or a non-vertical chord equal to ``l`` for the redistribution wire),
         or ``g = 0`` with both ends fixed and a slack chord.
     """
+    if case.fields:
+        return _solve_tilted(case, s)
     nodes = _nodes(case, s)
     plan = _plan(case)
     with _numerical_guard(plan.configuration):
@@ -845,6 +907,8 @@ def threshold(case: Case) -> float:
     although :func:`solve_static` rejects that taut geometry), or a geometry
     whose equilibrium persists down to ``SE = 1e-12 w l``.
     """
+    if case.fields:  # a uniform field is a tilted gravity (no closed form for the others)
+        return threshold(_tilted(case)[0])
     plan = replace(_plan(case), model="redistribution", law=None)
     l, w = plan.l, plan.w
     if w == 0.0:
