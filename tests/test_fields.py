@@ -7,7 +7,7 @@ import pytest
 import xarray as xr
 
 from catenaria.case import load_case
-from catenaria.discretisation.static_solve import discrete_static, static_equilibrium
+from catenaria.discretisation.static_solve import discrete_static
 from catenaria.errors import CaseError, NoClosedForm
 from catenaria.integrate import simulate
 from catenaria.statics import solve_static, threshold
@@ -117,7 +117,7 @@ def test_central_and_rotation_have_no_closed_form():
     case = _case([{"kind": "central", "centre": [0.0, -5.0], "mu": 25.0}], g=0.0)
     with pytest.raises(NoClosedForm, match="discrete"):
         solve_static(case)
-    assert static_equilibrium(case).method == "discrete"
+    assert discrete_static(case).method == "discrete"
 
 
 @pytest.mark.parametrize("fields,message", [

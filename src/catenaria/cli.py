@@ -59,9 +59,15 @@ def cmd_statics(args: argparse.Namespace) -> int:
 
     case = _load(args)
     out = check_writable(args.output, args.overwrite)
-    from .discretisation.static_solve import static_equilibrium
+    from .errors import NoClosedForm
+    from .statics import solve_static
 
-    sol = static_equilibrium(case)  # the closed form; the discrete chain's equilibrium in a central/rotating field
+    try:
+        sol = solve_static(case)
+    except NoClosedForm:  # a central or rotating field: the discrete chain's equilibrium
+        from .discretisation.static_solve import discrete_static
+
+        sol = discrete_static(case)
     write_static(sol, case, out, overwrite=args.overwrite)
     tension = [float(t) for t in sol.tension]
     print(

@@ -234,15 +234,3 @@ def discrete_static(case: Case, t: float = 0.0, tol: float = 1e-11, max_iter: in
     )
 
 
-
-def static_equilibrium(case: Case, mesh: Mesh | None = None) -> StaticSolution:
-    """The static state of a case: its closed form where there is one, else :func:`discrete_static`.
-
-    Closed forms cover gravity and uniform fields (a tilted gravity); a
-    central or rotating field has none (:class:`~catenaria.errors.NoClosedForm`),
-    and the answer is then the equilibrium of the discrete chain on ``mesh``.
-    """
-    try:
-        return solve_static(case, None if mesh is None else mesh.s)
-    except NoClosedForm:
-        return discrete_static(case, mesh=mesh)
