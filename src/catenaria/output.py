@@ -113,6 +113,7 @@ def _global_attrs(case: Case, *, kind: str, configuration: str, method: str) -> 
         "configuration": configuration,
         "method": method,
         "kind": kind,
+        "format_version": schema.FORMAT_VERSION,
     }
 
 
@@ -717,7 +718,8 @@ def validate(ds: xr.Dataset, path: str | os.PathLike[str], kind: str | None = No
         )
     dimension = 3 if "y" in ds.variables else 2
     missing, wrong = [], []
-    for v in schema.variables(layout, dimension):
+    # only the variables of the file's own layout version; variables this reader does not know are ignored
+    for v in schema.variables(layout, dimension, schema.file_version(attrs)):
         if v.name not in ds.variables:
             missing.append(v.name)
         elif tuple(ds[v.name].dims) != v.file_dims(layout):

@@ -42,6 +42,13 @@ STATUSES = ("running", "complete", "settled", "interrupted", "failed", "event")
 
 COMPONENTS = ("x", "y", "z")
 
+#: Version of the file layout, written as the ``format_version`` global attribute. A file
+#: without it is version 1 (written before the attribute existed). A variable added to the
+#: layout carries the version that introduced it (``Variable.since``): readers require of a
+#: file only the variables of its own version, and ignore variables they do not know, so
+#: old files keep opening and files of a newer writer open too.
+FORMAT_VERSION = 2
+
 
 @dataclass(frozen=True)
 class Variable:
@@ -71,7 +78,9 @@ class Variable:
     nan_ok : bool
         NaN is a legitimate value (``mu`` outside the both-ends-fixed family).
     restart : bool
-        Read back by :func:`catenaria.output.read_last_state`.
+        Read back by :func:`catenaria.output.read_last_state` (zero when a file predates it).
+    since : int
+        The :data:`FORMAT_VERSION` that added it (files of older versions lack it).
     """
 
     name: str
@@ -85,6 +94,7 @@ class Variable:
     coordinate: bool = False
     nan_ok: bool = False
     restart: bool = False
+    since: int = 1
 
     def attrs(self) -> dict[str, str]:
         """The CF attributes written with the variable."""
@@ -151,13 +161,22 @@ VARIABLES: tuple[Variable, ...] = (
 BY_NAME: dict[str, Variable] = {v.name: v for v in VARIABLES}
 
 
-def variables(kind: str, dimension: int | None = None) -> Iterator[Variable]:
-    """The variables a file of ``kind`` (with ``dimension`` components, if given) carries."""
+def variables(kind: str, dimension: int | None = None, version: int | None = None) -> Iterator[Variable]:
+    """The variables a file of ``kind`` (with ``dimension`` components, of format ``version``, if given) carries."""
     if kind not in KINDS:
         raise ValueError(f"kind must be one of {KINDS}, got {kind!r}")
     for v in VARIABLES:
-        if kind in v.kinds and (dimension is None or v.in_dimension(dimension)):
+        if (kind in v.kinds and (dimension is None or v.in_dimension(dimension))
+                and (version is None or v.since <= version)):
             yield v
+
+
+def file_version(attrs: dict[str, Any]) -> int:
+    """The layout version of a file from its global attributes (1 without ``format_version``)."""
+    try:
+        return int(attrs.get("format_version", 1))
+    except (TypeError, ValueError):
+        return 1
 
 
 # ---------------------------------------------------------------------- global attributes
@@ -230,11 +249,13 @@ __all__ = [
     "Attribute",
     "BY_NAME",
     "CONVENTIONS",
+    "FORMAT_VERSION",
     "KINDS",
     "STATUSES",
     "TIME_UNITS",
     "VARIABLES",
     "Variable",
     "attributes",
+    "file_version",
     "variables",
 ]
