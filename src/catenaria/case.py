@@ -29,6 +29,7 @@ import tomli_w
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
 
 from .errors import CaseError
+from .physics.models import MODELS
 from .timefunctions import Constant, FiniteFloat, TimeFunction, Vector, constant
 
 PositiveFloat = Annotated[float, Field(gt=0, allow_inf_nan=False)]
@@ -498,19 +499,20 @@ class Case(BaseModel):
             raise ValueError(
                 f"at least one end must be fixed; got ends.a.kind = '{a.kind}', ends.b.kind = '{b.kind}'"
             )
-        if self.string.table is not None and self.string.model != "elastic":
+        model = MODELS[self.string.model]
+        if self.string.table is not None and not model.tabulated_laws:
             raise ValueError(
                 "string.stiffness: a tension table is for the elastic model only; the redistribution "
                 "model's springs are linear (give a number)"
             )
         if self.initial.shape is None:
             self._default_shape()
-        if self.string.model == "redistribution":
-            if self.string.compression != "spring":
-                raise ValueError(
-                    "string.compression = 'slack' is only for the elastic model; the "
-                    "redistribution springs carry compression (use 'spring')"
-                )
+        if self.string.compression != "spring" and not model.tension_only:
+            raise ValueError(
+                "string.compression = 'slack' is only for the elastic model; the "
+                "redistribution springs carry compression (use 'spring')"
+            )
+        if model.holds_length:
             if a.kind == "fixed" and b.kind == "fixed":
                 chord = math.dist(a.position, b.position)  # type: ignore[arg-type]
                 if chord > self.string.length:

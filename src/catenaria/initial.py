@@ -20,6 +20,7 @@ from .discretisation.shapes import parabola, polyline_length, straight, unit
 from .discretisation.static_solve import discrete_static
 from .errors import CaseError
 from .physics.ends import ends_from_case
+from .physics.models import model_of
 
 
 def _rescale_free(r: np.ndarray, length: float) -> np.ndarray:
@@ -60,7 +61,7 @@ def initial_positions(case: Case, mesh: Mesh, t0: float = 0.0) -> tuple[np.ndarr
     N, l, dim = case.mesh.segments, case.string.length, case.dimension
     nodes = N + 1
     fractions = mesh.fractions
-    redis = case.string.model == "redistribution"
+    redis = model_of(case).holds_length
     sa, sb = ends_from_case(case)
     # a spring end starts at its anchor (spring unstretched), like a support
     both = sa.anchored and sb.anchored
@@ -177,7 +178,7 @@ def _perturbed(case: Case, mesh: Mesh, r: np.ndarray, both: bool, a_fixed: bool,
     pert = case.initial.perturbation
     l = case.string.length
     fractions = mesh.fractions
-    redis = case.string.model == "redistribution"
+    redis = model_of(case).holds_length
     if pert is not None or displaced:
         s = fractions
         if pert is not None:

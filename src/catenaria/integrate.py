@@ -40,6 +40,7 @@ from .initial import initial_positions
 from .physics.damping import resolve_damping
 from .physics.ends import ends_from_case
 from .physics.laws import law_from_case
+from .physics.models import model_of
 
 #: a segment whose stretch falls below this has collapsed (redistribution event)
 STRETCH_FLOOR = 1e-3
@@ -130,7 +131,7 @@ def check_runnable(case: Case, t0: float = 0.0) -> None:
             f"(1e-9 run.t_end)"
         )
     if run.linsolver == "band":
-        neq = StateLayout(case.mesh.segments, case.dimension, case.string.model == "redistribution").size
+        neq = StateLayout(case.mesh.segments, case.dimension, model_of(case).holds_length).size
         need = 8.0 * neq * neq
         if need > BAND_TEMPLATE_LIMIT:
             raise CaseError(

@@ -122,7 +122,7 @@ def _chain_at_rest(case: Case, mesh, static: StaticSolution):
     chain = Chain.from_case(case, mesh)
     r = np.asarray(static.position, float)
     y, _ = chain.consistent_state(0.0, r, np.zeros_like(r))
-    if case.string.model == "redistribution":  # the static multiplier, not the consistent-start estimate
+    if chain.redistribution:  # the static multiplier, not the consistent-start estimate
         chain.layout.blocks(y)[:, chain.layout.theta] = static.theta
     return chain, y
 
@@ -182,7 +182,7 @@ def linearise(case: Case, time: float | None = None) -> LinearisedChain:
     K = Jv[:, r_idx]
     C = Jv[:, v_idx]
     b = None
-    if frozen.string.model == "redistribution":
+    if chain.redistribution:
         b = np.asarray(Jv[:, np.arange(nodes) * p + lay.theta].sum(axis=1)).ravel()
     # at rest the springs' stiffness and the viscous terms are symmetric; check, then symmetrise round-off
     for name, A in (("stiffness", K), ("damping", C)):

@@ -59,6 +59,7 @@ import xarray as xr
 from . import schema
 from .case import Case
 from .physics.ends import configuration, ends_from_case
+from .physics.models import MODELS, model_of
 from .errors import CaseError, OutputError
 from .paths import PARTIAL_SUFFIX, check_writable, input_file, partial_path
 from .schema import CONVENTIONS, STATUSES
@@ -898,13 +899,13 @@ def _check_fits(state: dict[str, Any], case: Case, path: str | os.PathLike[str],
             f"{what} {str(path)!r}: its state has {r.shape[0]} nodes in {r.shape[1]} dimensions; the case "
             f"needs mesh.segments + 1 = {nodes} nodes in {dim} (mesh.segments = {nodes - 1}); rejected"
         )
-    if case.string.model == "redistribution":
+    if model_of(case).holds_length:
         l = case.string.length
         from .discretisation.shapes import polyline_length
 
         length = polyline_length(r)
         if abs(length - l) > 1e-9 * l:
-            source = f" (the file is from the {state['model']} model)" if state["model"] != "redistribution" else ""
+            source = f" (the file is from the {state['model']} model)" if not MODELS[state["model"]].holds_length else ""
             raise CaseError(
                 f"{what} {str(path)!r}: its length {length:.12g} differs from string.length = {l:.12g} by "
                 f"{length - l:.3g}{source}; the redistribution wire keeps its length, so this state cannot "

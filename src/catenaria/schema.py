@@ -28,6 +28,8 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Any, Callable, Iterator
 
+from .physics.models import MODELS
+
 #: CF version declared in the ``Conventions`` attribute (and checked by the tests).
 CONVENTIONS = "CF-1.10"
 
@@ -225,7 +227,7 @@ ATTRIBUTES: tuple[Attribute, ...] = (
     Attribute("history", "when and by which command the file was written"),
     Attribute("case", "the full resolved case as TOML text"),
     Attribute("kind", "file kind", check=_one_of(KINDS), expected="one of " + ", ".join(KINDS)),
-    Attribute("model", "string model", check=_one_of(("elastic", "redistribution")),
+    Attribute("model", "string model", check=_one_of(tuple(MODELS)),
               expected="'elastic' or 'redistribution'"),
     Attribute("configuration", "configuration family (catenaria.physics.ends.configuration)"),
     Attribute("method", "how the state was computed"),

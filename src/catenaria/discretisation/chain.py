@@ -46,6 +46,7 @@ from ..physics.damping import resolve_damping
 from ..physics.ends import EndCondition, ends_from_case
 from ..physics.fields import fields_from_case
 from ..physics.laws import StringLaw, law_from_case
+from ..physics.models import model_of
 from ..physics.terms import Gravity, LinearDrag, NodeLoads, NodeTerm, add_loads, apply_jacobian, apply_loads, \
     compiled_loads
 from . import kernels as _kernels
@@ -175,8 +176,7 @@ class Chain:
     def from_case(cls, case: Case, mesh: Mesh | None = None, t: float = 0.0) -> "Chain":
         """The chain of a case in the phase that contains ``t`` (ends released by ``t`` are free)."""
         mesh = Mesh.from_case(case) if mesh is None else mesh
-        constraint = LengthConstraint(case.string.length) if case.string.model == "redistribution" \
-            else UNCONSTRAINED
+        constraint = LengthConstraint(case.string.length) if model_of(case).holds_length else UNCONSTRAINED
         d = resolve_damping(case)  # absolute keys as given, relative ones scaled to the case
         terms = fields_from_case(case, mesh.mass, mesh.mass / mesh.density)
         return cls(mesh, law_from_case(case), tuple(e.active(t) for e in ends_from_case(case)),

@@ -20,6 +20,7 @@ from ..errors import CatenariaError, NoClosedForm, NoEquilibrium, UnverifiedSolu
 from ..physics.ends import configuration, ends_from_case
 from ..physics.fields import fields_from_case
 from ..physics.laws import law_from_case
+from ..physics.models import model_of
 from ..statics import solve_static
 from ..statics.solution import StaticSolution
 from .chain import Chain
@@ -49,7 +50,7 @@ def _initial_guess(case: Case, mesh: Mesh) -> tuple[np.ndarray, float]:
     except (CatenariaError, NotImplementedError):
         l, N, dim = case.string.length, case.mesh.segments, case.dimension
         strain = 0.5 * case.weight_per_length * l / law_from_case(case).stiffness + 1e-3
-        redis = case.string.model == "redistribution"
+        redis = model_of(case).holds_length
         length = l if redis else l * (1 + strain)
         a, b = ends_from_case(case)
         if a.anchored and b.anchored:

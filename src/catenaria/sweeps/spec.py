@@ -217,9 +217,10 @@ def build_spec(
 def _mode_limit(case: Case) -> int:
     """Degrees of freedom of the chain of ``case`` (the most modes it has), as :func:`catenaria.modes` counts them."""
     from ..physics.ends import ends_from_case
+    from ..physics.models import model_of
 
     free = case.mesh.segments + 1 - sum(bool(e.held) for e in ends_from_case(case))
-    return case.dimension * free - (1 if case.string.model == "redistribution" else 0)
+    return case.dimension * free - (1 if model_of(case).holds_length else 0)
 
 
 def _check_count(where: str, kind: str, count: Any) -> int:
