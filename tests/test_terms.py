@@ -14,7 +14,8 @@ from catenaria.case import GravitySpec, load_case
 from catenaria.discretisation import kernels
 from catenaria.discretisation.chain import Chain
 from catenaria.physics.fields import CentralField, Rotation, UniformField
-from catenaria.physics.terms import Gravity, LinearDrag, NodeLoads
+from catenaria.physics.fluid import MorisonDrag, PointDrag
+from catenaria.physics.terms import Gravity, LinearDrag, NodeLoads, SegmentLoads
 from catenaria.timefunctions import constant
 
 from test_chain import _random_state
@@ -42,6 +43,7 @@ def _terms(dim, n):
         "uniform": UniformField(w, constant([0.3, -0.1, 0.2][:dim])),
         "uniform-ramp": UniformField(w, _timefunction(RAMP, dim)),
         "central": CentralField(w, [0.2, -3.0, -4.0][:dim] if dim == 3 else [0.2, -5.0], 30.0),
+        "point-drag": PointDrag(w, _timefunction(RAMP, dim), dim),
     }
     if dim == 3:
         terms["rotation"] = Rotation(w, [0.1, 0.2, -0.3], [0.3, -0.2, 1.0], 1.4)
@@ -191,3 +193,99 @@ def test_energy_diagnostics_include_the_fields():
     g = case.gravity.value(2.0)
     expected = g * np.sum(chain.mass * r[:, -1]) + sum(term.energy(2.0, r) for term in chain._extra)
     assert diag["gravitational"] == pytest.approx(expected, rel=1e-13)
+
+
+def _morison(dim):
+    return MorisonDrag(0.7, 0.2, _timefunction(RAMP, dim), dim)
+
+
+@pytest.mark.parametrize("dim", [2, 3])
+def test_segment_term_consistency(dim):
+    """Morison drag: blocks in the chord and the midpoint velocity vs central differences, F . u = -Q,
+    F . U = P, and the compiled kernel equals the numpy reference."""
+    N, t, eps = 4, 1.3, 1e-6
+    term = _morison(dim)
+    rng = np.random.default_rng(7)
+    d, u = rng.normal(size=(N, dim)), rng.normal(size=(N, dim))
+    F, F_d, F_u, P, P_d, P_u, Q, Q_d, Q_u = term.segment_loads(t, d, u)
+    U = term.current.value(t)
+    assert np.allclose(Q, -np.einsum("ij,ij->i", F, u - U), rtol=1e-13) and np.all(Q >= 0.0)
+    assert np.allclose(P, F @ U, rtol=1e-13)
+    for k in range(dim):
+        dx = np.zeros((N, dim))
+        dx[:, k] = eps
+        for x, blocks, grads in ((0, (F_d, P_d, Q_d), None), (1, (F_u, P_u, Q_u), None)):
+            plus = term.segment_loads(t, d + dx, u) if x == 0 else term.segment_loads(t, d, u + dx)
+            minus = term.segment_loads(t, d - dx, u) if x == 0 else term.segment_loads(t, d, u - dx)
+            for got, i in zip(blocks, (0, 3, 6)):
+                fd = (plus[i] - minus[i]) / (2 * eps)
+                ref = got[:, :, k] if got.ndim == 3 else got[:, k]
+                assert np.allclose(fd, ref, rtol=1e-6, atol=1e-8)
+    if kernels.AVAILABLE:
+        p = 2 * dim + 2
+        idx = np.array([p, dim, 0, dim, 2 * dim, 2 * dim + 1, -1, -1, -1, -1, 0], dtype=np.int64)
+        r = np.concatenate([np.zeros((1, dim)), np.cumsum(d, axis=0)])
+        v = np.zeros((N + 1, dim))
+        for j in range(N):  # node velocities whose midpoints are u
+            v[j + 1] = 2 * u[j] - v[j]
+        y = np.zeros((N + 1) * p)
+        B = y.reshape(N + 1, p)
+        B[:, :dim], B[:, dim:2 * dim] = r, v
+        acc = SegmentLoads.zeros(N, dim)
+        term.kernel(y, idx, np.asarray(term.parameters(t), float), True, *acc.arrays())
+        ref = term.loads(t, r, v)
+        for got, want in zip(acc.arrays(), ref.arrays()):
+            assert np.allclose(got, want, rtol=1e-12, atol=1e-13)
+
+
+def _wet_case(dim, kind_b, model):
+    case = _field_case(dim, kind_b, model)
+    body = {"mass": 0.3, "volume": 0.1, "drag_area": 0.2} if kind_b != "fixed" else {}
+    return case.updated({
+        "string.diameter": 0.1,
+        "fluid": {"density": 2.0, "current": {"type": "ramp", "start": [0.1] * dim,
+                                              "end": [0.3] + [0.0] * (dim - 2) + [-0.2], "t1": 4.0}},
+        "masses": [{"s": 0.5, "mass": 0.2, "volume": 0.05, "drag_area": 0.1}],
+        **{f"ends.b.{k}": v for k, v in body.items()},
+    })
+
+
+@pytest.mark.parametrize("dim,kind_b,model", CHAIN_CASES)
+def test_chain_in_a_fluid_jacobian_matches_finite_differences(dim, kind_b, model):
+    chain = Chain.from_case(_wet_case(dim, kind_b, model))
+    assert {t.name for t in chain.terms} >= {"morison", "point_drag"}
+    rng = np.random.default_rng(6)
+    y = _random_state(chain, rng)
+    yp = rng.normal(size=y.size)
+    t, cj, eps = 1.3, 3.7, 1e-6
+    J = chain.jacobian_dense(t, y, cj)
+
+    def F(yy, yyp):
+        out = np.zeros(y.size)
+        chain.residual(t, yy, yyp, out)
+        return out
+
+    Jfd = np.zeros_like(J)
+    for k in range(y.size):
+        dy = np.zeros(y.size)
+        dy[k] = eps
+        Jfd[:, k] = (F(y + dy, yp) - F(y - dy, yp) + cj * (F(y, yp + dy) - F(y, yp - dy))) / (2 * eps)
+    assert np.max(np.abs(J - Jfd) / np.maximum(1.0, np.abs(Jfd))) < 1e-6
+
+
+@needs_numba
+@pytest.mark.parametrize("dim,kind_b,model", CHAIN_CASES)
+def test_chain_in_a_fluid_compiled_matches_numpy(dim, kind_b, model):
+    case = _wet_case(dim, kind_b, model)
+    ref = Chain.from_case(case.updated({"run.kernels": "numpy"}))
+    fast = Chain.from_case(case)
+    rng = np.random.default_rng(8)
+    for t in (1.3, 6.0):
+        y = _random_state(ref, rng)
+        yp = rng.normal(size=y.size)
+        a, b = np.full(y.size, np.nan), np.full(y.size, np.nan)
+        ref.residual(t, y, yp, a)
+        fast.residual(t, y, yp, b)
+        assert np.all(np.isfinite(b)) and np.max(np.abs(a - b)) <= 1e-12 * np.max(np.abs(a))
+        Ja, Jb = ref.jacobian_blocks(t, y, 2.5), fast.jacobian_blocks(t, y, 2.5)
+        assert np.max(np.abs(Ja - Jb)) <= 1e-12 * np.max(np.abs(Ja))

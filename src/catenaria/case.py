@@ -77,6 +77,15 @@ class StringSpec(_Section):
             "{table = [[0, 0], [strain, tension], ...]} (elastic model: a nonlinear rope)"
         ),
     )
+    diameter: NonNegativeFloat = Field(
+        0.0, description="hydrodynamic diameter D (m): buoyancy volume pi D^2 / 4 per length and drag width in a [fluid]"
+    )
+    drag_normal: NonNegativeFloat = Field(
+        1.2, description="Morison drag coefficient C_dn (1) on the velocity normal to the line, per D and length"
+    )
+    drag_tangential: NonNegativeFloat = Field(
+        0.008, description="Morison drag coefficient C_dt (1) on the tangential velocity, per pi D and length"
+    )
     compression: Literal["spring", "slack"] = Field(
         "spring",
         description=(
@@ -116,6 +125,11 @@ class StringSpec(_Section):
     def table(self) -> list[list[float]] | None:
         """The strain-tension table of a tabulated law (None for the linear law)."""
         return self.stiffness["table"] if isinstance(self.stiffness, dict) else None
+
+    @property
+    def area(self) -> float:
+        """Cross-section ``A = pi D^2 / 4`` that displaces fluid (m2)."""
+        return math.pi * self.diameter**2 / 4.0
 
     @property
     def inextensible(self) -> bool:
@@ -211,13 +225,42 @@ class FieldSpec(_Section):
         return out
 
 
+#: a point mass at an end that is not held: its keys
+_MASS_KEYS = {"mass", "volume", "drag_area"}
+
 #: the keys each end kind takes (besides 'kind'), and those it requires
 _END_KEYS = {
     "fixed": ({"position", "motion", "release_time"}, {"position"}),
-    "spring": ({"position", "motion", "stiffness", "damping"}, {"position", "stiffness"}),
-    "force": ({"force"}, {"force"}),
-    "free": (set(), set()),
+    "spring": ({"position", "motion", "stiffness", "damping"} | _MASS_KEYS, {"position", "stiffness"}),
+    "force": ({"force"} | _MASS_KEYS, {"force"}),
+    "free": (set(_MASS_KEYS), set()),
 }
+
+
+class FluidSpec(_Section):
+    """``[fluid]``: the line is immersed in a fluid (buoyancy, current, Morison drag)."""
+
+    density: NonNegativeFloat = Field(description="fluid density rho_f (kg m-3)")
+    current: Union[Vector, TimeFunction, None] = Field(
+        None, description="fluid velocity (m s-1): a vector or a time function; default at rest"
+    )
+
+    @property
+    def current_function(self) -> TimeFunction | None:
+        if self.current is None:
+            return None
+        return constant(self.current) if isinstance(self.current, list) else self.current
+
+
+class MassSpec(_Section):
+    """``[[masses]]``: a point mass (a clump weight, a buoy) on the line; the mesh puts a node at ``s``."""
+
+    s: NonNegativeFloat = Field(description="unstretched arc length of the mass from end a (m), in [0, string.length]")
+    mass: NonNegativeFloat = Field(description="mass M (kg)")
+    volume: NonNegativeFloat = Field(0.0, description="displaced volume V (m3): buoyancy rho_f V g in a [fluid]")
+    drag_area: NonNegativeFloat = Field(
+        0.0, description="drag area C_d A (m2): quadratic drag rho_f C_d A |u| u / 2 on the velocity relative to the current"
+    )
 
 
 class EndSpec(_Section):
@@ -240,6 +283,15 @@ class EndSpec(_Section):
     force: Union[Vector, TimeFunction, None] = Field(
         None, description="applied end force (kind = 'force'): vector or time function"
     )
+    mass: NonNegativeFloat | None = Field(
+        None, description="point mass M (kg) carried by an end that is not held (free, force, spring)"
+    )
+    volume: NonNegativeFloat | None = Field(
+        None, description="displaced volume V (m3) of the end's body: buoyancy rho_f V g in a [fluid]"
+    )
+    drag_area: NonNegativeFloat | None = Field(
+        None, description="drag area C_d A (m2) of the end's body: quadratic drag on the velocity relative to the current"
+    )
 
     @model_validator(mode="after")
     def _kind_fields(self) -> "EndSpec":
@@ -249,7 +301,12 @@ class EndSpec(_Section):
                 what = "a list of 2 or 3 numbers" if key == "position" else (
                     "a vector or a time function" if key == "force" else "a positive number")
                 raise ValueError(f"kind = '{self.kind}' needs '{key}' ({what})")
-        for key in ("position", "motion", "release_time", "force", "stiffness", "damping"):
+        for key in ("position", "motion", "release_time", "force", "stiffness", "damping", *sorted(_MASS_KEYS)):
+            if key in _MASS_KEYS and self.kind == "fixed" and getattr(self, key) is not None:
+                raise ValueError(
+                    f"'{key}': a held end (kind = 'fixed') carries no point mass, its support moves it; "
+                    "give it to an end of kind 'free', 'force' or 'spring', or to [[masses]]"
+                )
             if key not in allowed and getattr(self, key) is not None:
                 takes = sorted(k for k, (keys, _) in _END_KEYS.items() if key in keys)
                 raise ValueError(
@@ -454,6 +511,10 @@ class Case(BaseModel):
     fields: list[FieldSpec] = Field(
         default_factory=list, description="external fields added to gravity ([[fields]] tables)"
     )
+    fluid: FluidSpec | None = Field(None, description="the fluid the line is immersed in ([fluid]); none: in vacuum")
+    masses: list[MassSpec] = Field(
+        default_factory=list, description="point masses along the line ([[masses]] tables)"
+    )
     ends: EndsSpec = Field(default_factory=EndsSpec)
     mesh: MeshSpec = Field(default_factory=MeshSpec)
     damping: DampingSpec = Field(default_factory=DampingSpec)
@@ -475,6 +536,8 @@ class Case(BaseModel):
         for k, spec in enumerate(self.fields):
             for key, n in spec.vectors().items():
                 vectors[f"fields[{k}].{key}"] = n
+        if self.fluid is not None and self.fluid.current is not None:
+            vectors["fluid.current"] = self.fluid.current_function.vector_length()
         if self.initial.direction is not None:
             vectors["initial.direction"] = len(self.initial.direction)
         if self.initial.perturbation is not None:
@@ -499,6 +562,18 @@ class Case(BaseModel):
             raise ValueError(
                 f"at least one end must be fixed; got ends.a.kind = '{a.kind}', ends.b.kind = '{b.kind}'"
             )
+        for k, spec in enumerate(self.masses):
+            if spec.s > self.string.length:
+                raise ValueError(
+                    f"masses[{k}].s = {spec.s:g} is outside the line: it must lie in [0, string.length = "
+                    f"{self.string.length:g}]"
+                )
+            for name, end, at in (("a", a, 0.0), ("b", b, self.string.length)):
+                if spec.s == at and end.kind == "fixed":
+                    raise ValueError(
+                        f"masses[{k}].s = {spec.s:g} is at end {name}, which is held (kind = 'fixed'): "
+                        "a held node carries no point mass"
+                    )
         model = MODELS[self.string.model]
         if self.string.table is not None and not model.tabulated_laws:
             raise ValueError(
@@ -578,6 +653,8 @@ class Case(BaseModel):
         for spec, field in zip(self.fields, data.get("fields", [])):
             if spec.force is not None:
                 field["force"] = [float(v) for v in spec.force_function.value(t)]
+        if self.fluid is not None and self.fluid.current is not None:
+            data["fluid"]["current"] = [float(v) for v in self.fluid.current_function.value(t)]
         return case_from_dict(data)
 
     def to_dict(self) -> dict[str, Any]:
@@ -848,6 +925,8 @@ __all__ = [
     "StringSpec",
     "GravitySpec",
     "FieldSpec",
+    "FluidSpec",
+    "MassSpec",
     "EndSpec",
     "MeshSpec",
     "DampingSpec",

@@ -45,10 +45,13 @@ from ..case import Case, GravitySpec
 from ..physics.damping import resolve_damping
 from ..physics.ends import EndCondition, ends_from_case
 from ..physics.fields import fields_from_case
+from ..physics.fluid import fluid_terms
+from ..physics.masses import point_masses
 from ..physics.laws import StringLaw, law_from_case
 from ..physics.models import model_of
-from ..physics.terms import Gravity, LinearDrag, NodeLoads, NodeTerm, add_loads, apply_jacobian, apply_loads, \
-    compiled_loads
+from ..physics.terms import Gravity, LinearDrag, NodeLoads, NodeTerm, SegmentLoads, SegmentTerm, add_loads, \
+    add_segment_loads, apply_jacobian, apply_loads, apply_segment_jacobian, apply_segment_loads, compiled_loads, \
+    compiled_segment_loads
 from . import kernels as _kernels
 from .constraint import UNCONSTRAINED, LengthConstraint, Unconstrained, length_gradient
 from .layout import StateLayout
@@ -128,8 +131,10 @@ class Chain:
         self.drag = drag
         # every external load is a term; gravity and drag on the node masses run inside the core kernel
         self.terms = (Gravity(self.mass, gravity, fused=True), LinearDrag(self.mass, drag, fused=True), *terms)
-        self._fused = [term for term in self.terms if term.fused]
-        self._extra = [term for term in self.terms if not term.fused]
+        self._segment_terms = [term for term in self.terms if isinstance(term, SegmentTerm)]
+        self._node_terms = [term for term in self.terms if not isinstance(term, SegmentTerm)]
+        self._fused = [term for term in self._node_terms if term.fused]
+        self._extra = [term for term in self._node_terms if not term.fused]
         self.end_nodes = (0, self.N)
         free = np.ones(self.N + 1)
         for node, held in zip(self.end_nodes, self.held):
@@ -149,7 +154,9 @@ class Chain:
             # Python floats whatever the case gave: an int would be a new signature (a compile)
             self._kdamp = (float(sum(term.core(0.0)[2] for term in self._fused)), float(transverse))
             self._kloads = NodeLoads.zeros(self.N + 1, dim)
-            self._no_block = np.zeros((dim, dim))
+            self._ksegments = SegmentLoads.zeros(self.N, dim)
+            self._kscratch = SegmentLoads.zeros(self.N, dim)
+            self._no_block = np.zeros((3, dim, dim))
             self._no_theta = np.zeros((self.N, dim))
             # held ends: their nodes, the W rows their reactions' power is booked on, and their
             # supports' (p, p', p'') stacked once if no support moves; loaded ends: flat slices
@@ -178,10 +185,13 @@ class Chain:
         mesh = Mesh.from_case(case) if mesh is None else mesh
         constraint = LengthConstraint(case.string.length) if model_of(case).holds_length else UNCONSTRAINED
         d = resolve_damping(case)  # absolute keys as given, relative ones scaled to the case
-        terms = fields_from_case(case, mesh.mass, mesh.mass / mesh.density)
+        bodies = point_masses(case, mesh.s)
+        mass = mesh.mass + bodies.mass
+        terms = fields_from_case(case, mass, mesh.mass / mesh.density) + fluid_terms(case, mesh, bodies)
         return cls(mesh, law_from_case(case), tuple(e.active(t) for e in ends_from_case(case)),
                    case.gravity, dim=case.dimension, drag=d.drag, transverse=d.transverse,
-                   constraint=constraint, kernels=case.run.kernels, terms=tuple(terms))
+                   constraint=constraint, kernels=case.run.kernels, terms=tuple(terms),
+                   mass=mass if bodies.any else None)
 
     @property
     def length(self) -> float:
@@ -226,8 +236,12 @@ class Chain:
                 for node, end in zip(self.end_nodes, self.ends) if not end.held]
 
     def node_loads(self, t: float, r: np.ndarray, v: np.ndarray) -> NodeLoads:
-        """The terms' loads on every node (gravity, drag, fields, ...; numpy)."""
-        return add_loads(self.terms, t, r, v)
+        """The node terms' loads on every node (gravity, drag, fields, ...; numpy)."""
+        return add_loads(self._node_terms, t, r, v)
+
+    def segment_loads(self, t: float, r: np.ndarray, v: np.ndarray) -> SegmentLoads | None:
+        """The segment terms' loads (line drag; numpy), None without segment terms."""
+        return add_segment_loads(self._segment_terms, t, r, v) if self._segment_terms else None
 
     def _core_scalars(self, t: float) -> tuple[float, float]:
         """``g(t), g'(t)`` of the fused terms, for the core kernel."""
@@ -239,9 +253,12 @@ class Chain:
         return g, grate
 
     def external_forces(self, t: float, r: np.ndarray, v: np.ndarray, loads: list | None = None,
-                        nodes: NodeLoads | None = None) -> np.ndarray:
-        """The terms' forces (gravity, drag, fields) and the end loads on every node (no reactions)."""
+                        nodes: NodeLoads | None = None, segments: SegmentLoads | None = None) -> np.ndarray:
+        """The terms' forces (gravity, drag, fields, fluid) and the end loads on every node (no reactions)."""
         ext = (self.node_loads(t, r, v) if nodes is None else nodes).force.copy()
+        segments = self.segment_loads(t, r, v) if segments is None else segments
+        if segments is not None:
+            ext += segments.node_forces()
         for node, load in self.end_loads(t, r, v) if loads is None else loads:
             ext[node] += load.force
         return ext
@@ -262,6 +279,10 @@ class Chain:
             if self._extra:
                 acc = compiled_loads(self._extra, t, y, self._kidx, self._kloads, False)
                 apply_loads(res, net, self._kidx, acc.force, acc.power, acc.dissipation)
+            if self._segment_terms:
+                sl = compiled_segment_loads(self._segment_terms, t, y, self._kidx, self._ksegments, self._kscratch,
+                                            False)
+                apply_segment_loads(res, net, self._kidx, sl.force, sl.power, sl.dissipation)
             self._end_rows(t, y, res, net)
             return
         lay = self.layout
@@ -272,7 +293,8 @@ class Chain:
         F = self.internal_forces(seg)
         loads = self.end_loads(t, r, v)
         nodes = self.node_loads(t, r, v)
-        ext = self.external_forces(t, r, v, loads, nodes)
+        segments = self.segment_loads(t, r, v)
+        ext = self.external_forces(t, r, v, loads, nodes, segments)
         m = self.mass[:, None]
         R[:, lay.r] = Bp[:, lay.r] - v
         self.constraint.position_rows(R, lay, seg, mu)
@@ -280,7 +302,10 @@ class Chain:
         # dissipation: the terms' (drag) on every node, Kelvin-Voigt and transverse lag of segment i at node i
         diss = nodes.dissipation.copy()
         diss[:-1] += seg.viscous * seg.rate**2 / self.h + seg.lag * np.einsum("ij,ij->i", seg.perp, seg.perp)
-        power = nodes.power.copy()  # the terms' external work (a gravity ramp, a varying field)
+        power = nodes.power.copy()  # the terms' external work (a gravity ramp, a varying field, a current)
+        if segments is not None:  # booked on the segment's left node
+            diss[:-1] += segments.dissipation
+            power[:-1] += segments.power
         for node, load in loads:
             power[node] += load.power
             diss[node] += load.dissipation
@@ -321,13 +346,19 @@ class Chain:
         if self.kernels == "compiled":
             J, K, C, net, g_theta = _kernels.jacobian(
                 y, self._kidx, self._kmass, self._kh, *self._kdamp, *self._core_scalars(t), float(cj), *self._ktable)
-            acc = None
+            acc = sl = None
             if self._extra:
                 acc = compiled_loads(self._extra, t, y, self._kidx, self._kloads, True)
                 apply_jacobian(J, self._kidx, *acc.arrays()[3:])
                 net += acc.force
+            if self._segment_terms:
+                sl = compiled_segment_loads(self._segment_terms, t, y, self._kidx, self._ksegments, self._kscratch,
+                                            True)
+                apply_segment_jacobian(J, self._kidx, sl.force_d, sl.force_u, sl.power_d, sl.power_u,
+                                       sl.dissipation_d, sl.dissipation_u)
+                net += sl.node_forces()
             r, v, _, _ = self.unpack(y)
-            self._end_jacobian(J, t, r, v, K, C, net, g_theta if self.redistribution else None, acc)
+            self._end_jacobian(J, t, r, v, K, C, net, g_theta if self.redistribution else None, acc, sl)
             return J
         lay, dim, N = self.layout, self.dim, self.N
         p = lay.per_node
@@ -391,18 +422,36 @@ class Chain:
         J[:, 1, lay.W, lay.W] = cj
         J[:, 1, lay.W, rs] -= nodes.power_dr
         J[:, 1, lay.W, vs] -= nodes.power_dv
+        segments = self.segment_loads(t, r, v)
+        if segments is not None:
+            apply_segment_jacobian(J, _kernels.layout_index(lay), segments.force_d, segments.force_u,
+                                   segments.power_d, segments.power_u, segments.dissipation_d, segments.dissipation_u)
         g_theta = self.theta_gradient(seg) if self.redistribution else None
         self.constraint.jacobian(self, J, seg, g_theta, Pm, Pdu, mu)
         # the reactions of held ends need the net forces once (a held end has no load)
-        net = self.internal_forces(seg) + self.external_forces(t, r, v, [], nodes) if any(self.held) else None
-        self._end_jacobian(J, t, r, v, K, C, net, g_theta, nodes)
+        net = self.internal_forces(seg) + self.external_forces(t, r, v, [], nodes, segments) \
+            if any(self.held) else None
+        self._end_jacobian(J, t, r, v, K, C, net, g_theta, nodes, segments)
         return J
 
-    def _end_jacobian(self, J, t, r, v, K, C, net, g_theta, nodes: NodeLoads | None = None) -> None:
+    def _held_blocks(self, node: int, nodes: NodeLoads | None, segments: SegmentLoads | None):
+        """``dF/dr``, ``dF/dv`` of a node's term forces in its neighbours ``k = 0, 1, 2`` (``(3, dim, dim)`` each)."""
+        Br, Bv = np.zeros((3, self.dim, self.dim)), np.zeros((3, self.dim, self.dim))
+        if nodes is not None:
+            Br[1] += nodes.force_dr[node]
+            Bv[1] += nodes.force_dv[node]
+        if segments is not None:
+            sr, sv = segments.node_blocks(node)
+            Br += sr
+            Bv += sv
+        return Br, Bv
+
+    def _end_jacobian(self, J, t, r, v, K, C, net, g_theta, nodes: NodeLoads | None = None,
+                      segments: SegmentLoads | None = None) -> None:
         """Blocks of the end conditions: the loads' derivatives, the held nodes' rows.
 
-        ``nodes`` the terms' loads with their blocks (None: only the fused ones, which the
-        compiled held-node rows add themselves).
+        ``nodes``, ``segments`` the terms' loads with their blocks (the compiled path passes only
+        those outside the core kernel: the fused ones are added by the compiled held-node rows).
         """
         lay, eye = self.layout, np.eye(self.dim)
         rs, vs = lay.r, lay.v
@@ -416,14 +465,15 @@ class Chain:
             if not end.held:
                 continue
             if self.kernels == "compiled":
-                ext_r, ext_v = (self._no_block, self._no_block) if nodes is None else \
-                    (nodes.force_dr[node], nodes.force_dv[node])
+                ext_r, ext_v = (self._no_block, self._no_block) if nodes is None and segments is None else \
+                    self._held_blocks(node, nodes, segments)
                 _kernels.held_node_jacobian(J, node, np.ascontiguousarray(v[node]),
                                             np.asarray(end.point(t)[2], float), self._kidx, self._kmass,
                                             self._kdamp[0], K, C, net,
                                             g_theta if g_theta is not None else self._no_theta, ext_r, ext_v)
             else:
-                self._held_node_jacobian(J, t, node, end, v, K, C, net[node], g_theta, nodes)
+                self._held_node_jacobian(J, t, node, end, v, K, C, net[node], g_theta,
+                                         self._held_blocks(node, nodes, segments))
 
     def theta_gradient(self, seg: SegmentState) -> np.ndarray:
         """``-df_j / dTheta_j`` for every segment (redistribution model).
@@ -433,7 +483,7 @@ class Chain:
         k = -seg.theta_coefficient
         return k[:, None] * (seg.e + (self.tau_t * seg.taut / seg.length)[:, None] * seg.perp)
 
-    def _held_node_jacobian(self, J, t, node, end, v, K, C, net_force, g_theta, nodes: NodeLoads) -> None:
+    def _held_node_jacobian(self, J, t, node, end, v, K, C, net_force, g_theta, blocks) -> None:
         """Rows of a prescribed node: algebraic position/velocity, reaction power."""
         lay, dim, N = self.layout, self.dim, self.N
         rs, vs = lay.r, lay.v
@@ -465,8 +515,8 @@ class Chain:
             dR_dr[0] -= K[node - 1]
             dR_dv[1] += C[node - 1]
             dR_dv[0] -= C[node - 1]
-        dR_dr[1] -= nodes.force_dr[node]
-        dR_dv[1] -= nodes.force_dv[node]
+        dR_dr -= blocks[0]  # the terms' forces on the node (fields, drag, fluid) in its neighbours
+        dR_dv -= blocks[1]
         for k in range(3):
             jr[k, rs] -= vn @ dR_dr[k]
             jr[k, vs] -= vn @ dR_dv[k]
@@ -609,7 +659,7 @@ class Chain:
             else:
                 forces.append(by_node[node].force)
         g = self.gravity.value(t)
-        potential = sum(term.energy(t, r) for term in self.terms)
+        potential = sum(term.energy(t, r) for term in self._node_terms)
         th = float(np.ravel(theta)[0])  # Theta is uniform: its copies are equal
         # held nodes are written where their supports are (IDA solves r = p(t) only to round-off)
         position, velocity = r.copy(), v.copy()

@@ -485,8 +485,9 @@ def held_node_jacobian(J, node, vn, pa, idx, mass, drag, K, C, net, gth, ext_r, 
         for q in range(MAXDIM):
             if q == dim:
                 break
-            dR_dr[1, c, q] -= ext_r[c, q]
-            dR_dv[1, c, q] -= ext_v[c, q]
+            for k in range(3):
+                dR_dr[k, c, q] -= ext_r[k, c, q]
+                dR_dv[k, c, q] -= ext_v[k, c, q]
     for k in range(3):
         for q in range(MAXDIM):
             if q == dim:
@@ -530,8 +531,8 @@ def _warm_up() -> None:
     table = (np.array([0.0, 1.0]), np.array([0.0, 1.0]), np.array([1.0]), 1.0, 0.0, False)
     residual(y, y.copy(), np.empty_like(y), idx, mass, h, 0.0, 0.0, 1.0, 0.0, math.nan, *table)
     J, K, C, net, gth = jacobian(y, idx, mass, h, 0.0, 0.0, 1.0, 0.0, 1.0, *table)
-    held_node_jacobian(J, 0, np.zeros(2), np.zeros(2), idx, mass, 0.0, K, C, net, gth, np.zeros((2, 2)),
-                       np.zeros((2, 2)))
+    held_node_jacobian(J, 0, np.zeros(2), np.zeros(2), idx, mass, 0.0, K, C, net, gth, np.zeros((3, 2, 2)),
+                       np.zeros((3, 2, 2)))
     scatter(J.ravel(), np.arange(2, dtype=np.int64), np.zeros(2), np.arange(2, dtype=np.int64))
     min_stretch(y, idx, h)
     held_rows(y, np.empty_like(y), net, idx, mass, np.zeros(1, dtype=np.int64), np.zeros((1, 2)), np.zeros((1, 2)),

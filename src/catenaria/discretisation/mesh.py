@@ -19,6 +19,7 @@ import numpy as np
 
 from ..case import Case
 from ..errors import CaseError
+from ..physics.masses import mass_positions
 from ..statics import solve_static
 from ..statics.sampling import node_coordinates
 
@@ -47,8 +48,8 @@ class Mesh:
 
     @classmethod
     def from_case(cls, case: Case) -> "Mesh":
-        """The mesh of a case: uniform, or refined on its static shape (``mesh.spacing``)."""
-        return cls(node_coordinates(case, solve_static), case.string.density)
+        """The mesh of a case: uniform, or refined on its static shape (``mesh.spacing``); a node at every point mass."""
+        return cls(nodes_at(node_coordinates(case, solve_static), mass_positions(case)), case.string.density)
 
     @classmethod
     def from_nodes(cls, s: np.ndarray, density: float) -> "Mesh":
@@ -80,3 +81,22 @@ class Mesh:
     def fractions(self) -> np.ndarray:
         """``s / l`` of the nodes."""
         return self.s / self.length
+
+
+def nodes_at(s: np.ndarray, targets: list[float]) -> np.ndarray:
+    """``s`` with its nearest node moved onto every target (a point mass): same count, still increasing.
+
+    The nearest node lies within half a spacing of its target, so moving it
+    keeps the order; two targets claiming one node are an error (refine the mesh).
+    """
+    s = np.array(s, dtype=float)
+    claimed: dict[int, float] = {}
+    for target in targets:
+        k = int(np.argmin(np.abs(s - target)))
+        if k in claimed and claimed[k] != target:
+            raise CaseError(
+                f"masses: s = {claimed[k]:g} and s = {target:g} are closer than the mesh spacing; "
+                "raise mesh.segments so that each mass has a node of its own")
+        claimed[k] = target
+        s[k] = target
+    return s

@@ -286,3 +286,162 @@ def compiled_loads(terms, t: float, y: np.ndarray, idx: np.ndarray, acc: NodeLoa
     for term in terms:
         term.kernel(y, idx, term.weight, np.asarray(term.parameters(t), dtype=float), jac, *arrays)
     return acc
+
+
+# ------------------------------------------------------------------ segment terms
+@dataclass
+class SegmentLoads:
+    """What segment terms put on every segment (arrays over the ``N`` segments).
+
+    ``force (N, dim)`` on the segment, shared half and half by its two
+    nodes, with its blocks in ``d = r_{j+1} - r_j`` and in the midpoint
+    velocity ``ubar = (v_j + v_{j+1}) / 2``; ``power`` and ``dissipation``
+    (booked on the left node's W and D rows) with their gradients.
+    """
+
+    force: np.ndarray
+    force_d: np.ndarray
+    force_u: np.ndarray
+    power: np.ndarray
+    power_d: np.ndarray
+    power_u: np.ndarray
+    dissipation: np.ndarray
+    dissipation_d: np.ndarray
+    dissipation_u: np.ndarray
+
+    @classmethod
+    def zeros(cls, N: int, dim: int) -> "SegmentLoads":
+        v, m, s = (N, dim), (N, dim, dim), (N,)
+        return cls(np.zeros(v), np.zeros(m), np.zeros(m), np.zeros(s), np.zeros(v), np.zeros(v),
+                   np.zeros(s), np.zeros(v), np.zeros(v))
+
+    def arrays(self) -> tuple[np.ndarray, ...]:
+        """The nine arrays in the kernels' order ``F, Fd, Fu, P, Pd, Pu, Q, Qd, Qu``."""
+        return (self.force, self.force_d, self.force_u, self.power, self.power_d, self.power_u,
+                self.dissipation, self.dissipation_d, self.dissipation_u)
+
+    def node_forces(self) -> np.ndarray:
+        """The segment forces on the nodes, half to each end of a segment."""
+        F = np.zeros((self.force.shape[0] + 1, self.force.shape[1]))
+        F[:-1] += 0.5 * self.force
+        F[1:] += 0.5 * self.force
+        return F
+
+    def node_blocks(self, node: int) -> tuple[np.ndarray, np.ndarray]:
+        """``dF_node / dr_{node+k-1}`` and ``dF_node / dv_{node+k-1}``, ``k = 0, 1, 2`` (held ends' reactions)."""
+        N, dim = self.force.shape
+        Br, Bv = np.zeros((3, dim, dim)), np.zeros((3, dim, dim))
+        if node < N:  # the segment to the right: d = r_{node+1} - r_node
+            Br[1] -= 0.5 * self.force_d[node]
+            Br[2] += 0.5 * self.force_d[node]
+            Bv[1] += 0.25 * self.force_u[node]
+            Bv[2] += 0.25 * self.force_u[node]
+        if node > 0:  # the segment to the left: d = r_node - r_{node-1}
+            Br[1] += 0.5 * self.force_d[node - 1]
+            Br[0] -= 0.5 * self.force_d[node - 1]
+            Bv[1] += 0.25 * self.force_u[node - 1]
+            Bv[0] += 0.25 * self.force_u[node - 1]
+        return Br, Bv
+
+
+class SegmentTerm:
+    """A load on every segment that depends on its chord ``d`` and midpoint velocity (drag on a line).
+
+    Subclasses define :meth:`segment_loads` (numpy reference), :meth:`parameters`
+    and :attr:`kernel` ``(y, idx, parameters, jac, F, Fd, Fu, P, Pd, Pu, Q, Qd, Qu)``,
+    which *sets* the nine :class:`SegmentLoads` arrays. A segment term has no
+    potential (its energy is in the dissipation and the work).
+    """
+
+    name: str = ""
+    kernel = None
+
+    def segment_loads(self, t: float, d: np.ndarray, ubar: np.ndarray) -> tuple[np.ndarray, ...]:
+        raise NotImplementedError
+
+    def parameters(self, t: float) -> np.ndarray:
+        raise NotImplementedError
+
+    def loads(self, t: float, r: np.ndarray, v: np.ndarray) -> SegmentLoads:
+        """The segment loads of node positions and velocities (numpy reference)."""
+        return SegmentLoads(*self.segment_loads(t, np.diff(r, axis=0), 0.5 * (v[1:] + v[:-1])))
+
+    def energy(self, t: float, r: np.ndarray) -> float:
+        return 0.0
+
+    def breakpoints(self) -> list[float]:
+        return []
+
+
+def add_segment_loads(terms, t: float, r: np.ndarray, v: np.ndarray) -> SegmentLoads:
+    """The sum of the segment terms' loads (numpy)."""
+    total = SegmentLoads.zeros(r.shape[0] - 1, r.shape[1])
+    for term in terms:
+        for acc, part in zip(total.arrays(), term.loads(t, r, v).arrays()):
+            acc += part
+    return total
+
+
+def compiled_segment_loads(terms, t: float, y: np.ndarray, idx: np.ndarray, acc: SegmentLoads,
+                           part: SegmentLoads, jac: bool) -> SegmentLoads:
+    """The segment terms' loads from their kernels, summed into ``acc`` (``part`` is scratch)."""
+    if len(terms) == 1:  # the common case: the kernel writes the total directly
+        terms[0].kernel(y, idx, np.asarray(terms[0].parameters(t), dtype=float), jac, *acc.arrays())
+        return acc
+    for a in acc.arrays():
+        a.fill(0.0)
+    for term in terms:
+        term.kernel(y, idx, np.asarray(term.parameters(t), dtype=float), jac, *part.arrays())
+        for a, b in zip(acc.arrays(), part.arrays()):
+            a += b
+    return acc
+
+
+@_jit
+def apply_segment_loads(res, net, idx, F, P, Q):
+    """Add the segment loads to the residual: half the force to each node, power and dissipation at the left one."""
+    p, dim, v0, iD, iW = idx[0], idx[1], idx[3], idx[4], idx[5]
+    for j in range(F.shape[0]):
+        a, b = j * p, (j + 1) * p
+        for k in range(MAXDIM):
+            if k == dim:
+                break
+            half = 0.5 * F[j, k]
+            res[a + v0 + k] -= half
+            res[b + v0 + k] -= half
+            net[j, k] += half
+            net[j + 1, k] += half
+        res[a + iD] -= Q[j]
+        res[a + iW] -= P[j]
+
+
+@_jit
+def apply_segment_jacobian(J, idx, Fd, Fu, Pd, Pu, Qd, Qu):
+    """Add the segment loads' blocks: both nodes' velocity rows, the left node's D and W rows."""
+    p, dim, r0, v0, iD, iW = idx[0], idx[1], idx[2], idx[3], idx[4], idx[5]
+    for j in range(Fd.shape[0]):
+        for k in range(MAXDIM):
+            if k == dim:
+                break
+            for q in range(MAXDIM):
+                if q == dim:
+                    break
+                hd = 0.5 * Fd[j, k, q]
+                qu = 0.25 * Fu[j, k, q]
+                # node j: d/dr_j = -Fd/2, d/dr_{j+1} = +Fd/2; node j+1 the same; residual rows carry -F
+                J[j, 1, v0 + k, r0 + q] += hd
+                J[j, 2, v0 + k, r0 + q] -= hd
+                J[j + 1, 0, v0 + k, r0 + q] += hd
+                J[j + 1, 1, v0 + k, r0 + q] -= hd
+                J[j, 1, v0 + k, v0 + q] -= qu
+                J[j, 2, v0 + k, v0 + q] -= qu
+                J[j + 1, 0, v0 + k, v0 + q] -= qu
+                J[j + 1, 1, v0 + k, v0 + q] -= qu
+            J[j, 1, iD, r0 + k] += Qd[j, k]
+            J[j, 2, iD, r0 + k] -= Qd[j, k]
+            J[j, 1, iD, v0 + k] -= 0.5 * Qu[j, k]
+            J[j, 2, iD, v0 + k] -= 0.5 * Qu[j, k]
+            J[j, 1, iW, r0 + k] += Pd[j, k]
+            J[j, 2, iW, r0 + k] -= Pd[j, k]
+            J[j, 1, iW, v0 + k] -= 0.5 * Pu[j, k]
+            J[j, 2, iW, v0 + k] -= 0.5 * Pu[j, k]

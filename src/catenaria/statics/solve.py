@@ -742,37 +742,66 @@ def _rotation_to_down(q: np.ndarray) -> np.ndarray:
     return np.eye(3) + V + V @ V / (1.0 + c)
 
 
-def _tilted(case: Case) -> tuple[Case, np.ndarray]:
-    """A case with uniform fields as the same case under a tilted gravity, and the rotation ``R`` to it.
+_DISCRETE = "; the static state is the discrete chain's equilibrium (Newton on the run's residual)"
 
-    The weight per unit length ``q = -lam g e_z + sum f`` is uniform, so in
-    the frame where ``q`` points down the case is the paper's catenary with
-    ``g' = |q| / lam``: supports, anchors and end forces are rotated by
+
+def _needs_tilt(case: Case) -> bool:
+    """Whether the case has more than the paper's loads (fields, a fluid, end masses)."""
+    ends = (case.ends.a, case.ends.b)
+    return bool(case.fields or case.masses or (case.fluid is not None and case.fluid.density > 0.0)
+                or any(end.mass or end.volume or end.drag_area for end in ends))
+
+
+def _tilted(case: Case) -> tuple[Case, np.ndarray]:
+    """A case with uniform loads as the same case under a tilted gravity, and the rotation ``R`` to it.
+
+    The weight per unit length ``q = -(lam - rho_f A) g e_z + sum f`` (gravity,
+    buoyancy, uniform fields) is uniform, so in the frame where ``q`` points
+    down the case is the paper's catenary with ``g' = |q| / lam``; a point
+    mass at a free or forced end is the end force ``-(M - rho_f V) g e_z``
+    (the end-force family). Supports, anchors and end forces are rotated by
     ``R``, the solution is rotated back by ``R^T``.
     """
     kinds = sorted({spec.kind for spec in case.fields} - {"uniform"})
     if kinds:
-        raise NoClosedForm(
-            f"fields: kind = {' and '.join(repr(k) for k in kinds)} has no closed-form statics; the static state "
-            "is the discrete chain's equilibrium (Newton on the run's residual)")
+        raise NoClosedForm(f"fields: kind = {' and '.join(repr(k) for k in kinds)} has no closed-form statics"
+                           + _DISCRETE)
+    if case.masses:
+        raise NoClosedForm("masses: a point mass along the line joins two catenary arcs, not solved in closed form"
+                           + _DISCRETE)
+    fluid, spec = case.fluid, case.string
+    rho = 0.0 if fluid is None else fluid.density
+    if rho > 0.0 and fluid.current is not None and np.any(fluid.current_function.value(0.0)):
+        dragged = spec.diameter > 0.0 and (spec.drag_normal > 0.0 or spec.drag_tangential > 0.0)
+        if dragged or any(getattr(case.ends, n).drag_area for n in ("a", "b")):
+            raise NoClosedForm("fluid.current: the drag of a steady current depends on the line's shape, "
+                               "no closed form" + _DISCRETE)
     dim = case.dimension
+    g = case.gravity.g
     q = np.zeros(dim)
-    q[-1] = -case.weight_per_length
-    for spec in case.fields:
-        q = q + np.asarray(spec.force_function.value(0.0), float)
+    q[-1] = -(spec.density - rho * spec.area) * g
+    for field in case.fields:
+        q = q + np.asarray(field.force_function.value(0.0), float)
     data = case.to_dict()
-    data.pop("fields", None)
-    data.pop("initial", None)  # a start is not part of statics (and its vectors are in the old frame)
+    for key in ("fields", "fluid", "masses", "initial"):  # a start is not part of statics (its vectors are in the old frame)
+        data.pop(key, None)
     norm = float(np.linalg.norm(q))
     R = np.eye(dim) if norm == 0.0 else _rotation_to_down(q)
     data["gravity"] = {"g": norm / case.string.density, "ramp_time": 0.0}
     for name in ("a", "b"):
         spec, end = getattr(case.ends, name), data["ends"][name]
         end.pop("motion", None)
+        for key in ("mass", "volume", "drag_area"):
+            end.pop(key, None)
+        body = np.zeros(dim)
+        body[-1] = -((spec.mass or 0.0) - rho * (spec.volume or 0.0)) * g
+        if np.any(body) and spec.kind == "spring":
+            raise NoClosedForm(f"ends.{name}.mass: a body on a spring end is not solved in closed form" + _DISCRETE)
         if spec.position is not None:
             end["position"] = [float(x) for x in R @ np.asarray(spec.position, float)]
-        if spec.force is not None:
-            end["force"] = [float(x) for x in R @ np.asarray(spec.force_function.value(0.0), float)]
+        if spec.force is not None or np.any(body):
+            force = body if spec.force is None else body + np.asarray(spec.force_function.value(0.0), float)
+            end.update(kind="force", force=[float(x) for x in R @ force])
     from ..case import case_from_dict
 
     return case_from_dict(data), R
@@ -823,7 +852,7 @@ def solve_static(case: Case, s: np.ndarray | None = None) -> StaticSolution:
         (or a non-vertical chord equal to ``l`` for the redistribution wire),
         or ``g = 0`` with both ends fixed and a slack chord.
     """
-    if case.fields:
+    if _needs_tilt(case):
         return _solve_tilted(case, s)
     nodes = _nodes(case, s)
     plan = _plan(case)
@@ -907,7 +936,7 @@ def threshold(case: Case) -> float:
     although :func:`solve_static` rejects that taut geometry), or a geometry
     whose equilibrium persists down to ``SE = 1e-12 w l``.
     """
-    if case.fields:  # a uniform field is a tilted gravity (no closed form for the others)
+    if _needs_tilt(case):  # a uniform field is a tilted gravity (no closed form for the others)
         return threshold(_tilted(case)[0])
     plan = replace(_plan(case), model="redistribution", law=None)
     l, w = plan.l, plan.w

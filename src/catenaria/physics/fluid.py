@@ -1,0 +1,263 @@
+"""A line in a fluid ``[fluid]``: buoyancy, Morison drag on the velocity relative to a current, point bodies.
+
+Terms (:mod:`catenaria.physics.terms`):
+
+* buoyancy -- a :class:`~catenaria.physics.terms.Gravity` on the negative
+  displaced mass ``rho_f (A l_i + V_i)`` of every node (line and point
+  bodies): the weight per length becomes the submerged weight
+  ``(lam - rho_f A) g``;
+* :class:`MorisonDrag` -- per segment, quadratic drag on the relative
+  velocity ``u = (v_j + v_{j+1}) / 2 - U(t)`` of its midpoint split into
+  its normal and tangential parts, per unit stretched length ``L``::
+
+      f = -rho_f / 2 (C_dn D |u_n| u_n + C_dt pi D |u_t| u_t)
+
+  shared half and half by the segment's nodes; it dissipates ``-f . u``
+  and the current does the work ``f . U``;
+* :class:`PointDrag` -- a point body's ``-rho_f C_d A |u| u / 2`` at its node.
+
+The linear ``[damping]`` keys stay as numerical damping on top.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from ..jit import MAXDIM
+from ..jit import jit as _jit
+from .terms import Gravity, NodeTerm, SegmentTerm
+
+
+def _current(function, t, dim):
+    if function is None:
+        return np.zeros(dim), np.zeros(dim)
+    return np.asarray(function.value(t), float), np.asarray(function.rate(t), float)
+
+
+class PointDrag(NodeTerm):
+    """``F_i = -w_i |u| u`` with ``u = v_i - U(t)``, ``w_i = rho_f C_d A_i / 2``."""
+
+    name = "point_drag"
+
+    def __init__(self, weight: np.ndarray, current, dim: int) -> None:
+        super().__init__(weight)
+        self.current, self.dim = current, dim
+
+    def _u(self, t, v):
+        return v - _current(self.current, t, v.shape[1])[0]
+
+    def acceleration(self, t, r, v):
+        u = self._u(t, v)
+        speed = np.sqrt(np.einsum("ij,ij->i", u, u))
+        safe = np.where(speed > 0.0, speed, 1.0)
+        a_v = -(speed[:, None, None] * np.eye(r.shape[1])[None]
+                + np.where(speed > 0.0, 1.0 / safe, 0.0)[:, None, None] * u[:, :, None] * u[:, None, :])
+        return -speed[:, None] * u, np.zeros_like(a_v), a_v
+
+    def work_rate(self, t, r, v):
+        U = _current(self.current, t, v.shape[1])[0]
+        a, _, a_v = self.acceleration(t, r, v)
+        return a @ U, np.zeros_like(r), np.einsum("ikq,k->iq", a_v, U)
+
+    def dissipation(self, t, r, v):
+        U = _current(self.current, t, v.shape[1])[0]
+        u = v - U
+        a, _, a_v = self.acceleration(t, r, v)
+        # Q = -a . u: the drag's power against the relative motion
+        return -np.einsum("ij,ij->i", a, u), np.zeros_like(r), -(a + np.einsum("ikq,ik->iq", a_v, u))
+
+    def parameters(self, t):
+        return _current(self.current, t, self.dim)[0]
+
+
+@_jit
+def _point_drag_kernel(y, idx, w, prm, jac, F, P, Q, Fr, Fv, Pr, Pv, Qr, Qv):
+    p, dim, v0 = idx[0], idx[1], idx[3]
+    u = np.empty(MAXDIM)
+    for i in range(w.size):
+        if w[i] == 0.0:
+            continue
+        ss = 0.0
+        for k in range(MAXDIM):
+            if k == dim:
+                break
+            u[k] = y[i * p + v0 + k] - prm[k]
+            ss += u[k] * u[k]
+        speed = math.sqrt(ss)
+        for k in range(MAXDIM):
+            if k == dim:
+                break
+            f = -w[i] * speed * u[k]
+            F[i, k] += f
+            P[i] += f * prm[k]
+            Q[i] -= f * u[k]
+        if jac:
+            for k in range(MAXDIM):
+                if k == dim:
+                    break
+                for q in range(MAXDIM):
+                    if q == dim:
+                        break
+                    d = -w[i] * ((speed if k == q else 0.0) + (u[k] * u[q] / speed if speed > 0.0 else 0.0))
+                    Fv[i, k, q] += d
+                    Pv[i, q] += d * prm[k]
+                    Qv[i, q] -= d * u[k]
+                Qv[i, k] -= -w[i] * speed * u[k]
+
+
+PointDrag.kernel = staticmethod(_point_drag_kernel)
+
+
+class MorisonDrag(SegmentTerm):
+    """Normal and tangential quadratic drag per segment (see the module docstring).
+
+    Parameters
+    ----------
+    normal, tangential : float
+        ``rho_f C_dn D / 2`` and ``rho_f C_dt pi D / 2`` (force per stretched length per speed^2).
+    current : TimeFunction or None
+    """
+
+    name = "morison"
+
+    def __init__(self, normal: float, tangential: float, current, dim: int) -> None:
+        self.cn, self.ct, self.current, self.dim = float(normal), float(tangential), current, dim
+
+    def segment_loads(self, t, d, ubar):
+        """``F, F_d, F_u, P, P_d, P_u, Q, Q_d, Q_u`` per segment (numpy reference)."""
+        U = _current(self.current, t, self.dim)[0]
+        u = ubar - U
+        L = np.sqrt(np.einsum("ij,ij->i", d, d))
+        e = d / L[:, None]
+        a = np.einsum("ij,ij->i", u, e)
+        un = u - a[:, None] * e
+        n = np.sqrt(np.einsum("ij,ij->i", un, un))
+        dim = d.shape[1]
+        eye = np.eye(dim)[None]
+        g = self.cn * n[:, None] * un + self.ct * np.abs(a)[:, None] * a[:, None] * e
+        safe = np.where(n > 0.0, n, 1.0)
+        nn = np.where(n > 0.0, 1.0 / safe, 0.0)[:, None, None] * un[:, :, None] * un[:, None, :]
+        Pm = eye - e[:, :, None] * e[:, None, :]
+        g_u = self.cn * (n[:, None, None] * Pm + nn) + 2 * self.ct * np.abs(a)[:, None, None] * e[:, :, None] * e[:, None, :]
+        A_n = n[:, None, None] * eye + nn  # d(|u_n| u_n)/d(u_n)
+        du_n_de = -(e[:, :, None] * u[:, None, :] + a[:, None, None] * eye)
+        g_e = self.cn * A_n @ du_n_de + self.ct * (2 * np.abs(a)[:, None, None] * e[:, :, None] * u[:, None, :]
+                                                    + (np.abs(a) * a)[:, None, None] * eye)
+        F = -L[:, None] * g
+        F_d = -(g[:, :, None] * e[:, None, :] + g_e @ Pm)
+        F_u = -L[:, None, None] * g_u
+        P = F @ U
+        P_d = np.einsum("ikq,k->iq", F_d, U)
+        P_u = np.einsum("ikq,k->iq", F_u, U)
+        Q = -np.einsum("ij,ij->i", F, u)
+        Q_d = -np.einsum("ikq,ik->iq", F_d, u)
+        Q_u = -(F + np.einsum("ikq,ik->iq", F_u, u))
+        return F, F_d, F_u, P, P_d, P_u, Q, Q_d, Q_u
+
+    def parameters(self, t):
+        return np.concatenate([[self.cn, self.ct], _current(self.current, t, self.dim)[0]])
+
+
+@_jit
+def _morison_kernel(y, idx, prm, jac, F, Fd, Fu, P, Pd, Pu, Q, Qd, Qu):
+    p, dim, r0, v0 = idx[0], idx[1], idx[2], idx[3]
+    cn, ct = prm[0], prm[1]
+    N = F.shape[0]
+    d = np.empty(MAXDIM)
+    u = np.empty(MAXDIM)
+    e = np.empty(MAXDIM)
+    un = np.empty(MAXDIM)
+    g = np.empty(MAXDIM)
+    gu = np.empty((MAXDIM, MAXDIM))
+    ge = np.empty((MAXDIM, MAXDIM))
+    An = np.empty((MAXDIM, MAXDIM))
+    Dn = np.empty((MAXDIM, MAXDIM))
+    for j in range(N):
+        a0, b0 = j * p, (j + 1) * p
+        LL = 0.0
+        for k in range(dim):
+            d[k] = y[b0 + r0 + k] - y[a0 + r0 + k]
+            u[k] = 0.5 * (y[a0 + v0 + k] + y[b0 + v0 + k]) - prm[2 + k]
+            LL += d[k] * d[k]
+        L = math.sqrt(LL)
+        a = 0.0
+        for k in range(dim):
+            e[k] = d[k] / L
+            a += u[k] * e[k]
+        nn2 = 0.0
+        for k in range(dim):
+            un[k] = u[k] - a * e[k]
+            nn2 += un[k] * un[k]
+        n = math.sqrt(nn2)
+        aa = abs(a)
+        for k in range(dim):
+            g[k] = cn * n * un[k] + ct * aa * a * e[k]
+            F[j, k] = -L * g[k]
+        pw = 0.0
+        qd = 0.0
+        for k in range(dim):
+            pw += F[j, k] * prm[2 + k]
+            qd -= F[j, k] * u[k]
+        P[j] = pw
+        Q[j] = qd
+        if not jac:
+            continue
+        for k in range(dim):
+            for q in range(dim):
+                dkq = 1.0 if k == q else 0.0
+                Pkq = dkq - e[k] * e[q]
+                unun = un[k] * un[q] / n if n > 0.0 else 0.0
+                gu[k, q] = cn * (n * Pkq + unun) + 2 * ct * aa * e[k] * e[q]
+                An[k, q] = n * dkq + unun
+                Dn[k, q] = -(e[k] * u[q] + a * dkq)
+        for k in range(dim):
+            for q in range(dim):
+                s = 0.0
+                for m in range(dim):
+                    s += An[k, m] * Dn[m, q]
+                ge[k, q] = cn * s + ct * (2 * aa * e[k] * u[q] + (aa * a if k == q else 0.0))
+        for k in range(dim):
+            for q in range(dim):
+                s = 0.0
+                for m in range(dim):
+                    s += ge[k, m] * ((1.0 if m == q else 0.0) - e[m] * e[q])
+                Fd[j, k, q] = -(g[k] * e[q] + s)
+                Fu[j, k, q] = -L * gu[k, q]
+        for q in range(dim):
+            pd = 0.0
+            pu = 0.0
+            qdd = 0.0
+            quu = 0.0
+            for k in range(dim):
+                pd += Fd[j, k, q] * prm[2 + k]
+                pu += Fu[j, k, q] * prm[2 + k]
+                qdd -= Fd[j, k, q] * u[k]
+                quu -= Fu[j, k, q] * u[k]
+            Pd[j, q] = pd
+            Pu[j, q] = pu
+            Qd[j, q] = qdd
+            Qu[j, q] = quu - F[j, q]
+
+
+MorisonDrag.kernel = staticmethod(_morison_kernel)
+
+
+def fluid_terms(case, mesh, bodies) -> list:
+    """The terms of ``[fluid]`` for a case on ``mesh`` with point ``bodies`` (:class:`~.masses.PointMasses`)."""
+    fluid = case.fluid
+    if fluid is None or fluid.density == 0.0:
+        return []
+    rho, spec, dim = fluid.density, case.string, case.dimension
+    current = fluid.current_function
+    terms: list = []
+    displaced = rho * (spec.area * mesh.mass / mesh.density + bodies.volume)
+    if np.any(displaced > 0.0):
+        terms.append(Gravity(-displaced, case.gravity))
+    cn, ct = 0.5 * rho * spec.drag_normal * spec.diameter, 0.5 * rho * spec.drag_tangential * math.pi * spec.diameter
+    if cn > 0.0 or ct > 0.0:
+        terms.append(MorisonDrag(cn, ct, current, dim))
+    if np.any(bodies.drag_area > 0.0):
+        terms.append(PointDrag(0.5 * rho * bodies.drag_area, current, dim))
+    return terms

@@ -1,0 +1,160 @@
+"""[fluid] (buoyancy, current, Morison drag) and point masses, against independent truths."""
+
+import math
+
+import numpy as np
+import pytest
+import xarray as xr
+
+from catenaria.case import load_case
+from catenaria.discretisation.chain import Chain
+from catenaria.discretisation.mesh import Mesh
+from catenaria.discretisation.static_solve import discrete_static
+from catenaria.errors import CaseError, NoClosedForm
+from catenaria.integrate import simulate
+from catenaria.modal import modes
+from catenaria.statics import solve_static
+
+LAM, RHO, D = 2.0, 1.0, 1.0  # line density, fluid density, diameter: rho A = pi / 4
+
+
+def _case(N=40, b=None, fluid=True, string=None, gravity=None, masses=()):
+    data = {"string": string or {"stiffness": 80.0, "density": LAM, "diameter": D}, "gravity": gravity or {"g": 1.0},
+            "mesh": {"segments": N}, "masses": list(masses),
+            "ends": {"a": {"kind": "fixed", "position": [0.0, 0.0]},
+                     "b": b or {"kind": "fixed", "position": [0.6, 0.1]}}}
+    if fluid:
+        data["fluid"] = {"density": RHO}
+    return load_case(data)
+
+
+def test_buoyancy_is_the_closed_form_with_the_submerged_weight():
+    sol = solve_static(_case())
+    w_sub = LAM - RHO * math.pi * D**2 / 4
+    ref = solve_static(_case(fluid=False, string={"stiffness": 80.0, "density": LAM}, gravity={"g": w_sub / LAM}))
+    assert np.max(np.abs(sol.position - ref.position)) <= 1e-10
+    assert np.max(np.abs(sol.force_a - ref.force_a)) <= 1e-10
+    # and the chain (buoyancy a term on the nodes) settles onto it at O(h^2)
+    errs = [np.max(np.abs(discrete_static(_case(N=N)).position - solve_static(_case(N=N)).position))
+            for N in (25, 50, 100)]
+    assert np.all(np.abs(np.log2(np.array(errs[:-1]) / errs[1:]) - 2.0) < 0.15), errs
+
+
+def test_a_buoyant_riser_stands_up_from_its_anchor():
+    """Negative submerged weight: the hanging catenary turned upside down (z -> -z)."""
+    riser = _case(b={"kind": "free"}, string={"density": 0.5, "stiffness": 80.0, "diameter": D})
+    sol = solve_static(riser)
+    lift = RHO * math.pi * D**2 / 4 - 0.5
+    ref = solve_static(_case(b={"kind": "free"}, fluid=False, string={"density": 0.5, "stiffness": 80.0},
+                             gravity={"g": lift / 0.5}))
+    assert np.max(np.abs(sol.position - ref.position * [1.0, -1.0])) <= 1e-10
+    assert sol.position[-1, 1] > 0.99  # straight up
+    assert np.max(np.abs(discrete_static(riser).position - sol.position)) < 1e-4
+
+
+@pytest.mark.parametrize("kind", ["free", "force"])
+def test_an_end_mass_is_the_end_force_family(kind):
+    """A body M, V at a free or forced end = the end force F - (M - rho V) g e_z (closed form and discrete chain)."""
+    M, V, F = 0.7, 0.2, [0.3, 0.1]
+    body = {"kind": kind, "mass": M, "volume": V} | ({"force": F} if kind == "force" else {})
+    case = _case(b=body)
+    Fb = np.array(F if kind == "force" else [0.0, 0.0]) + [0.0, -(M - RHO * V) * 1.0]
+    ref_case = _case(b={"kind": "force", "force": [float(x) for x in Fb]})
+    sol, ref = solve_static(case), solve_static(ref_case)
+    assert sol.configuration == "end_force"
+    assert np.max(np.abs(sol.position - ref.position)) <= 1e-12
+    # the chain carries the mass at its end node: its equilibrium converges to the family at O(h^2)
+    # (the vertical line under a free end's body is exact at the nodes)
+    if kind == "free":
+        assert np.max(np.abs(discrete_static(case).position - sol.position)) <= 1e-12
+        return
+    errs = []
+    for N in (25, 50, 100):
+        errs.append(np.max(np.abs(discrete_static(_case(N=N, b=body)).position
+                                  - solve_static(_case(N=N, b=body)).position)))
+    assert np.all(np.abs(np.log2(np.array(errs[:-1]) / errs[1:]) - 2.0) < 0.2), errs
+
+
+def test_a_mid_line_mass_sits_on_a_node_and_kinks_the_line():
+    """Two catenary arcs: the horizontal tension is uniform, the vertical force jumps by (M - rho V) g at the mass."""
+    M, V, s0 = 1.5, 0.3, 0.37
+    case = _case(N=30, masses=[{"s": s0, "mass": M, "volume": V}], fluid=True)
+    mesh = Mesh.from_case(case)
+    k = int(np.argmin(np.abs(mesh.s - s0)))
+    assert mesh.s[k] == s0 and mesh.segments == 30
+    with pytest.raises(NoClosedForm):
+        solve_static(case)
+    sol = discrete_static(case, mesh=mesh)
+    d = np.diff(sol.position, axis=0)
+    f = sol.segment_tension[:, None] * d / np.linalg.norm(d, axis=1)[:, None]
+    assert np.ptp(f[:, 0]) <= 1e-9 * np.max(np.abs(f[:, 0]))
+    w_sub = (LAM - RHO * math.pi * D**2 / 4) * 1.0
+    node_weight = w_sub * 0.5 * (mesh.h[k - 1] + mesh.h[k])
+    assert f[k, 1] - f[k - 1, 1] == pytest.approx((M - RHO * V) * 1.0 + node_weight, rel=1e-9)
+
+
+def test_a_heavy_end_mass_swings_at_the_pendulum_frequency():
+    """M >> lam l: the lowest mode of a hanging line with a clump at its end is sqrt(g / l) (corrections ~ lam l / M)."""
+    freqs = []
+    for M in (10.0, 100.0):
+        case = load_case({"string": {"stiffness": 1e5, "density": 0.01}, "gravity": {"g": 9.81}, "mesh": {"segments": 20},
+                          "ends": {"a": {"kind": "fixed", "position": [0.0, 0.0]}, "b": {"kind": "free", "mass": M}}})
+        ds = modes(case, 1)
+        pendulum = math.sqrt(9.81 / abs(float(ds.z[-1])))  # the stretched line's length
+        freqs.append(float(ds.angular_frequency[0]) / pendulum)
+    errs = [abs(f - 1.0) for f in freqs]
+    assert errs[1] < 2e-4 and errs[0] / errs[1] == pytest.approx(10.0, rel=0.2)
+
+
+def _mooring(N=20, **run):
+    return load_case({
+        "string": {"stiffness": 50.0, "density": LAM, "diameter": 0.2}, "gravity": {"g": 1.0}, "mesh": {"segments": N},
+        "fluid": {"density": RHO, "current": {"type": "ramp", "start": [0.0, 0.0], "end": [0.6, 0.0], "t1": 2.0}},
+        "ends": {"a": {"kind": "fixed", "position": [0.0, 0.0]},
+                 "b": {"kind": "free", "mass": 0.3, "volume": 0.05, "drag_area": 0.1}},
+        "masses": [{"s": 0.5, "mass": 0.2, "drag_area": 0.05}],
+        "initial": {"shape": "straight", "direction": [0.0, -1.0]},
+        "run": {"rtol": 1e-9, "atol": 1e-12, **run},
+    })
+
+
+def test_energy_balance_closes_in_a_current(tmp_path):
+    """Drag dissipates, the current does work: kinetic + elastic + potential + dissipated - work is constant."""
+    ds = xr.open_dataset(simulate(_mooring(t_end=5.0, output_interval=0.1), tmp_path / "m.nc", progress=False).path)
+    E = ds.kinetic + ds.elastic + ds.gravitational + ds.dissipated - ds.work
+    scale = float(max(np.abs(ds.kinetic).max(), np.abs(ds.elastic).max(), np.abs(ds.gravitational).max()))
+    assert float(ds.work[-1]) > 0.01 and float(ds.dissipated[-1]) > float(ds.work[-1]) * 0.1
+    assert float(np.abs(E - E[0]).max()) / scale < 1e-6
+
+
+def test_a_line_in_a_steady_current_settles_onto_its_discrete_statics(tmp_path):
+    case = _mooring(N=10, t_end=300.0, output_interval=1.0, stop_when_settled=True)
+    ds = xr.open_dataset(simulate(case, tmp_path / "s.nc", progress=False).path)
+    assert ds.attrs["status"] == "settled"
+    sol = discrete_static(case, t=float(ds.time[-1]))
+    last = np.stack([ds.x.isel(time=-1), ds.z.isel(time=-1)], axis=1)
+    assert np.max(np.abs(last - sol.position)) < 1e-7
+    assert sol.position[-1, 0] > 0.01  # swept downstream
+
+
+def test_fluid_terms_are_in_the_chain_only_with_a_fluid():
+    dry = Chain.from_case(_case(fluid=False))
+    wet = Chain.from_case(_case())
+    assert [t.name for t in dry.terms] == ["gravity", "drag"]
+    assert [t.name for t in wet.terms] == ["gravity", "drag", "gravity", "morison"]
+
+
+@pytest.mark.parametrize("override,message", [
+    ({"ends.a.mass": 1.0}, "held end"),
+    ({"ends.b.kind": "fixed", "ends.b.position": [0.5, 0.0], "ends.b.volume": 1.0}, "held end"),
+    ({"masses": [{"s": 1.5, "mass": 1.0}]}, "masses[0].s = 1.5 is outside the line"),
+    ({"masses": [{"s": 0.0, "mass": 1.0}]}, "at end a, which is held"),
+    ({"string.diameter": -0.1}, "string.diameter"),
+    ({"fluid.density": -1.0}, "fluid.density"),
+    ({"fluid.density": 1.0, "fluid.current": [1.0, 0.0, 0.0]}, "fluid.current has 3"),
+])
+def test_bad_fluid_and_mass_input_is_a_one_line_error(override, message):
+    base = load_case({"ends": {"a": {"kind": "fixed", "position": [0.0, 0.0]}, "b": {"kind": "free"}}})
+    with pytest.raises(CaseError) as err:
+        base.updated(override)
+    assert message in str(err.value) and "\n" not in str(err.value)
