@@ -153,6 +153,8 @@ class Chain:
             self._ktable = tuple(law.kernel_table())
             # Python floats whatever the case gave: an int would be a new signature (a compile)
             self._kdamp = (float(sum(term.core(0.0)[2] for term in self._fused)), float(transverse))
+            # the core kernel's (g, g') once when no fused term varies (a residual call saves two lookups)
+            self._kcore = None if any(term.varies for term in self._fused) else self._core_scalars(0.0)
             self._kloads = NodeLoads.zeros(self.N + 1, dim)
             self._ksegments = SegmentLoads.zeros(self.N, dim)
             self._kscratch = SegmentLoads.zeros(self.N, dim)
@@ -275,7 +277,8 @@ class Chain:
         self.n_residual_calls += 1
         if self.kernels == "compiled":
             net = _kernels.residual(y, yp, res, self._kidx, self._kmass, self._kh, *self._kdamp,
-                                    *self._core_scalars(t), float(self.constraint.length), *self._ktable)
+                                    *(self._kcore or self._core_scalars(t)), float(self.constraint.length),
+                                    *self._ktable)
             if self._extra:
                 acc = compiled_loads(self._extra, t, y, self._kidx, self._kloads, False)
                 apply_loads(res, net, self._kidx, acc.force, acc.power, acc.dissipation)
@@ -345,7 +348,8 @@ class Chain:
         """
         if self.kernels == "compiled":
             J, K, C, net, g_theta = _kernels.jacobian(
-                y, self._kidx, self._kmass, self._kh, *self._kdamp, *self._core_scalars(t), float(cj), *self._ktable)
+                y, self._kidx, self._kmass, self._kh, *self._kdamp, *(self._kcore or self._core_scalars(t)), float(cj),
+                *self._ktable)
             acc = sl = None
             if self._extra:
                 acc = compiled_loads(self._extra, t, y, self._kidx, self._kloads, True)

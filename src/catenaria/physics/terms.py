@@ -88,6 +88,8 @@ class NodeTerm:
     kernel = None
     #: added by the chain's core kernel (:meth:`core`) instead of :attr:`kernel`
     fused: bool = False
+    #: the term's data depend on time (else :meth:`parameters` and :meth:`core` are constant)
+    varies: bool = True
 
     def __init__(self, weight: np.ndarray) -> None:
         self.weight = np.ascontiguousarray(weight, dtype=float)
@@ -161,6 +163,7 @@ class Gravity(NodeTerm):
     def __init__(self, weight: np.ndarray, spec, fused: bool = False) -> None:
         super().__init__(weight)
         self.spec, self.fused = spec, fused
+        self.varies = spec.ramp_time > 0
 
     def acceleration(self, t, r, v):
         a = np.zeros_like(r)
@@ -204,6 +207,7 @@ class LinearDrag(NodeTerm):
     """Numerical drag ``-c v`` per unit weight (the ``damping.drag`` keys; dissipates ``c w |v|^2``)."""
 
     name = "drag"
+    varies = False
 
     def __init__(self, weight: np.ndarray, rate: float, fused: bool = False) -> None:
         super().__init__(weight)
