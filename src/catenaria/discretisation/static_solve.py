@@ -68,10 +68,12 @@ def _initial_guess(case: Case, mesh: Mesh) -> tuple[np.ndarray, float]:
 
 
 def _uniform_approximation(case: Case) -> Case:
-    """The case with every field replaced by the uniform field of its pull at the supports' centre.
+    """The nearest case with closed-form statics: a start for Newton where the case has none.
 
-    A start for Newton in a central or rotating field: the tilted catenary
-    of the local field carries the right tension and sag to first order.
+    Every field becomes the uniform field of its pull at the supports'
+    centre (the tilted catenary of the local field carries the right tension
+    and sag to first order); point masses along the line, bodies on spring
+    ends and the current are left out (Newton adds them).
     """
     ends = [end for end in ends_from_case(case) if end.anchored]
     point = np.mean([end.point(0.0)[0] for end in ends], axis=0)
@@ -81,7 +83,18 @@ def _uniform_approximation(case: Case) -> Case:
         a, _, _ = term.acceleration(0.0, point[None, :], np.zeros((1, point.size)))
         pull = a[0] if spec.kind != "uniform" else a[0] / lam  # a uniform field is per unit length already
         fields.append({"kind": "uniform", "force": [float(x) for x in lam * pull]})
-    return case.updated(fields=fields)
+    data = case.to_dict()
+    data["fields"] = fields
+    data.pop("masses", None)
+    if "fluid" in data:
+        data["fluid"].pop("current", None)
+    for name in ("a", "b"):
+        if data["ends"][name]["kind"] == "spring":
+            for key in ("mass", "volume", "drag_area"):
+                data["ends"][name].pop(key, None)
+    from ..case import case_from_dict
+
+    return case_from_dict(data)
 
 
 def _verify(chain: Chain, t: float, y: np.ndarray, r: np.ndarray, diag: dict, tol: float, scale: float) -> None:
@@ -114,7 +127,7 @@ def _verify(chain: Chain, t: float, y: np.ndarray, r: np.ndarray, diag: dict, to
             f"discrete static solve: the wire length is off by {chain.length_defect(y):.3g} (string.length = {l:g})")
 
 
-def discrete_static(case: Case, t: float = 0.0, tol: float = 1e-11, max_iter: int = 60,
+def discrete_static(case: Case, t: float = 0.0, tol: float = 1e-11, max_iter: int = 200,
                     mesh: Mesh | None = None) -> StaticSolution:
     """Equilibrium of the discrete chain of ``case`` (loads and supports at time ``t``).
 
