@@ -1,6 +1,7 @@
 """[[fields]]: uniform (a tilted gravity), central (the true catenary), rotating frame -- against independent truths."""
 
 import math
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -193,3 +194,42 @@ def test_run_in_a_uniform_field_settles_onto_its_discrete_statics(tmp_path):
     sol = discrete_static(case)
     last = np.stack([ds.x.isel(time=-1), ds.z.isel(time=-1)], axis=1)
     assert np.max(np.abs(last - sol.position)) < 1e-7
+
+
+@pytest.mark.slow
+def test_a_plucked_rotating_chain_oscillates_at_the_frequencies_modes_predicts(tmp_path):
+    """Undamped, plucked in its plane: the run is a sum of sinusoids at the gyroscopic frequencies of
+    ``modes`` (Coriolis in the linearisation) to 1e-3; the frequencies without Coriolis miss it entirely."""
+    import dataclasses
+
+    import catenaria.modal as modal
+
+    case = load_case(Path(__file__).resolve().parent.parent / "cases/fields/rotating_chain.toml", {
+        "mesh.segments": 12, "damping.drag": 0.0, "damping.internal": 0.0, "damping.transverse": 0.0,
+        "initial.perturbation": {"amplitude": [0.0, 0.0, 1e-5], "mode": 2}})
+    count = 33  # every degree of freedom of the 11 free nodes
+    ds = modal.modes(case, count)
+    run = case.updated({"run.t_end": 20.0, "run.output_interval": 0.01, "run.stop_when_settled": False,
+                        "run.rtol": 1e-10, "run.atol": 1e-14})
+    r = xr.open_dataset(simulate(run, tmp_path / "rot.nc", progress=False).path)
+    t = r.time.values
+    signal = np.concatenate([r.y.values[:, 1:-1], (r.z - ds.z).values[:, 1:-1]], axis=1)
+
+    def misfit(omega):
+        # constant and drift (the frame's rotation about its axis is a neutral mode) + the modal sinusoids
+        cols = [np.ones_like(t), t] + [f(w * t) for w in omega if w > 1e-6 for f in (np.cos, np.sin)]
+        A = np.stack(cols, axis=1)
+        coef, *_ = np.linalg.lstsq(A, signal, rcond=None)
+        return np.linalg.norm(signal - A @ coef) / np.linalg.norm(signal - signal.mean(axis=0))
+
+    assert misfit(ds.angular_frequency.values) < 1e-3
+    lin = modal.linearise(case)
+    assert lin.gyroscopic is not None
+    plain = dataclasses.replace(lin, damping=(lin.damping - lin.gyroscopic).tocsr(), gyroscopic=None)
+    original = modal.linearise
+    try:
+        modal.linearise = lambda case, time=None: plain
+        omega0 = modal.modes(case, count).angular_frequency.values
+    finally:
+        modal.linearise = original
+    assert misfit(omega0) > 0.1

@@ -105,6 +105,8 @@ class LinearisedChain:
     frame: np.ndarray
     nodes: int
     node_mass: np.ndarray
+    #: the skew part of ``damping`` (Coriolis forces of a rotating frame), None without one
+    gyroscopic: sp.csr_matrix | None = None
 
     @property
     def dim(self) -> int:
@@ -184,20 +186,26 @@ def linearise(case: Case, time: float | None = None) -> LinearisedChain:
     b = None
     if chain.redistribution:
         b = np.asarray(Jv[:, np.arange(nodes) * p + lay.theta].sum(axis=1)).ravel()
-    # at rest the springs' stiffness and the viscous terms are symmetric; check, then symmetrise round-off
-    for name, A in (("stiffness", K), ("damping", C)):
-        asym = abs(A - A.T).max() if A.nnz else 0.0
-        if asym > 1e-8 * max(abs(A).max(), 1e-300):
-            raise RuntimeError(f"linearised {name} matrix is not symmetric at rest ({asym:.3g})")
+    # at rest the springs' stiffness and the viscous terms are symmetric; check, then symmetrise round-off;
+    # the velocity columns' skew part is gyroscopic (Coriolis forces of a rotating frame: no power)
+    asym = abs(K - K.T).max() if K.nnz else 0.0
+    if asym > 1e-8 * max(abs(K).max(), 1e-300):
+        raise RuntimeError(f"linearised stiffness matrix is not symmetric at rest ({asym:.3g})")
     frame = _plane_frame(static.position, case.string.length)
     T = sp.kron(sp.identity(free.size), sp.csr_matrix(frame), format="csr")
     K = (T.T @ (0.5 * (K + K.T)) @ T).tocsr()
+    skew = 0.5 * (C - C.T)
+    gyroscopic = None
+    if skew.nnz and abs(skew).max() > 1e-8 * max(abs(C).max(), 1e-300):
+        gyroscopic = (T.T @ skew @ T).tocsr()
     C = (T.T @ (0.5 * (C + C.T)) @ T).tocsr()
+    if gyroscopic is not None:
+        C = (C + gyroscopic).tocsr()
     if b is not None:
         b = T.T @ b
     return LinearisedChain(
         static=static, free=free, mass=np.repeat(chain.mass[free], dim), stiffness=K, damping=C,
-        constraint=b, frame=frame, nodes=nodes, node_mass=chain.mass.copy(),
+        constraint=b, frame=frame, nodes=nodes, node_mass=chain.mass.copy(), gyroscopic=gyroscopic,
     )
 
 
@@ -232,7 +240,7 @@ def _undamped(K: sp.csr_matrix, m: np.ndarray, b: np.ndarray | None, k: int, sig
     return w, V
 
 
-def _damped(K, C, m, b, shapes: np.ndarray, omega2: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+def _damped(K, C, m, b, shapes: np.ndarray, omega2: np.ndarray, dense: bool = False) -> tuple[np.ndarray, np.ndarray]:
     """Eigenvalues ``lambda`` of ``M q'' + C q' + K q (+ b Theta) = 0`` matched to the undamped ``shapes``.
 
     Returns the eigenvalue of every shape (``Im >= 0``; for an overdamped
@@ -264,7 +272,7 @@ def _damped(K, C, m, b, shapes: np.ndarray, omega2: np.ndarray) -> tuple[np.ndar
 
     out = np.full(k, np.nan + 0j)
     match = np.zeros(k)
-    if n <= DENSE_LIMIT or size < 4:
+    if n <= DENSE_LIMIT or size < 4 or dense:
         lam, X = la.eig(A.toarray(), E.toarray())
         keep = np.isfinite(lam) & (lam.imag >= -1e-9 * np.abs(lam))
         lam, X = lam[keep], X[:, keep]
@@ -308,8 +316,14 @@ def _solve_family(lin: LinearisedChain, idx: np.ndarray, count: int, sigma: floa
     if b is not None and not np.any(b):
         b = None
     w, V = _undamped(K, m, b, count, sigma)
+    G = None if lin.gyroscopic is None else lin.gyroscopic[idx][:, idx]
+    if G is not None:
+        # a rotating frame: the undamped frequencies are those of M q'' + G q' + K q = 0 (dense: the
+        # frame's rotation about its axis can be a zero mode, which a shift at 0 cannot factor)
+        lam0, _ = _damped(K, G, m, b, V, w, dense=True)
+        w = lam0.imag**2
     if damped:
-        lam, match = _damped(K, lin.damping[idx][:, idx], m, b, V, w)
+        lam, match = _damped(K, lin.damping[idx][:, idx], m, b, V, w, dense=G is not None)
     else:
         lam, match = 1j * np.sqrt(np.maximum(w, 0.0)), np.ones(w.size)
     return w, V, lam, match
