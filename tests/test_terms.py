@@ -289,3 +289,10 @@ def test_chain_in_a_fluid_compiled_matches_numpy(dim, kind_b, model):
         assert np.all(np.isfinite(b)) and np.max(np.abs(a - b)) <= 1e-12 * np.max(np.abs(a))
         Ja, Jb = ref.jacobian_blocks(t, y, 2.5), fast.jacobian_blocks(t, y, 2.5)
         assert np.max(np.abs(Ja - Jb)) <= 1e-12 * np.max(np.abs(Ja))
+
+
+@pytest.mark.parametrize("dim,name", CASES)
+def test_term_force_alone_is_the_force_of_its_loads(dim, name):
+    term = _terms(dim, 4)[name]
+    r, v = _state(dim, 4, seed=3)
+    assert np.allclose(term.force(0.7, r, v), term.loads(0.7, r, v).force, rtol=1e-14, atol=0.0)

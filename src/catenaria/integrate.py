@@ -41,6 +41,7 @@ from .physics.damping import resolve_damping
 from .physics.ends import ends_from_case
 from .physics.laws import law_from_case
 from .physics.models import model_of
+from .physics.terms import load_time_functions
 
 #: a segment whose stretch falls below this has collapsed (redistribution event)
 STRETCH_FLOOR = 1e-3
@@ -155,9 +156,8 @@ def _phase_boundaries(case: Case, t0: float, t_end: float) -> list[float]:
         times.update(end.breakpoints())
     if case.gravity.ramp_time > 0:
         times.add(case.gravity.ramp_time)
-    for spec in case.fields:  # a field's time function (uniform force)
-        if spec.force_function is not None:
-            times.update(spec.force_function.breakpoints())
+    for function in load_time_functions(case):  # fields, the current
+        times.update(function.breakpoints())
     # a kink closer to the start than the round-off of the time scale is no phase of its own
     # (IDA cannot take a step that short: "tstop is behind current t")
     floor = t0 + 64 * np.finfo(float).eps * max(abs(t0), t_end)
@@ -167,15 +167,19 @@ def _phase_boundaries(case: Case, t0: float, t_end: float) -> list[float]:
 def _forcing_quiet_after(case: Case) -> float:
     """Time after which nothing external changes (inf for periodic motions)."""
     last = case.gravity.ramp_time
-    for spec in (case.ends.a, case.ends.b, *case.fields):
-        for f in (getattr(spec, "motion", None), spec.force_function):
+    for spec in (case.ends.a, case.ends.b):
+        for f in (spec.motion, spec.force_function):
             if f is None:
                 continue
             if f.type == "sine":
                 return math.inf
             last = max([last] + f.breakpoints())
-        if getattr(spec, "release_time", None) is not None:
+        if spec.release_time is not None:
             last = max(last, spec.release_time)
+    for f in load_time_functions(case):
+        if f.type == "sine":
+            return math.inf
+        last = max([last] + f.breakpoints())
     return last
 
 

@@ -257,7 +257,12 @@ class Chain:
     def external_forces(self, t: float, r: np.ndarray, v: np.ndarray, loads: list | None = None,
                         nodes: NodeLoads | None = None, segments: SegmentLoads | None = None) -> np.ndarray:
         """The terms' forces (gravity, drag, fields, fluid) and the end loads on every node (no reactions)."""
-        ext = (self.node_loads(t, r, v) if nodes is None else nodes).force.copy()
+        if nodes is None:
+            ext = np.zeros_like(r)
+            for term in self._node_terms:
+                ext += term.force(t, r, v)
+        else:
+            ext = nodes.force.copy()
         segments = self.segment_loads(t, r, v) if segments is None else segments
         if segments is not None:
             ext += segments.node_forces()

@@ -35,26 +35,26 @@ class UniformField(NodeTerm):
 
     def __init__(self, weight: np.ndarray, force) -> None:
         super().__init__(weight)
-        self.force = force  # a TimeFunction
+        self.load = force  # a TimeFunction: force per unit rest length
 
     def acceleration(self, t, r, v):
         n, dim = r.shape
-        a = np.broadcast_to(np.asarray(self.force.value(t), float), (n, dim)).copy()
+        a = np.broadcast_to(np.asarray(self.load.value(t), float), (n, dim)).copy()
         z = np.zeros((n, dim, dim))
         return a, z, z.copy()
 
     def potential(self, t, r):
-        return -(r @ np.asarray(self.force.value(t), float))
+        return -(r @ np.asarray(self.load.value(t), float))
 
     def work_rate(self, t, r, v):
-        rate = np.asarray(self.force.rate(t), float)
+        rate = np.asarray(self.load.rate(t), float)
         return -(r @ rate), np.broadcast_to(-rate, r.shape).copy(), np.zeros_like(r)
 
     def parameters(self, t):
-        return np.concatenate([np.asarray(self.force.value(t), float), np.asarray(self.force.rate(t), float)])
+        return np.concatenate([np.asarray(self.load.value(t), float), np.asarray(self.load.rate(t), float)])
 
     def breakpoints(self):
-        return self.force.breakpoints()
+        return self.load.breakpoints()
 
 
 @_jit

@@ -131,6 +131,10 @@ class NodeTerm:
         wv, wm = w[:, None], w[:, None, None]
         return NodeLoads(wv * a, wm * a_r, wm * a_v, w * P, wv * P_r, wv * P_v, w * Q, wv * Q_r, wv * Q_v)
 
+    def force(self, t: float, r: np.ndarray, v: np.ndarray) -> np.ndarray:
+        """The force on every node alone (:meth:`loads` without the blocks, powers and dissipation)."""
+        return self.weight[:, None] * self.acceleration(t, r, v)[0]
+
     def energy(self, t: float, r: np.ndarray) -> float:
         """Potential energy ``sum_i w_i phi(t, r_i)`` (0 without a potential)."""
         phi = self.potential(t, r)
@@ -139,6 +143,18 @@ class NodeTerm:
     def breakpoints(self) -> list[float]:
         """Times where the term's data are not smooth (the integrator starts a phase there)."""
         return []
+
+
+def load_time_functions(case) -> list:
+    """The time functions of a case's external loads besides gravity ([[fields]], the current).
+
+    The integrator starts a phase at their breakpoints and knows when the
+    loads stop changing (the one place that lists the loads' time keys).
+    """
+    functions = [spec.force_function for spec in case.fields]
+    if case.fluid is not None:
+        functions.append(case.fluid.current_function)
+    return [f for f in functions if f is not None]
 
 
 def add_loads(terms, t: float, r: np.ndarray, v: np.ndarray) -> NodeLoads:
@@ -170,6 +186,11 @@ class Gravity(NodeTerm):
         a[:, -1] = -self.spec.value(t)
         z = np.zeros(r.shape + (r.shape[1],))
         return a, z, z.copy()
+
+    def force(self, t, r, v):
+        F = np.zeros_like(r)
+        F[:, -1] = -self.spec.value(t) * self.weight
+        return F
 
     def potential(self, t, r):
         return self.spec.value(t) * r[:, -1]
@@ -217,6 +238,9 @@ class LinearDrag(NodeTerm):
         dim = r.shape[1]
         a_v = np.broadcast_to(-self.rate * np.eye(dim), r.shape + (dim,)).copy()
         return -self.rate * v, np.zeros_like(a_v), a_v
+
+    def force(self, t, r, v):
+        return -self.rate * self.weight[:, None] * v
 
     def dissipation(self, t, r, v):
         return self.rate * np.einsum("ij,ij->i", v, v), np.zeros_like(r), 2 * self.rate * v
