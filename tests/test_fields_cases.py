@@ -89,3 +89,14 @@ def test_a_buoy_the_wire_cannot_hold_exits_3_and_keeps_the_run(tmp_path, capsys)
     assert "collapse" in capsys.readouterr().err
     with xr.open_dataset(out) as ds:
         assert ds.attrs["status"] == "event" and ds.sizes["time"] >= 1
+
+
+def test_report_and_info_of_a_run_in_a_central_field(tmp_path, capsys):
+    out = tmp_path / "c.nc"
+    assert main(["run", str(FIELDS / "central.toml"), "-o", str(out), "--quiet", "--set", "mesh.segments=12",
+                 "--set", "run.t_end=2.0", "--set", "run.output_interval=0.5"]) == 0
+    assert main(["info", str(out)]) == 0
+    assert main(["compare", str(out)]) == 0
+    assert "discrete" in capsys.readouterr().out
+    assert main(["report", str(out), "-o", str(tmp_path / "rep")]) == 0
+    assert (tmp_path / "rep").is_dir() and any((tmp_path / "rep").glob("*.md"))

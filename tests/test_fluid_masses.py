@@ -158,3 +158,12 @@ def test_bad_fluid_and_mass_input_is_a_one_line_error(override, message):
     with pytest.raises(CaseError) as err:
         base.updated(override)
     assert message in str(err.value) and "\n" not in str(err.value)
+
+
+def test_modes_in_a_current_say_why_there_are_none():
+    """The drag of a current is circulatory (non-symmetric stiffness): a one-line error, at the time the
+    current's ramp has ended (the default time of modes is when the loads are final)."""
+    with pytest.raises(CaseError, match="fluid.current: the drag of a current is a circulatory load"):
+        modes(_mooring(), 3)
+    still = modes(_mooring().updated({"fluid.current": [0.0, 0.0]}), 3)
+    assert np.all(np.diff(still.angular_frequency.values) > 0)

@@ -143,8 +143,13 @@ def _plane_frame(position: np.ndarray, length: float) -> np.ndarray:
 
 
 def _default_time(case: Case) -> float:
-    """Where the case's loads are final: the end of a gravity ramp (0 without one)."""
-    return float(case.gravity.ramp_time)
+    """Where the case's loads are final: the end of a gravity ramp or of the loads' time functions (0 without)."""
+    from .physics.terms import load_time_functions
+
+    last = [float(case.gravity.ramp_time)]
+    for f in load_time_functions(case):  # fields, the current (a periodic one never ends: its start counts)
+        last += f.breakpoints()
+    return max(last)
 
 
 def linearise(case: Case, time: float | None = None) -> LinearisedChain:
@@ -190,6 +195,11 @@ def linearise(case: Case, time: float | None = None) -> LinearisedChain:
     # the velocity columns' skew part is gyroscopic (Coriolis forces of a rotating frame: no power)
     asym = abs(K - K.T).max() if K.nnz else 0.0
     if asym > 1e-8 * max(abs(K).max(), 1e-300):
+        current = frozen.fluid.current_function if frozen.fluid is not None else None
+        if current is not None and np.any(current.value(0.0)):
+            raise CaseError(
+                "modes: fluid.current: the drag of a current is a circulatory load (its linearised stiffness is "
+                "not symmetric); natural modes are for conservative loads: set fluid.current to zero for modes")
         raise RuntimeError(f"linearised stiffness matrix is not symmetric at rest ({asym:.3g})")
     frame = _plane_frame(static.position, case.string.length)
     T = sp.kron(sp.identity(free.size), sp.csr_matrix(frame), format="csr")
