@@ -141,11 +141,9 @@ CHAIN_CASES = [(2, "fixed", "elastic"), (3, "free", "elastic"), (3, "fixed", "re
                (3, "spring", "elastic"), (2, "free", "redistribution")]
 
 
-@pytest.mark.parametrize("dim,kind_b,model", CHAIN_CASES)
-def test_chain_with_fields_jacobian_matches_finite_differences(dim, kind_b, model):
-    chain = Chain.from_case(_field_case(dim, kind_b, model))
-    assert len(chain._extra) == (3 if dim == 3 else 2)
-    rng = np.random.default_rng(2)
+def _jacobian_error(chain, seed):
+    """Largest relative difference of the analytic Jacobian and central differences of the residual."""
+    rng = np.random.default_rng(seed)
     y = _random_state(chain, rng)
     yp = rng.normal(size=y.size)
     t, cj, eps = 1.3, 3.7, 1e-6
@@ -161,16 +159,13 @@ def test_chain_with_fields_jacobian_matches_finite_differences(dim, kind_b, mode
         dy = np.zeros(y.size)
         dy[k] = eps
         Jfd[:, k] = (F(y + dy, yp) - F(y - dy, yp) + cj * (F(y, yp + dy) - F(y, yp - dy))) / (2 * eps)
-    assert np.max(np.abs(J - Jfd) / np.maximum(1.0, np.abs(Jfd))) < 1e-6
+    return np.max(np.abs(J - Jfd) / np.maximum(1.0, np.abs(Jfd)))
 
 
-@needs_numba
-@pytest.mark.parametrize("dim,kind_b,model", CHAIN_CASES)
-def test_chain_with_fields_compiled_matches_numpy(dim, kind_b, model):
-    case = _field_case(dim, kind_b, model)
+def _assert_compiled_equals_numpy(case, seed):
     ref = Chain.from_case(case.updated({"run.kernels": "numpy"}))
     fast = Chain.from_case(case)
-    rng = np.random.default_rng(4)
+    rng = np.random.default_rng(seed)
     for t in (1.3, 6.0):
         y = _random_state(ref, rng)
         yp = rng.normal(size=y.size)
@@ -180,6 +175,19 @@ def test_chain_with_fields_compiled_matches_numpy(dim, kind_b, model):
         assert np.all(np.isfinite(b)) and np.max(np.abs(a - b)) <= 1e-12 * np.max(np.abs(a))
         Ja, Jb = ref.jacobian_blocks(t, y, 2.5), fast.jacobian_blocks(t, y, 2.5)
         assert np.max(np.abs(Ja - Jb)) <= 1e-12 * np.max(np.abs(Ja))
+
+
+@pytest.mark.parametrize("dim,kind_b,model", CHAIN_CASES)
+def test_chain_with_fields_jacobian_matches_finite_differences(dim, kind_b, model):
+    chain = Chain.from_case(_field_case(dim, kind_b, model))
+    assert len(chain._extra) == (3 if dim == 3 else 2)
+    assert _jacobian_error(chain, 2) < 1e-6
+
+
+@needs_numba
+@pytest.mark.parametrize("dim,kind_b,model", CHAIN_CASES)
+def test_chain_with_fields_compiled_matches_numpy(dim, kind_b, model):
+    _assert_compiled_equals_numpy(_field_case(dim, kind_b, model), 4)
 
 
 def test_energy_diagnostics_include_the_fields():
@@ -254,41 +262,13 @@ def _wet_case(dim, kind_b, model):
 def test_chain_in_a_fluid_jacobian_matches_finite_differences(dim, kind_b, model):
     chain = Chain.from_case(_wet_case(dim, kind_b, model))
     assert {t.name for t in chain.terms} >= {"morison", "point_drag"}
-    rng = np.random.default_rng(6)
-    y = _random_state(chain, rng)
-    yp = rng.normal(size=y.size)
-    t, cj, eps = 1.3, 3.7, 1e-6
-    J = chain.jacobian_dense(t, y, cj)
-
-    def F(yy, yyp):
-        out = np.zeros(y.size)
-        chain.residual(t, yy, yyp, out)
-        return out
-
-    Jfd = np.zeros_like(J)
-    for k in range(y.size):
-        dy = np.zeros(y.size)
-        dy[k] = eps
-        Jfd[:, k] = (F(y + dy, yp) - F(y - dy, yp) + cj * (F(y, yp + dy) - F(y, yp - dy))) / (2 * eps)
-    assert np.max(np.abs(J - Jfd) / np.maximum(1.0, np.abs(Jfd))) < 1e-6
+    assert _jacobian_error(chain, 6) < 1e-6
 
 
 @needs_numba
 @pytest.mark.parametrize("dim,kind_b,model", CHAIN_CASES)
 def test_chain_in_a_fluid_compiled_matches_numpy(dim, kind_b, model):
-    case = _wet_case(dim, kind_b, model)
-    ref = Chain.from_case(case.updated({"run.kernels": "numpy"}))
-    fast = Chain.from_case(case)
-    rng = np.random.default_rng(8)
-    for t in (1.3, 6.0):
-        y = _random_state(ref, rng)
-        yp = rng.normal(size=y.size)
-        a, b = np.full(y.size, np.nan), np.full(y.size, np.nan)
-        ref.residual(t, y, yp, a)
-        fast.residual(t, y, yp, b)
-        assert np.all(np.isfinite(b)) and np.max(np.abs(a - b)) <= 1e-12 * np.max(np.abs(a))
-        Ja, Jb = ref.jacobian_blocks(t, y, 2.5), fast.jacobian_blocks(t, y, 2.5)
-        assert np.max(np.abs(Ja - Jb)) <= 1e-12 * np.max(np.abs(Ja))
+    _assert_compiled_equals_numpy(_wet_case(dim, kind_b, model), 8)
 
 
 @pytest.mark.parametrize("dim,name", CASES)

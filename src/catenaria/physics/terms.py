@@ -34,7 +34,7 @@ numpy methods, ``parameters`` and a kernel.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, fields
 
 import numpy as np
 
@@ -42,9 +42,26 @@ from ..jit import MAXDIM
 from ..jit import jit as _jit
 
 
+class _Loads:
+    """Arrays over nodes or segments, in the kernels' order (the dataclass fields' order)."""
+
+    #: shape of each field in order: "v" (n, dim), "m" (n, dim, dim), "s" (n,)
+    _SHAPES = ""
+
+    @classmethod
+    def zeros(cls, n: int, dim: int):
+        shapes = {"v": (n, dim), "m": (n, dim, dim), "s": (n,)}
+        return cls(*(np.zeros(shapes[k]) for k in cls._SHAPES))
+
+    def arrays(self) -> tuple[np.ndarray, ...]:
+        """The arrays in the kernels' order."""
+        return tuple(getattr(self, f.name) for f in fields(self))
+
+
 @dataclass
-class NodeLoads:
-    """What the terms put on every node (arrays over the ``n`` nodes).
+class NodeLoads(_Loads):
+    """What the terms put on every node (arrays over the ``n`` nodes), in the kernels' order
+    ``F, P, Q, Fr, Fv, Pr, Pv, Qr, Qv``.
 
     ``force (n, dim)`` and its blocks ``force_dr, force_dv (n, dim, dim)``;
     ``power`` (external work rate, booked on the W rows) and
@@ -52,25 +69,16 @@ class NodeLoads:
     """
 
     force: np.ndarray
+    power: np.ndarray
+    dissipation: np.ndarray
     force_dr: np.ndarray
     force_dv: np.ndarray
-    power: np.ndarray
     power_dr: np.ndarray
     power_dv: np.ndarray
-    dissipation: np.ndarray
     dissipation_dr: np.ndarray
     dissipation_dv: np.ndarray
 
-    @classmethod
-    def zeros(cls, n: int, dim: int) -> "NodeLoads":
-        v, m, s = (n, dim), (n, dim, dim), (n,)
-        return cls(np.zeros(v), np.zeros(m), np.zeros(m), np.zeros(s), np.zeros(v), np.zeros(v),
-                   np.zeros(s), np.zeros(v), np.zeros(v))
-
-    def arrays(self) -> tuple[np.ndarray, ...]:
-        """The nine arrays in the kernels' order ``F, P, Q, Fr, Fv, Pr, Pv, Qr, Qv``."""
-        return (self.force, self.power, self.dissipation, self.force_dr, self.force_dv,
-                self.power_dr, self.power_dv, self.dissipation_dr, self.dissipation_dv)
+    _SHAPES = "vssmmvvvv"
 
 
 class NodeTerm:
@@ -129,7 +137,8 @@ class NodeTerm:
         P, P_r, P_v = self.work_rate(t, r, v)
         Q, Q_r, Q_v = self.dissipation(t, r, v)
         wv, wm = w[:, None], w[:, None, None]
-        return NodeLoads(wv * a, wm * a_r, wm * a_v, w * P, wv * P_r, wv * P_v, w * Q, wv * Q_r, wv * Q_v)
+        return NodeLoads(force=wv * a, power=w * P, dissipation=w * Q, force_dr=wm * a_r, force_dv=wm * a_v,
+                         power_dr=wv * P_r, power_dv=wv * P_v, dissipation_dr=wv * Q_r, dissipation_dv=wv * Q_v)
 
     def force(self, t: float, r: np.ndarray, v: np.ndarray) -> np.ndarray:
         """The force on every node alone (:meth:`loads` without the blocks, powers and dissipation)."""
@@ -318,8 +327,9 @@ def compiled_loads(terms, t: float, y: np.ndarray, idx: np.ndarray, acc: NodeLoa
 
 # ------------------------------------------------------------------ segment terms
 @dataclass
-class SegmentLoads:
-    """What segment terms put on every segment (arrays over the ``N`` segments).
+class SegmentLoads(_Loads):
+    """What segment terms put on every segment (arrays over the ``N`` segments), in the kernels' order
+    ``F, Fd, Fu, P, Pd, Pu, Q, Qd, Qu``.
 
     ``force (N, dim)`` on the segment, shared half and half by its two
     nodes, with its blocks in ``d = r_{j+1} - r_j`` and in the midpoint
@@ -337,16 +347,7 @@ class SegmentLoads:
     dissipation_d: np.ndarray
     dissipation_u: np.ndarray
 
-    @classmethod
-    def zeros(cls, N: int, dim: int) -> "SegmentLoads":
-        v, m, s = (N, dim), (N, dim, dim), (N,)
-        return cls(np.zeros(v), np.zeros(m), np.zeros(m), np.zeros(s), np.zeros(v), np.zeros(v),
-                   np.zeros(s), np.zeros(v), np.zeros(v))
-
-    def arrays(self) -> tuple[np.ndarray, ...]:
-        """The nine arrays in the kernels' order ``F, Fd, Fu, P, Pd, Pu, Q, Qd, Qu``."""
-        return (self.force, self.force_d, self.force_u, self.power, self.power_d, self.power_u,
-                self.dissipation, self.dissipation_d, self.dissipation_u)
+    _SHAPES = "vmmsvvsvv"
 
     def node_forces(self) -> np.ndarray:
         """The segment forces on the nodes, half to each end of a segment."""
