@@ -100,3 +100,13 @@ def test_report_and_info_of_a_run_in_a_central_field(tmp_path, capsys):
     assert "discrete" in capsys.readouterr().out
     assert main(["report", str(out), "-o", str(tmp_path / "rep")]) == 0
     assert (tmp_path / "rep").is_dir() and any((tmp_path / "rep").glob("*.md"))
+
+
+def test_a_redistribution_wire_in_a_central_field_starts_from_its_discrete_statics(tmp_path):
+    """initial.shape = 'static' without a closed form: the discrete equilibrium, and the run stays there."""
+    case = cat.load_case(FIELDS / "central.toml", {
+        "string.model": "redistribution", "mesh.segments": 16, "initial.shape": "static",
+        "run.t_end": 1.0, "run.output_interval": 0.5, "run.stop_when_settled": False})
+    ds = xr.open_dataset(cat.simulate(case, tmp_path / "r.nc", progress=False).path)
+    drift = float(np.max(np.abs(ds.z - ds.z.isel(time=0))))
+    assert drift < 1e-8

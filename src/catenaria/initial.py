@@ -130,11 +130,14 @@ def _check_static_exists(case: Case) -> None:
     "solution" (coincident nodes) and end in a NaN Jacobian; the threshold
     decides existence up front.
     """
-    from .errors import NoEquilibrium
+    from .errors import NoClosedForm, NoEquilibrium
     from .statics import solve_static, threshold
 
     advice = "start from shape = 'parabola' or 'straight' instead"
-    thr = float(threshold(case))
+    try:
+        thr = float(threshold(case))
+    except NoClosedForm:  # no closed form, no threshold: the discrete Newton solve decides existence
+        return
     if case.string.stiffness < thr:
         raise NoEquilibrium(
             f"initial.shape = 'static': string.stiffness = {case.string.stiffness:.6g} is below the static "

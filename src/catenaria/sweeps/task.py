@@ -226,10 +226,17 @@ def _run_point(case_toml: str, path: str, kind: str, rerun: bool, count: int) ->
 
                 write_modes(modes(case, count=count), path, overwrite=True)
             else:
+                from ..errors import NoClosedForm
                 from ..output import write_static
                 from ..statics import solve_static
 
-                write_static(solve_static(case), case, path, overwrite=True)
+                try:
+                    static = solve_static(case)
+                except NoClosedForm:  # a central or rotating field: the discrete chain's equilibrium
+                    from ..discretisation.static_solve import discrete_static
+
+                    static = discrete_static(case)
+                write_static(static, case, path, overwrite=True)
         except CatenariaError as err:  # solver failure, event stop, no equilibrium
             status, message = ("event" if isinstance(err, EventStop) else "failed"), str(err)
         except Exception as err:  # anything else fails this point only
