@@ -233,3 +233,27 @@ def test_a_plucked_rotating_chain_oscillates_at_the_frequencies_modes_predicts(t
     finally:
         modal.linearise = original
     assert misfit(omega0) > 0.1
+
+
+def _richardson_order(make, Ns=(50, 100, 200), fine=(400, 800)):
+    """Observed orders of the mid-node position and end force against a Richardson limit from ``fine``."""
+    def mid(N):
+        sol = discrete_static(make(N))
+        return np.concatenate([sol.position[N // 2], sol.force_a])
+
+    a, b = mid(fine[0]), mid(fine[1])
+    truth = (4 * b - a) / 3
+    errs = [np.linalg.norm(mid(N) - truth) for N in Ns]
+    return np.log2(np.array(errs[:-1]) / np.array(errs[1:]))
+
+
+@pytest.mark.slow
+def test_the_rotating_chain_and_a_line_in_a_current_converge_at_second_order():
+    root = Path(__file__).resolve().parent.parent / "cases/fields"
+    rot = _richardson_order(lambda N: load_case(root / "rotating_chain.toml", {"mesh.segments": N}))
+    assert np.all(np.abs(rot - 2.0) < 0.15), rot
+    current = {"string": {"stiffness": 50.0, "density": 2.0, "diameter": 0.2}, "gravity": {"g": 1.0},
+               "fluid": {"density": 1.0, "current": [0.6, 0.0]},
+               "ends": {"a": {"kind": "fixed", "position": [0.0, 0.0]}, "b": {"kind": "fixed", "position": [0.6, 0.2]}}}
+    cur = _richardson_order(lambda N: load_case(current, {"mesh.segments": N}))
+    assert np.all(np.abs(cur - 2.0) < 0.15), cur
