@@ -167,3 +167,38 @@ def test_modes_in_a_current_say_why_there_are_none():
         modes(_mooring(), 3)
     still = modes(_mooring().updated({"fluid.current": [0.0, 0.0]}), 3)
     assert np.all(np.diff(still.angular_frequency.values) > 0)
+
+
+def test_added_mass_scales_the_taut_strings_transverse_frequencies():
+    """Added mass C_a rho_f A on the normal acceleration: omega_wet / omega_dry = sqrt(lam / (lam + C_a rho_f A))
+    for every transverse mode of a taut string; its axial direction carries no added mass."""
+    base = {"string": {"stiffness": 1e6, "density": 2.0, "diameter": 0.3, "added_mass": 1.5}, "gravity": {"g": 0.0},
+            "mesh": {"segments": 40}, "damping": {"drag": 0.0, "internal": 0.0, "transverse": 0.0},
+            "ends": {"a": {"kind": "fixed", "position": [0.0, 0.0, 0.0]},
+                     "b": {"kind": "fixed", "position": [1.01, 0.0, 0.0]}}}
+    dry = modes(load_case(base), 6)
+    wet_case = load_case({**base, "fluid": {"density": 3.0}})
+    wet = modes(wet_case, 6)
+    rhoA = 3.0 * math.pi * 0.3**2 / 4
+    ratio = wet.angular_frequency.values / dry.angular_frequency.values
+    assert np.allclose(ratio, math.sqrt(2.0 / (2.0 + 1.5 * rhoA)), rtol=1e-10, atol=0.0)
+    chain = Chain.from_case(wet_case)
+    r = np.column_stack([np.linspace(0.0, 1.01, 41), np.zeros(41), np.zeros(41)])
+    M = chain.mass_matrices(r)
+    assert np.allclose(M[:, 0, 0], chain.mass) and np.allclose(M[1:-1, 1, 1], chain.mass[1:-1] * (1 + 1.5 * rhoA / 2.0))
+
+
+def test_a_consistent_start_with_added_mass_solves_the_residual():
+    """The start's accelerations solve (m I + M_a) a = F: every differential row of the residual vanishes."""
+    case = _mooring()
+    chain = Chain.from_case(case)
+    assert chain.inertia is not None  # the energy balance above runs with the added mass
+    rng = np.random.default_rng(1)
+    s = chain.s / chain.s[-1]
+    r = np.column_stack([0.3 * s + 0.02 * rng.normal(size=s.size), -s])
+    r[0] = 0.0
+    v = 0.1 * rng.normal(size=r.shape)
+    y, yp = chain.consistent_state(0.5, r, v)
+    res = np.zeros_like(y)
+    chain.residual(0.5, y, yp, res)
+    assert np.max(np.abs(res)) <= 1e-10 * max(1.0, np.max(np.abs(yp)))

@@ -147,7 +147,7 @@ def _jacobian_error(chain, seed):
     y = _random_state(chain, rng)
     yp = rng.normal(size=y.size)
     t, cj, eps = 1.3, 3.7, 1e-6
-    J = chain.jacobian_dense(t, y, cj)
+    J = chain.jacobian_dense(t, y, cj, yp)  # yp: the added mass's d(M(r) v')/dr
 
     def F(yy, yyp):
         out = np.zeros(y.size)
@@ -173,7 +173,7 @@ def _assert_compiled_equals_numpy(case, seed):
         ref.residual(t, y, yp, a)
         fast.residual(t, y, yp, b)
         assert np.all(np.isfinite(b)) and np.max(np.abs(a - b)) <= 1e-12 * np.max(np.abs(a))
-        Ja, Jb = ref.jacobian_blocks(t, y, 2.5), fast.jacobian_blocks(t, y, 2.5)
+        Ja, Jb = ref.jacobian_blocks(t, y, 2.5, yp), fast.jacobian_blocks(t, y, 2.5, yp)
         assert np.max(np.abs(Ja - Jb)) <= 1e-12 * np.max(np.abs(Ja))
 
 
@@ -261,7 +261,7 @@ def _wet_case(dim, kind_b, model):
 @pytest.mark.parametrize("dim,kind_b,model", CHAIN_CASES)
 def test_chain_in_a_fluid_jacobian_matches_finite_differences(dim, kind_b, model):
     chain = Chain.from_case(_wet_case(dim, kind_b, model))
-    assert {t.name for t in chain.terms} >= {"morison", "point_drag"}
+    assert {t.name for t in chain.terms} >= {"morison", "point_drag"} and chain.inertia is not None
     assert _jacobian_error(chain, 6) < 1e-6
 
 

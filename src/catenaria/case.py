@@ -86,6 +86,10 @@ class StringSpec(_Section):
     drag_tangential: NonNegativeFloat = Field(
         0.008, description="Morison drag coefficient C_dt (1) on the tangential velocity, per pi D and length"
     )
+    added_mass: NonNegativeFloat = Field(
+        1.0, description="added-mass coefficient C_a (1): the line carries C_a rho_f A per length on its normal "
+                         "acceleration in a [fluid]"
+    )
     compression: Literal["spring", "slack"] = Field(
         "spring",
         description=(

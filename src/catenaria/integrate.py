@@ -272,7 +272,7 @@ class _Solver:
             if not np.shares_memory(flat, JJ):
                 raise RuntimeError("the solver's Jacobian template is not contiguous")
             self._template, self._flat = JJ, flat
-        self.chain.jacobian_into(t, y, cj, self._flat, self._plan)
+        self.chain.jacobian_into(t, y, cj, self._flat, self._plan, yp)
 
     def _events(self, case: Case):
         chain = self.chain

@@ -107,6 +107,8 @@ class LinearisedChain:
     node_mass: np.ndarray
     #: the skew part of ``damping`` (Coriolis forces of a rotating frame), None without one
     gyroscopic: sp.csr_matrix | None = None
+    #: the added mass of a line in a fluid (in the frame's components), on top of ``mass``; None without
+    added: sp.csr_matrix | None = None
 
     @property
     def dim(self) -> int:
@@ -211,21 +213,37 @@ def linearise(case: Case, time: float | None = None) -> LinearisedChain:
     C = (T.T @ (0.5 * (C + C.T)) @ T).tocsr()
     if gyroscopic is not None:
         C = (C + gyroscopic).tocsr()
+    added = None
+    if chain.inertia is not None:  # the added mass on the normal acceleration: a block per node
+        blocks = chain.inertia.matrices(np.asarray(static.position, float))[free]
+        added = (T.T @ sp.block_diag(list(blocks), format="csr") @ T).tocsr()
     if b is not None:
         b = T.T @ b
     return LinearisedChain(
         static=static, free=free, mass=np.repeat(chain.mass[free], dim), stiffness=K, damping=C,
         constraint=b, frame=frame, nodes=nodes, node_mass=chain.mass.copy(), gyroscopic=gyroscopic,
+        added=added,
     )
 
 
 # ---------------------------------------------------------------------- eigen-solves
+# the mass is a vector (node masses) or, with an added mass, a sparse matrix
+def _quad(m, V: np.ndarray, W: np.ndarray) -> np.ndarray:
+    """``V_j^T M W_j`` for every column ``j``."""
+    return np.einsum("i,ij,ij->j", m, V, W) if not sp.issparse(m) else np.einsum("ij,ij->j", V, m @ W)
+
+
+def _times(m, Q: np.ndarray) -> np.ndarray:
+    """``M Q``."""
+    return m[:, None] * Q if not sp.issparse(m) else m @ Q
+
+
 def _undamped(K: sp.csr_matrix, m: np.ndarray, b: np.ndarray | None, k: int, sigma: float):
     """The ``k`` lowest ``omega^2`` and mass-normalised shapes of ``K x = omega^2 M x`` (with ``b^T x = 0``)."""
     n = K.shape[0]
     k = min(k, n - (1 if b is not None else 0))
     if n <= DENSE_LIMIT or k >= n - 1 - (1 if b is not None else 0):
-        Kd, Md = K.toarray(), np.diag(m)
+        Kd, Md = K.toarray(), (m.toarray() if sp.issparse(m) else np.diag(m))
         if b is not None:
             Z = la.null_space(b[None, :])
             w, V = la.eigh(Z.T @ Kd @ Z, Z.T @ Md @ Z)
@@ -236,14 +254,15 @@ def _undamped(K: sp.csr_matrix, m: np.ndarray, b: np.ndarray | None, k: int, sig
     else:
         if b is not None:
             A = sp.bmat([[K, sp.csr_matrix(b[:, None])], [sp.csr_matrix(b[None, :]), None]], format="csc")
-            Mb = sp.diags(np.r_[m, 0.0], format="csc")
+            Mb = sp.block_diag((m, sp.csr_matrix((1, 1))), format="csc") if sp.issparse(m) \
+                else sp.diags(np.r_[m, 0.0], format="csc")
         else:
-            A, Mb = K.tocsc(), sp.diags(m, format="csc")
+            A, Mb = K.tocsc(), (m.tocsc() if sp.issparse(m) else sp.diags(m, format="csc"))
         v0 = np.random.default_rng(0).standard_normal(A.shape[0])  # fixed start: reproducible to the last bit
         w, V = eigsh(A, k=k, M=Mb, sigma=sigma, which="LM", v0=v0)
         order = np.argsort(w)
         w, V = w[order], V[:n, order]
-    V = V / np.sqrt(np.einsum("i,ij,ij->j", m, V, V))[None, :]
+    V = V / np.sqrt(_quad(m, V, V))[None, :]
     # deterministic sign: the largest displacement component is positive
     big = np.argmax(np.abs(V), axis=0)
     V = V * np.sign(V[big, np.arange(V.shape[1])])[None, :]
@@ -273,12 +292,15 @@ def _damped(K, C, m, b, shapes: np.ndarray, omega2: np.ndarray, dense: bool = Fa
         bc = sp.csr_matrix(b[:, None])
         blocks = [[None, I, None], [-K, -C, -bc], [bc.T, None, None]]
     A = sp.bmat(blocks, format="csc")
-    E = sp.diags(np.r_[np.ones(n), m, np.zeros(nc)], format="csc")
+    if sp.issparse(m):
+        E = sp.block_diag((sp.identity(n), m) + ((sp.csr_matrix((nc, nc)),) if nc else ()), format="csc")
+    else:
+        E = sp.diags(np.r_[np.ones(n), m, np.zeros(nc)], format="csc")
     size = 2 * n + nc
 
     def correlation(Q: np.ndarray) -> np.ndarray:
-        norms = np.sqrt(np.einsum("i,ij,ij->j", m, Q.conj(), Q).real)
-        return np.abs(shapes.T @ (m[:, None] * Q)) / norms[None, :]
+        norms = np.sqrt(_quad(m, Q.conj(), Q).real)
+        return np.abs(shapes.T @ _times(m, Q)) / norms[None, :]
 
     out = np.full(k, np.nan + 0j)
     match = np.zeros(k)
@@ -320,7 +342,7 @@ def _sigma(lin: LinearisedChain, case: Case) -> float:
 
 def _solve_family(lin: LinearisedChain, idx: np.ndarray, count: int, sigma: float, damped: bool):
     """Undamped ``omega^2``, shapes, damped eigenvalues and shape correlations of one family."""
-    m = lin.mass[idx]
+    m = lin.mass[idx] if lin.added is None else (sp.diags(lin.mass) + lin.added)[idx][:, idx].tocsr()
     K = lin.stiffness[idx][:, idx]
     b = None if lin.constraint is None else lin.constraint[idx]
     if b is not None and not np.any(b):

@@ -45,7 +45,7 @@ from ..case import Case, GravitySpec
 from ..physics.damping import resolve_damping
 from ..physics.ends import EndCondition, ends_from_case
 from ..physics.fields import fields_from_case
-from ..physics.fluid import fluid_terms
+from ..physics.fluid import AddedMass, added_mass_of, fluid_terms
 from ..physics.masses import point_masses
 from ..physics.laws import StringLaw, law_from_case
 from ..physics.models import model_of
@@ -110,12 +110,15 @@ class Chain:
         and energies without knowing what they are.
     mass : ndarray, optional
         Node masses (default the mesh's: ``lam h``); point masses add to them.
+    inertia : AddedMass, optional
+        A mass matrix on top of ``mass`` (the added mass of a line in a fluid).
     """
 
     def __init__(self, mesh: Mesh, law: StringLaw, ends: tuple[EndCondition, EndCondition],
                  gravity: GravitySpec, *, dim: int, drag: float = 0.0, transverse: float = 0.0,
                  constraint: Unconstrained = UNCONSTRAINED, kernels: str = "compiled",
-                 terms: tuple[NodeTerm, ...] = (), mass: np.ndarray | None = None) -> None:
+                 terms: tuple[NodeTerm, ...] = (), mass: np.ndarray | None = None,
+                 inertia: AddedMass | None = None) -> None:
         self.mesh, self.law, self.gravity = mesh, law, gravity
         self.ends = tuple(ends)
         self.held = tuple(bool(e.held) for e in self.ends)
@@ -126,6 +129,7 @@ class Chain:
         self.layout = StateLayout(self.N, dim, constraint.active)
         self.s, self.h = mesh.s, mesh.h
         self.mass = mesh.mass if mass is None else np.asarray(mass, float)
+        self.inertia = inertia
         self.stiffness = law.stiffness
         self.tau_t = transverse
         self.drag = drag
@@ -193,7 +197,7 @@ class Chain:
         return cls(mesh, law_from_case(case), tuple(e.active(t) for e in ends_from_case(case)),
                    case.gravity, dim=case.dimension, drag=d.drag, transverse=d.transverse,
                    constraint=constraint, kernels=case.run.kernels, terms=tuple(terms),
-                   mass=mass if bodies.any else None)
+                   mass=mass if bodies.any else None, inertia=added_mass_of(case, mesh))
 
     @property
     def length(self) -> float:
@@ -291,6 +295,8 @@ class Chain:
                 sl = compiled_segment_loads(self._segment_terms, t, y, self._kidx, self._ksegments, self._kscratch,
                                             False)
                 apply_segment_loads(res, net, self._kidx, sl.force, sl.power, sl.dissipation)
+            if self.inertia is not None:
+                self._inertia_rows(y, yp, res, net)
             self._end_rows(t, y, res, net)
             return
         lay = self.layout
@@ -307,6 +313,10 @@ class Chain:
         R[:, lay.r] = Bp[:, lay.r] - v
         self.constraint.position_rows(R, lay, seg, mu)
         R[:, lay.v] = m * Bp[:, lay.v] - F - ext
+        if self.inertia is not None:  # the added mass: M(r) v' on the velocity rows, its work on W
+            G, P_a, _ = self.inertia.inertia(r, v, Bp[:, lay.v])
+            R[:, lay.v] += G
+            ext = ext - G  # the held ends' reactions carry it
         # dissipation: the terms' (drag) on every node, Kelvin-Voigt and transverse lag of segment i at node i
         diss = nodes.dissipation.copy()
         diss[:-1] += seg.viscous * seg.rate**2 / self.h + seg.lag * np.einsum("ij,ij->i", seg.perp, seg.perp)
@@ -314,6 +324,8 @@ class Chain:
         if segments is not None:  # booked on the segment's left node
             diss[:-1] += segments.dissipation
             power[:-1] += segments.power
+        if self.inertia is not None:
+            power[:-1] += P_a
         for node, load in loads:
             power[node] += load.power
             diss[node] += load.dissipation
@@ -328,6 +340,34 @@ class Chain:
         R[:, lay.D] = Bp[:, lay.D] - diss
         R[:, lay.W] = Bp[:, lay.W] - power
         self.constraint.residual(self, B, seg, R)
+
+    def _inertia_rows(self, y: np.ndarray, yp: np.ndarray, res: np.ndarray, net: np.ndarray) -> None:
+        """The added mass on top of the compiled residual: ``M(r) v'`` on the v rows, ``P_a`` on W."""
+        lay = self.layout
+        B, Bp, R = lay.blocks(y), lay.blocks(yp), lay.blocks(res)
+        G, P_a, _ = self.inertia.inertia(B[:, lay.r], B[:, lay.v], Bp[:, lay.v])
+        R[:, lay.v] += G
+        net -= G
+        R[:-1, lay.W] -= P_a
+
+    def _inertia_jacobian(self, J: np.ndarray, y: np.ndarray, yp: np.ndarray | None, cj: float):
+        """The added mass's blocks (``cj M``, ``d(M v')/dr``, ``dP_a``); returns them for the held nodes."""
+        lay = self.layout
+        rs, vs, W = lay.r, lay.v, lay.W
+        B = lay.blocks(y)
+        r, v = B[:, rs], B[:, vs]
+        acc = np.zeros_like(v) if yp is None else lay.blocks(yp)[:, vs]
+        M, XL, XR, P_d, P_vL, P_vR = self.inertia.blocks(r, v, acc)
+        J[:, 1, vs, vs] += cj * M
+        J[:-1, 1, vs, rs] -= XL
+        J[:-1, 2, vs, rs] += XL
+        J[1:, 0, vs, rs] -= XR
+        J[1:, 1, vs, rs] += XR
+        J[:-1, 1, W, rs] += P_d
+        J[:-1, 2, W, rs] -= P_d
+        J[:-1, 1, W, vs] -= P_vL
+        J[:-1, 2, W, vs] -= P_vR
+        return cj * M, XL, XR
 
     def _end_rows(self, t: float, y: np.ndarray, res: np.ndarray, net: np.ndarray) -> None:
         """The end conditions on top of the compiled residual (``net`` = ``F + ext`` without end loads).
@@ -346,10 +386,11 @@ class Chain:
             res[iW] -= load.power
 
     # -------------------------------------------------------------- Jacobian
-    def jacobian_blocks(self, t: float, y: np.ndarray, cj: float) -> np.ndarray:
+    def jacobian_blocks(self, t: float, y: np.ndarray, cj: float, yp: np.ndarray | None = None) -> np.ndarray:
         """``dF/dy + cj dF/dy'`` as blocks ``J[i, k]`` = d res_i / d y_{i+k-1}.
 
-        Shape ``(N+1, 3, p, p)`` with ``p`` unknowns per node.
+        Shape ``(N+1, 3, p, p)`` with ``p`` unknowns per node. ``yp`` matters only with an
+        added mass (``d(M(r) v')/dr``); None counts as ``y' = 0`` (statics, modes).
         """
         if self.kernels == "compiled":
             J, K, C, net, g_theta = _kernels.jacobian(
@@ -366,8 +407,16 @@ class Chain:
                 apply_segment_jacobian(J, self._kidx, sl.force_d, sl.force_u, sl.power_d, sl.power_u,
                                        sl.dissipation_d, sl.dissipation_u)
                 net += sl.node_forces()
+            inertia = None
+            if self.inertia is not None:
+                inertia = self._inertia_jacobian(J, y, yp, cj)
+                if any(self.held):
+                    lay = self.layout
+                    net -= self.inertia.inertia(lay.blocks(y)[:, lay.r], lay.blocks(y)[:, lay.v],
+                                                np.zeros((self.N + 1, self.dim)) if yp is None
+                                                else lay.blocks(yp)[:, lay.v])[0]
             r, v, _, _ = self.unpack(y)
-            self._end_jacobian(J, t, r, v, K, C, net, g_theta if self.redistribution else None, acc, sl)
+            self._end_jacobian(J, t, r, v, K, C, net, g_theta if self.redistribution else None, acc, sl, inertia)
             return J
         lay, dim, N = self.layout, self.dim, self.N
         p = lay.per_node
@@ -440,12 +489,31 @@ class Chain:
         # the reactions of held ends need the net forces once (a held end has no load)
         net = self.internal_forces(seg) + self.external_forces(t, r, v, [], nodes, segments) \
             if any(self.held) else None
-        self._end_jacobian(J, t, r, v, K, C, net, g_theta, nodes, segments)
+        inertia = None
+        if self.inertia is not None:
+            inertia = self._inertia_jacobian(J, y, yp, cj)
+            if net is not None:
+                acc = np.zeros_like(v) if yp is None else lay.blocks(yp)[:, lay.v]
+                net = net - self.inertia.inertia(r, v, acc)[0]
+        self._end_jacobian(J, t, r, v, K, C, net, g_theta, nodes, segments, inertia)
         return J
 
-    def _held_blocks(self, node: int, nodes: NodeLoads | None, segments: SegmentLoads | None):
-        """``dF/dr``, ``dF/dv`` of a node's term forces in its neighbours ``k = 0, 1, 2`` (``(3, dim, dim)`` each)."""
+    def _held_blocks(self, node: int, nodes: NodeLoads | None, segments: SegmentLoads | None, inertia=None):
+        """``dF/dr``, ``dF/dv`` of a node's term forces in its neighbours ``k = 0, 1, 2`` (``(3, dim, dim)`` each).
+
+        ``inertia`` (``cj M``, ``XL``, ``XR`` of :meth:`_inertia_jacobian`): the added mass enters the
+        reaction as ``-M v'`` of the force.
+        """
         Br, Bv = np.zeros((3, self.dim, self.dim)), np.zeros((3, self.dim, self.dim))
+        if inertia is not None:
+            cjM, XL, XR = inertia
+            Bv[1] -= cjM[node]
+            if node < self.N:
+                Br[1] += XL[node]
+                Br[2] -= XL[node]
+            if node > 0:
+                Br[0] += XR[node - 1]
+                Br[1] -= XR[node - 1]
         if nodes is not None:
             Br[1] += nodes.force_dr[node]
             Bv[1] += nodes.force_dv[node]
@@ -456,7 +524,7 @@ class Chain:
         return Br, Bv
 
     def _end_jacobian(self, J, t, r, v, K, C, net, g_theta, nodes: NodeLoads | None = None,
-                      segments: SegmentLoads | None = None) -> None:
+                      segments: SegmentLoads | None = None, inertia=None) -> None:
         """Blocks of the end conditions: the loads' derivatives, the held nodes' rows.
 
         ``nodes``, ``segments`` the terms' loads with their blocks (the compiled path passes only
@@ -474,15 +542,15 @@ class Chain:
             if not end.held:
                 continue
             if self.kernels == "compiled":
-                ext_r, ext_v = (self._no_block, self._no_block) if nodes is None and segments is None else \
-                    self._held_blocks(node, nodes, segments)
+                ext_r, ext_v = (self._no_block, self._no_block) if nodes is None and segments is None \
+                    and inertia is None else self._held_blocks(node, nodes, segments, inertia)
                 _kernels.held_node_jacobian(J, node, np.ascontiguousarray(v[node]),
                                             np.asarray(end.point(t)[2], float), self._kidx, self._kmass,
                                             self._kdamp[0], K, C, net,
                                             g_theta if g_theta is not None else self._no_theta, ext_r, ext_v)
             else:
                 self._held_node_jacobian(J, t, node, end, v, K, C, net[node], g_theta,
-                                         self._held_blocks(node, nodes, segments))
+                                         self._held_blocks(node, nodes, segments, inertia))
 
     def theta_gradient(self, seg: SegmentState) -> np.ndarray:
         """``-df_j / dTheta_j`` for every segment (redistribution model).
@@ -538,10 +606,10 @@ class Chain:
         for k in range(3 - shift):
             J[row, k + shift, lay.W, :] += jr[k]
 
-    def jacobian_values(self, t: float, y: np.ndarray, cj: float) -> np.ndarray:
+    def jacobian_values(self, t: float, y: np.ndarray, cj: float, yp: np.ndarray | None = None) -> np.ndarray:
         """Jacobian entries in :meth:`StateLayout.pattern` order, inside the matrix."""
         self.n_jacobian_calls += 1
-        return self.jacobian_blocks(t, y, cj).ravel()[self._index]
+        return self.jacobian_blocks(t, y, cj, yp).ravel()[self._index]
 
     def scatter_plan(self, positions: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Gather/scatter indices for :meth:`jacobian_into`: entry ``k`` of :meth:`jacobian_values` goes to ``out[positions[k]]``.
@@ -554,14 +622,14 @@ class Chain:
         return np.ascontiguousarray(self._index[order], dtype=np.int64), np.ascontiguousarray(positions[order])
 
     def jacobian_into(self, t: float, y: np.ndarray, cj: float, out: np.ndarray,
-                      plan: tuple[np.ndarray, np.ndarray]) -> None:
+                      plan: tuple[np.ndarray, np.ndarray], yp: np.ndarray | None = None) -> None:
         """Write the Jacobian entries into a solver's flat matrix storage along a :meth:`scatter_plan`.
 
         ``out`` is a band solver's dense template raveled, or a sparse
         matrix's data; the compiled path gathers and scatters in one pass.
         """
         self.n_jacobian_calls += 1
-        blocks = self.jacobian_blocks(t, y, cj).ravel()
+        blocks = self.jacobian_blocks(t, y, cj, yp).ravel()
         src, dst = plan
         if self.kernels == "compiled":
             _kernels.scatter(blocks, src, out, dst)
@@ -575,22 +643,31 @@ class Chain:
         r = self.layout.blocks(y)[:, self.layout.r]
         return float(np.min(np.linalg.norm(np.diff(r, axis=0), axis=1) / self.h))
 
-    def jacobian_dense(self, t: float, y: np.ndarray, cj: float) -> np.ndarray:
+    def jacobian_dense(self, t: float, y: np.ndarray, cj: float, yp: np.ndarray | None = None) -> np.ndarray:
         """The full Jacobian as a dense matrix (tests, small problems)."""
         n = self.layout.size
         Jd = np.zeros((n, n))
-        Jd[self._rows, self._cols] = self.jacobian_blocks(t, y, cj).ravel()[self._index]
+        Jd[self._rows, self._cols] = self.jacobian_blocks(t, y, cj, yp).ravel()[self._index]
         return Jd
 
     # ------------------------------------------------------ consistent start
     def accelerations(self, t: float, r: np.ndarray, v: np.ndarray, theta: float) -> np.ndarray:
         """Node accelerations for given positions, velocities and ``Theta``."""
         seg = self.segments(r, v, theta)
-        a = (self.internal_forces(seg) + self.external_forces(t, r, v)) / self.mass[:, None]
+        force = self.internal_forces(seg) + self.external_forces(t, r, v)
+        if self.inertia is None:
+            a = force / self.mass[:, None]
+        else:
+            a = np.linalg.solve(self.mass_matrices(r), force[:, :, None])[:, :, 0]
         for node, end in zip(self.end_nodes, self.ends):
             if end.held:
                 a[node] = end.point(t)[2]
         return a
+
+    def mass_matrices(self, r: np.ndarray) -> np.ndarray:
+        """Every node's mass matrix ``m_i I (+ M_i(r)`` of an added mass), ``(N+1, dim, dim)``."""
+        M = self.mass[:, None, None] * np.eye(self.dim)[None]
+        return M if self.inertia is None else M + self.inertia.matrices(r)
 
     def consistent_theta(self, t: float, r: np.ndarray, v: np.ndarray) -> float:
         """``Theta`` from the acceleration-level constraint (0 without a constraint)."""
@@ -686,7 +763,8 @@ class Chain:
             "theta": th,
             "length_error": self.length_defect(y),
             "gravity": g,
-            "kinetic": float(0.5 * np.sum(self.mass * np.einsum("ij,ij->i", v, v))),
+            "kinetic": float(0.5 * np.sum(self.mass * np.einsum("ij,ij->i", v, v)))
+            + (0.0 if self.inertia is None else float(0.5 * np.einsum("ij,ikq,iq->", v, self.inertia.matrices(r), v))),
             "elastic": elastic + sum(load.energy for _, load in loads),
             "gravitational": float(potential),
             "dissipated": float(np.sum(B[:, lay.D])),

@@ -244,6 +244,14 @@ def _morison_kernel(y, idx, prm, jac, F, Fd, Fu, P, Pd, Pu, Q, Qd, Qu):
 MorisonDrag.kernel = staticmethod(_morison_kernel)
 
 
+def added_mass_of(case, mesh) -> "AddedMass | None":
+    """The added mass of a case's line in its fluid (None in vacuum, without a diameter or with C_a = 0)."""
+    fluid, spec = case.fluid, case.string
+    if fluid is None or fluid.density == 0.0 or spec.area == 0.0 or spec.added_mass == 0.0:
+        return None
+    return AddedMass(spec.added_mass * fluid.density * spec.area * mesh.h)
+
+
 def fluid_terms(case, mesh, bodies) -> list:
     """The terms of ``[fluid]`` for a case on ``mesh`` with point ``bodies`` (:class:`~.masses.PointMasses`)."""
     fluid = case.fluid
@@ -261,3 +269,89 @@ def fluid_terms(case, mesh, bodies) -> list:
     if np.any(bodies.drag_area > 0.0):
         terms.append(PointDrag(0.5 * rho * bodies.drag_area, current, dim))
     return terms
+
+
+class AddedMass:
+    """Added mass on the normal acceleration: node ``i`` carries ``M_i = sum_j m_j (I - e_j e_j^T) / 2``.
+
+    ``m_j = C_a rho_f A h_j`` per segment (per rest length, like the buoyancy:
+    the displaced volume does not change when the line stretches), lumped half
+    on each node. The velocity rows gain ``M_i(r) v_i'`` (so the mass matrix,
+    and the ``modes``, see it); the kinetic energy gains ``v_i^T M_i v_i / 2``;
+    since ``M`` turns with the line, ``d/dt`` of that energy exceeds the power
+    of the forces by ``P_a = sum_i v_i^T M_i' v_i / 2``, the work the fluid
+    exchanges with the line in this (Morison) model, booked on the W rows so
+    the energy balance closes. Per segment, with ``a_k = v_k . e``,
+    ``b_k = v_k . e'`` and ``e' = (I - e e^T) (v_{j+1} - v_j) / L``:
+    ``P_a = -m_j (a_j b_j + a_{j+1} b_{j+1}) / 2``.
+
+    Not a :class:`~catenaria.physics.terms.NodeTerm`: it is inertia, not a
+    force; the chain asks it for ``M v'``, its blocks (which need ``y'``) and
+    ``P_a`` (numpy: the term is O(N) and cheap next to a band solve).
+    """
+
+    name = "added_mass"
+
+    def __init__(self, segment_mass: np.ndarray) -> None:
+        self.m = np.asarray(segment_mass, float)
+
+    def _geometry(self, r, v):
+        d = np.diff(r, axis=0)
+        L = np.sqrt(np.einsum("ij,ij->i", d, d))
+        e = d / L[:, None]
+        dim = r.shape[1]
+        P = np.eye(dim)[None] - e[:, :, None] * e[:, None, :]
+        du = np.diff(v, axis=0)
+        edot = np.einsum("ikq,iq->ik", P, du) / L[:, None]
+        return d, L, e, P, du, edot
+
+    def matrices(self, r: np.ndarray) -> np.ndarray:
+        """``M_i`` of every node, ``(n, dim, dim)``."""
+        _, _, e, P, _, _ = self._geometry(r, np.zeros_like(r))
+        M = np.zeros((r.shape[0], r.shape[1], r.shape[1]))
+        half = 0.5 * self.m[:, None, None] * P
+        M[:-1] += half
+        M[1:] += half
+        return M
+
+    def inertia(self, r: np.ndarray, v: np.ndarray, acc: np.ndarray):
+        """``M_i a_i`` per node, ``P_a`` per segment, and the added kinetic energy."""
+        d, L, e, P, du, edot = self._geometry(r, v)
+        M = self.matrices(r)
+        G = np.einsum("ikq,iq->ik", M, acc)
+        aL, aR = np.einsum("ij,ij->i", v[:-1], e), np.einsum("ij,ij->i", v[1:], e)
+        bL, bR = np.einsum("ij,ij->i", v[:-1], edot), np.einsum("ij,ij->i", v[1:], edot)
+        power = -0.5 * self.m * (aL * bL + aR * bR)
+        kinetic = 0.5 * float(np.einsum("ij,ikq,iq->", v, M, v))
+        return G, power, kinetic
+
+    def blocks(self, r: np.ndarray, v: np.ndarray, acc: np.ndarray):
+        """Derivatives: ``M`` (n, dim, dim); ``dG_j/dd_j``, ``dG_{j+1}/dd_j`` (N, dim, dim);
+        ``dP_a/dd``, ``dP_a/dv_j``, ``dP_a/dv_{j+1}`` (N, dim)."""
+        d, L, e, P, du, edot = self._geometry(r, v)
+        m = self.m
+        eye = np.eye(r.shape[1])[None]
+
+        def dG(a):  # d(m/2 P a)/dd = -m/2 (e a^T + (e.a) I) P / L
+            ea = np.einsum("ij,ij->i", e, a)
+            return -0.5 * m[:, None, None] * (e[:, :, None] * a[:, None, :] + ea[:, None, None] * eye) @ P \
+                / L[:, None, None]
+
+        XL, XR = dG(acc[:-1]), dG(acc[1:])
+        vL, vR = v[:-1], v[1:]
+        aL, aR = np.einsum("ij,ij->i", vL, e), np.einsum("ij,ij->i", vR, e)
+        bL, bR = np.einsum("ij,ij->i", vL, edot), np.einsum("ij,ij->i", vR, edot)
+        PvL = np.einsum("ikq,iq->ik", P, vL) / L[:, None]
+        PvR = np.einsum("ikq,iq->ik", P, vR) / L[:, None]
+        c = np.einsum("ij,ij->i", e, du)
+        Pdu = np.einsum("ikq,iq->ik", P, du)
+
+        def grad_b(a, b, Pv):  # d(v_k . e')/dd
+            return -(a[:, None] * Pdu + (c * L)[:, None] * Pv) / L[:, None] ** 2 - (b / L)[:, None] * e
+
+        half = -0.5 * m[:, None]
+        P_d = half * (bL[:, None] * PvL + aL[:, None] * grad_b(aL, bL, PvL)
+                      + bR[:, None] * PvR + aR[:, None] * grad_b(aR, bR, PvR))
+        P_vL = half * (aL[:, None] * (edot - PvL) + bL[:, None] * e - aR[:, None] * PvR)
+        P_vR = half * (aL[:, None] * PvL + aR[:, None] * (edot + PvR) + bR[:, None] * e)
+        return self.matrices(r), XL, XR, P_d, P_vL, P_vR
