@@ -276,3 +276,24 @@ def test_term_force_alone_is_the_force_of_its_loads(dim, name):
     term = _terms(dim, 4)[name]
     r, v = _state(dim, 4, seed=3)
     assert np.allclose(term.force(0.7, r, v), term.loads(0.7, r, v).force, rtol=1e-14, atol=0.0)
+
+
+@needs_numba
+@pytest.mark.parametrize("dim", [2, 3])
+def test_added_mass_kernel_equals_its_numpy_reference(dim):
+    from catenaria.physics.fluid import AddedMass
+
+    N = 5
+    rng = np.random.default_rng(9)
+    inertia = AddedMass(rng.uniform(0.5, 1.5, N))
+    r, v, a = rng.normal(size=(N + 1, dim)), rng.normal(size=(N + 1, dim)), rng.normal(size=(N + 1, dim))
+    p = 2 * dim + 2
+    idx = np.array([p, dim, 0, dim, 2 * dim, 2 * dim + 1, -1, -1, -1, -1, 0], dtype=np.int64)
+    y, yp = np.zeros((N + 1) * p), np.zeros((N + 1) * p)
+    y.reshape(N + 1, p)[:, :dim], y.reshape(N + 1, p)[:, dim:2 * dim] = r, v
+    yp.reshape(N + 1, p)[:, dim:2 * dim] = a
+    got = inertia.compiled(y, yp, idx, True)
+    G, P, _ = inertia.inertia(r, v, a)
+    want = (G, P) + tuple(inertia.blocks(r, v, a))
+    for g, w in zip(got, want):
+        assert np.allclose(g, w, rtol=1e-12, atol=1e-13)

@@ -344,8 +344,8 @@ class Chain:
     def _inertia_rows(self, y: np.ndarray, yp: np.ndarray, res: np.ndarray, net: np.ndarray) -> None:
         """The added mass on top of the compiled residual: ``M(r) v'`` on the v rows, ``P_a`` on W."""
         lay = self.layout
-        B, Bp, R = lay.blocks(y), lay.blocks(yp), lay.blocks(res)
-        G, P_a, _ = self.inertia.inertia(B[:, lay.r], B[:, lay.v], Bp[:, lay.v])
+        R = lay.blocks(res)
+        G, P_a = self.inertia.compiled(y, yp, self._kidx, False)[:2]
         R[:, lay.v] += G
         net -= G
         R[:-1, lay.W] -= P_a
@@ -354,10 +354,14 @@ class Chain:
         """The added mass's blocks (``cj M``, ``d(M v')/dr``, ``dP_a``); returns them for the held nodes."""
         lay = self.layout
         rs, vs, W = lay.r, lay.v, lay.W
-        B = lay.blocks(y)
-        r, v = B[:, rs], B[:, vs]
-        acc = np.zeros_like(v) if yp is None else lay.blocks(yp)[:, vs]
-        M, XL, XR, P_d, P_vL, P_vR = self.inertia.blocks(r, v, acc)
+        if self.kernels == "compiled":
+            _, _, M, XL, XR, P_d, P_vL, P_vR = self.inertia.compiled(
+                y, np.zeros_like(y) if yp is None else yp, self._kidx, True)
+        else:
+            B = lay.blocks(y)
+            r, v = B[:, rs], B[:, vs]
+            acc = np.zeros_like(v) if yp is None else lay.blocks(yp)[:, vs]
+            M, XL, XR, P_d, P_vL, P_vR = self.inertia.blocks(r, v, acc)
         J[:, 1, vs, vs] += cj * M
         J[:-1, 1, vs, rs] -= XL
         J[:-1, 2, vs, rs] += XL
@@ -410,11 +414,8 @@ class Chain:
             inertia = None
             if self.inertia is not None:
                 inertia = self._inertia_jacobian(J, y, yp, cj)
-                if any(self.held):
-                    lay = self.layout
-                    net -= self.inertia.inertia(lay.blocks(y)[:, lay.r], lay.blocks(y)[:, lay.v],
-                                                np.zeros((self.N + 1, self.dim)) if yp is None
-                                                else lay.blocks(yp)[:, lay.v])[0]
+                if any(self.held) and yp is not None:
+                    net -= self.inertia.compiled(y, yp, self._kidx, False)[0]
             r, v, _, _ = self.unpack(y)
             self._end_jacobian(J, t, r, v, K, C, net, g_theta if self.redistribution else None, acc, sl, inertia)
             return J

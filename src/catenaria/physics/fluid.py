@@ -287,13 +287,25 @@ class AddedMass:
 
     Not a :class:`~catenaria.physics.terms.NodeTerm`: it is inertia, not a
     force; the chain asks it for ``M v'``, its blocks (which need ``y'``) and
-    ``P_a`` (numpy: the term is O(N) and cheap next to a band solve).
+    ``P_a``: numpy (:meth:`inertia`, :meth:`blocks`, the test oracle) or its compiled
+    kernel (:meth:`compiled`).
     """
 
     name = "added_mass"
+    kernel = None
 
     def __init__(self, segment_mass: np.ndarray) -> None:
-        self.m = np.asarray(segment_mass, float)
+        self.m = np.ascontiguousarray(segment_mass, dtype=float)
+        self._buffers: dict = {}
+
+    def compiled(self, y: np.ndarray, yp: np.ndarray, idx: np.ndarray, jac: bool) -> tuple[np.ndarray, ...]:
+        """``G, P`` and with ``jac`` ``M, XL, XR, P_d, P_vL, P_vR`` from the kernel (the chain's state vectors)."""
+        dim = int(idx[1])
+        out = self._buffers.get(dim)
+        if out is None:
+            out = self._buffers[dim] = _added_mass_buffers(self.m.size + 1, dim)
+        self.kernel(y, yp, idx, self.m, jac, *out)
+        return out
 
     def _geometry(self, r, v):
         d = np.diff(r, axis=0)
@@ -355,3 +367,104 @@ class AddedMass:
         P_vL = half * (aL[:, None] * (edot - PvL) + bL[:, None] * e - aR[:, None] * PvR)
         P_vR = half * (aL[:, None] * PvL + aR[:, None] * (edot + PvR) + bR[:, None] * e)
         return self.matrices(r), XL, XR, P_d, P_vL, P_vR
+
+
+@_jit
+def _added_mass_kernel(y, yp, idx, m, jac, G, P, M, XL, XR, Pd, PvL, PvR):
+    """:meth:`AddedMass.inertia` (``G``, ``P``) and with ``jac`` :meth:`AddedMass.blocks` (the rest), compiled."""
+    p, dim, r0, v0 = idx[0], idx[1], idx[2], idx[3]
+    N = m.size
+    d = np.empty(MAXDIM)
+    e = np.empty(MAXDIM)
+    du = np.empty(MAXDIM)
+    ed = np.empty(MAXDIM)
+    Pm = np.empty((MAXDIM, MAXDIM))
+    vL = np.empty(MAXDIM)
+    vR = np.empty(MAXDIM)
+    gL = np.empty(MAXDIM)
+    gR = np.empty(MAXDIM)
+    PvLv = np.empty(MAXDIM)
+    PvRv = np.empty(MAXDIM)
+    Pdu = np.empty(MAXDIM)
+    G[:] = 0.0
+    if jac:
+        M[:] = 0.0
+    for j in range(N):
+        a0, b0 = j * p, (j + 1) * p
+        LL = 0.0
+        for k in range(dim):
+            d[k] = y[b0 + r0 + k] - y[a0 + r0 + k]
+            vL[k] = y[a0 + v0 + k]
+            vR[k] = y[b0 + v0 + k]
+            du[k] = vR[k] - vL[k]
+            gL[k] = yp[a0 + v0 + k]
+            gR[k] = yp[b0 + v0 + k]
+            LL += d[k] * d[k]
+        L = math.sqrt(LL)
+        for k in range(dim):
+            e[k] = d[k] / L
+        for k in range(dim):
+            for q in range(dim):
+                Pm[k, q] = (1.0 if k == q else 0.0) - e[k] * e[q]
+        half = 0.5 * m[j]
+        aL = aR = bL = bR = c = 0.0
+        for k in range(dim):
+            s = 0.0
+            sL = 0.0
+            sR = 0.0
+            for q in range(dim):
+                s += Pm[k, q] * du[q]
+                sL += Pm[k, q] * gL[q]
+                sR += Pm[k, q] * gR[q]
+            Pdu[k] = s
+            ed[k] = s / L
+            G[j, k] += half * sL
+            G[j + 1, k] += half * sR
+        for k in range(dim):
+            aL += vL[k] * e[k]
+            aR += vR[k] * e[k]
+            bL += vL[k] * ed[k]
+            bR += vR[k] * ed[k]
+            c += e[k] * du[k]
+        P[j] = -half * (aL * bL + aR * bR)
+        if not jac:
+            continue
+        eaL = eaR = 0.0
+        for k in range(dim):
+            eaL += e[k] * gL[k]
+            eaR += e[k] * gR[k]
+        for k in range(dim):
+            for q in range(dim):
+                M[j, k, q] += half * Pm[k, q]
+                M[j + 1, k, q] += half * Pm[k, q]
+                xl = 0.0
+                xr = 0.0
+                for s_ in range(dim):
+                    xl += (e[k] * gL[s_] + (eaL if k == s_ else 0.0)) * Pm[s_, q]
+                    xr += (e[k] * gR[s_] + (eaR if k == s_ else 0.0)) * Pm[s_, q]
+                XL[j, k, q] = -half * xl / L
+                XR[j, k, q] = -half * xr / L
+        for k in range(dim):
+            sL = 0.0
+            sR = 0.0
+            for q in range(dim):
+                sL += Pm[k, q] * vL[q]
+                sR += Pm[k, q] * vR[q]
+            PvLv[k] = sL / L
+            PvRv[k] = sR / L
+        for k in range(dim):
+            gbL = -(aL * Pdu[k] + c * L * PvLv[k]) / (L * L) - (bL / L) * e[k]
+            gbR = -(aR * Pdu[k] + c * L * PvRv[k]) / (L * L) - (bR / L) * e[k]
+            Pd[j, k] = -half * (bL * PvLv[k] + aL * gbL + bR * PvRv[k] + aR * gbR)
+            PvL[j, k] = -half * (aL * (ed[k] - PvLv[k]) + bL * e[k] - aR * PvRv[k])
+            PvR[j, k] = -half * (aL * PvLv[k] + aR * (ed[k] + PvRv[k]) + bR * e[k])
+
+
+AddedMass.kernel = staticmethod(_added_mass_kernel)
+
+
+def _added_mass_buffers(n: int, dim: int) -> tuple[np.ndarray, ...]:
+    """Scratch arrays of :func:`_added_mass_kernel` for ``n`` nodes: ``G, P, M, XL, XR, Pd, PvL, PvR``."""
+    N = n - 1
+    return (np.zeros((n, dim)), np.zeros(N), np.zeros((n, dim, dim)), np.zeros((N, dim, dim)),
+            np.zeros((N, dim, dim)), np.zeros((N, dim)), np.zeros((N, dim)), np.zeros((N, dim)))
