@@ -63,6 +63,8 @@ def test_an_end_mass_is_the_end_force_family(kind):
     sol, ref = solve_static(case), solve_static(ref_case)
     assert sol.configuration == "end_force"
     assert np.max(np.abs(sol.position - ref.position)) <= 1e-12
+    # the force on the string at the end is the body's pull, in statics and in the chain alike
+    assert np.allclose(sol.force_b, Fb, rtol=1e-12) and np.allclose(discrete_static(case).force_b, Fb, rtol=1e-10)
     # the chain carries the mass at its end node: its equilibrium converges to the family at O(h^2)
     # (the vertical line under a free end's body is exact at the nodes)
     if kind == "free":
@@ -202,3 +204,18 @@ def test_a_consistent_start_with_added_mass_solves_the_residual():
     res = np.zeros_like(y)
     chain.residual(0.5, y, yp, res)
     assert np.max(np.abs(res)) <= 1e-10 * max(1.0, np.max(np.abs(yp)))
+
+
+def test_a_settled_run_with_an_end_body_has_the_end_force_of_its_statics(tmp_path):
+    """The end force a run writes includes the body's weight: compare finds the closed form's end force."""
+    from catenaria.compare import compare_to_static
+
+    case = load_case({"string": {"stiffness": 80.0}, "mesh": {"segments": 20},
+                      "ends": {"a": {"kind": "fixed", "position": [0.0, 0.0]},
+                               "b": {"kind": "force", "force": [0.3, 0.0], "mass": 0.5}},
+                      "initial": {"shape": "straight", "direction": [1.0, -1.0]},
+                      "run": {"t_end": 200.0, "output_interval": 1.0, "stop_when_settled": True}})
+    ds = xr.open_dataset(simulate(case, tmp_path / "b.nc", progress=False).path)
+    assert ds.attrs["status"] == "settled"
+    cmp = compare_to_static(ds)
+    assert cmp["force_b_difference_norm"] < 1e-8 and cmp["max_distance"] < 1e-3  # O(h^2) at N = 20

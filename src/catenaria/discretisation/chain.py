@@ -46,7 +46,7 @@ from ..physics.damping import resolve_damping
 from ..physics.ends import EndCondition, ends_from_case
 from ..physics.fields import fields_from_case
 from ..physics.fluid import AddedMass, added_mass_of, fluid_terms
-from ..physics.masses import point_masses
+from ..physics.masses import end_body_terms, point_masses
 from ..physics.laws import StringLaw, law_from_case
 from ..physics.models import model_of
 from ..physics.terms import Gravity, LinearDrag, NodeLoads, NodeTerm, SegmentLoads, SegmentTerm, add_loads, \
@@ -112,13 +112,16 @@ class Chain:
         Node masses (default the mesh's: ``lam h``); point masses add to them.
     inertia : AddedMass, optional
         A mass matrix on top of ``mass`` (the added mass of a line in a fluid).
+    end_bodies : sequence of NodeTerm
+        The loads on bodies carried by the end nodes (already among ``terms``): the end
+        forces written by :meth:`diagnostics` include them.
     """
 
     def __init__(self, mesh: Mesh, law: StringLaw, ends: tuple[EndCondition, EndCondition],
                  gravity: GravitySpec, *, dim: int, drag: float = 0.0, transverse: float = 0.0,
                  constraint: Unconstrained = UNCONSTRAINED, kernels: str = "compiled",
                  terms: tuple[NodeTerm, ...] = (), mass: np.ndarray | None = None,
-                 inertia: AddedMass | None = None) -> None:
+                 inertia: AddedMass | None = None, end_bodies: tuple[NodeTerm, ...] = ()) -> None:
         self.mesh, self.law, self.gravity = mesh, law, gravity
         self.ends = tuple(ends)
         self.held = tuple(bool(e.held) for e in self.ends)
@@ -130,6 +133,7 @@ class Chain:
         self.s, self.h = mesh.s, mesh.h
         self.mass = mesh.mass if mass is None else np.asarray(mass, float)
         self.inertia = inertia
+        self.end_bodies = tuple(end_bodies)
         self.stiffness = law.stiffness
         self.tau_t = transverse
         self.drag = drag
@@ -197,7 +201,8 @@ class Chain:
         return cls(mesh, law_from_case(case), tuple(e.active(t) for e in ends_from_case(case)),
                    case.gravity, dim=case.dimension, drag=d.drag, transverse=d.transverse,
                    constraint=constraint, kernels=case.run.kernels, terms=tuple(terms),
-                   mass=mass if bodies.any else None, inertia=added_mass_of(case, mesh))
+                   mass=mass if bodies.any else None, inertia=added_mass_of(case, mesh),
+                   end_bodies=tuple(end_body_terms(case, bodies)))
 
     @property
     def length(self) -> float:
@@ -743,8 +748,9 @@ class Chain:
         for node, end in zip(self.end_nodes, self.ends):
             if end.held:
                 forces.append(self.mass[node] * end.point(t)[2] - F[node] - ext[node])
-            else:
-                forces.append(by_node[node].force)
+            else:  # the end's load and the pull of a body it carries
+                forces.append(by_node[node].force + sum((term.force(t, r, v)[node] for term in self.end_bodies),
+                                                        np.zeros(self.dim)))
         g = self.gravity.value(t)
         potential = sum(term.energy(t, r) for term in self._node_terms)
         th = float(np.ravel(theta)[0])  # Theta is uniform: its copies are equal

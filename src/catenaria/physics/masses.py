@@ -53,3 +53,30 @@ def point_masses(case, s: np.ndarray) -> PointMasses:
         out.volume[node] += spec.volume
         out.drag_area[node] += spec.drag_area
     return out
+
+
+def end_body_terms(case, bodies: PointMasses) -> list:
+    """The loads on the bodies at the two end nodes (weight, buoyancy, drag) as terms.
+
+    Not part of the equations (the node terms already act on the bodies):
+    the end force a run writes is the force on the string at its end, which
+    for an end carrying a body includes the body's pull, as in statics (the
+    end-force family with ``F - (M - rho_f V) g e_z``).
+    """
+    from .fluid import PointDrag
+    from .terms import Gravity
+
+    n = bodies.mass.size
+    ends = np.zeros(n)
+    ends[[0, n - 1]] = 1.0
+    terms = []
+    if np.any(bodies.mass * ends):
+        terms.append(Gravity(bodies.mass * ends, case.gravity))
+    fluid = case.fluid
+    if fluid is not None and fluid.density > 0.0:
+        if np.any(bodies.volume * ends):
+            terms.append(Gravity(-fluid.density * bodies.volume * ends, case.gravity))
+        if np.any(bodies.drag_area * ends):
+            terms.append(PointDrag(0.5 * fluid.density * bodies.drag_area * ends, fluid.current_function,
+                                   case.dimension))
+    return terms
