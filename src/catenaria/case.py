@@ -29,6 +29,7 @@ import tomli_w
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
 
 from .errors import CaseError
+from .physics.models import MODELS
 from .timefunctions import Constant, FiniteFloat, TimeFunction, Vector, constant
 
 PositiveFloat = Annotated[float, Field(gt=0, allow_inf_nan=False)]
@@ -91,6 +92,19 @@ class StringSpec(_Section):
                  "type": "array", "minItems": 2, "maxItems": 2, "items": {"type": "number"}}}}},
         ]},
     )
+    diameter: NonNegativeFloat = Field(
+        0.0, description="hydrodynamic diameter D (m): buoyancy volume pi D^2 / 4 per length and drag width in a [fluid]"
+    )
+    drag_normal: NonNegativeFloat = Field(
+        1.2, description="Morison drag coefficient C_dn (1) on the velocity normal to the line, per D and length"
+    )
+    drag_tangential: NonNegativeFloat = Field(
+        0.008, description="Morison drag coefficient C_dt (1) on the tangential velocity, per pi D and length"
+    )
+    added_mass: NonNegativeFloat = Field(
+        1.0, description="added-mass coefficient C_a (1): the line carries C_a rho_f A per length on its normal "
+                         "acceleration in a [fluid]"
+    )
     compression: Literal["spring", "slack"] = Field(
         "spring",
         description=(
@@ -132,6 +146,11 @@ class StringSpec(_Section):
         return self.stiffness["table"] if isinstance(self.stiffness, dict) else None
 
     @property
+    def area(self) -> float:
+        """Cross-section ``A = pi D^2 / 4`` that displaces fluid (m2)."""
+        return math.pi * self.diameter**2 / 4.0
+
+    @property
     def inextensible(self) -> bool:
         return self.table is None and math.isinf(self.stiffness)
 
@@ -167,13 +186,108 @@ class GravitySpec(_Section):
         return self.g / self.ramp_time
 
 
+#: the keys each field kind takes (besides 'kind'), and those it requires
+_FIELD_KEYS = {
+    "uniform": ({"force"}, {"force"}),
+    "central": ({"centre", "mu"}, {"centre", "mu"}),
+    "rotation": ({"point", "axis", "omega"}, {"axis", "omega"}),
+}
+
+
+class FieldSpec(_Section):
+    """``[[fields]]``: an external field added to ``[gravity]`` (any number of them)."""
+
+    kind: Literal["uniform", "central", "rotation"] = Field(
+        description=(
+            "'uniform': a force per unit rest length (a steady wind, a tilted gravity); 'central': "
+            "potential -lam mu / |r - centre| (the true catenary); 'rotation': a frame rotating about an "
+            "axis (centrifugal and Coriolis forces; 3-D cases)"
+        ),
+    )
+    force: Union[Vector, TimeFunction, None] = Field(
+        None, description="uniform: force per unit rest length (N m-1), a vector or a time function"
+    )
+    centre: Vector | None = Field(None, description="central: position of the attracting centre (m)")
+    mu: PositiveFloat | None = Field(
+        None, description="central: gravitational parameter G M of the centre (m3 s-2)"
+    )
+    point: Vector | None = Field(
+        None, description="rotation: a point on the rotation axis (m); default the origin"
+    )
+    axis: Vector | None = Field(None, description="rotation: direction of the rotation axis (1, normalised)")
+    omega: FiniteFloat | None = Field(
+        None, description="rotation: angular velocity about 'axis' (rad s-1, right-handed)"
+    )
+
+    @model_validator(mode="after")
+    def _kind_fields(self) -> "FieldSpec":
+        allowed, required = _FIELD_KEYS[self.kind]
+        for key in sorted(required):
+            if getattr(self, key) is None:
+                raise ValueError(f"kind = '{self.kind}' needs '{key}'")
+        for key in ("force", "centre", "mu", "point", "axis", "omega"):
+            if key not in allowed and getattr(self, key) is not None:
+                takes = sorted(k for k, (keys, _) in _FIELD_KEYS.items() if key in keys)
+                raise ValueError(
+                    f"'{key}' is only allowed with kind = {' or '.join(repr(k) for k in takes)}, not '{self.kind}'"
+                )
+        if self.axis is not None and not any(self.axis):
+            raise ValueError("'axis' must not be the zero vector (it gives the direction of the rotation axis)")
+        if self.kind == "rotation" and self.point is None:
+            self.point = [0.0] * len(self.axis)  # type: ignore[arg-type]
+        return self
+
+    @property
+    def force_function(self) -> TimeFunction | None:
+        """The uniform force as a time function (a plain vector becomes a constant)."""
+        if self.force is None:
+            return None
+        return constant(self.force) if isinstance(self.force, list) else self.force
+
+    def vectors(self) -> dict[str, int]:
+        """Component counts of this field's vectors, by key."""
+        out = {key: len(getattr(self, key)) for key in ("centre", "point", "axis") if getattr(self, key) is not None}
+        if self.force is not None:
+            out["force"] = self.force_function.vector_length()
+        return out
+
+
+#: a point mass at an end that is not held: its keys
+_MASS_KEYS = {"mass", "volume", "drag_area"}
+
 #: the keys each end kind takes (besides 'kind'), and those it requires
 _END_KEYS = {
     "fixed": ({"position", "motion", "release_time"}, {"position"}),
-    "spring": ({"position", "motion", "stiffness", "damping"}, {"position", "stiffness"}),
-    "force": ({"force"}, {"force"}),
-    "free": (set(), set()),
+    "spring": ({"position", "motion", "stiffness", "damping"} | _MASS_KEYS, {"position", "stiffness"}),
+    "force": ({"force"} | _MASS_KEYS, {"force"}),
+    "free": (set(_MASS_KEYS), set()),
 }
+
+
+class FluidSpec(_Section):
+    """``[fluid]``: the line is immersed in a fluid (buoyancy, current, Morison drag)."""
+
+    density: NonNegativeFloat = Field(description="fluid density rho_f (kg m-3)")
+    current: Union[Vector, TimeFunction, None] = Field(
+        None, description="fluid velocity (m s-1): a vector or a time function; default at rest"
+    )
+
+    @property
+    def current_function(self) -> TimeFunction | None:
+        if self.current is None:
+            return None
+        return constant(self.current) if isinstance(self.current, list) else self.current
+
+
+class MassSpec(_Section):
+    """``[[masses]]``: a point mass (a clump weight, a buoy) on the line; the mesh puts a node at ``s``."""
+
+    s: NonNegativeFloat = Field(description="unstretched arc length of the mass from end a (m), in [0, string.length]")
+    mass: NonNegativeFloat = Field(description="mass M (kg)")
+    volume: NonNegativeFloat = Field(0.0, description="displaced volume V (m3): buoyancy rho_f V g in a [fluid]")
+    drag_area: NonNegativeFloat = Field(
+        0.0, description="drag area C_d A (m2): quadratic drag rho_f C_d A |u| u / 2 on the velocity relative to the current"
+    )
 
 
 class EndSpec(_Section):
@@ -202,6 +316,15 @@ class EndSpec(_Section):
     force: Union[Vector, TimeFunction, None] = Field(
         None, description="applied end force on the string (N) (kind = 'force'): vector or time function"
     )
+    mass: NonNegativeFloat | None = Field(
+        None, description="point mass M (kg) carried by an end that is not held (free, force, spring)"
+    )
+    volume: NonNegativeFloat | None = Field(
+        None, description="displaced volume V (m3) of the end's body: buoyancy rho_f V g in a [fluid]"
+    )
+    drag_area: NonNegativeFloat | None = Field(
+        None, description="drag area C_d A (m2) of the end's body: quadratic drag on the velocity relative to the current"
+    )
 
     @model_validator(mode="after")
     def _kind_fields(self) -> "EndSpec":
@@ -211,7 +334,12 @@ class EndSpec(_Section):
                 what = "a list of 2 or 3 numbers" if key == "position" else (
                     "a vector or a time function" if key == "force" else "a positive number")
                 raise ValueError(f"kind = '{self.kind}' needs '{key}' ({what})")
-        for key in ("position", "motion", "release_time", "force", "stiffness", "damping"):
+        for key in ("position", "motion", "release_time", "force", "stiffness", "damping", *sorted(_MASS_KEYS)):
+            if key in _MASS_KEYS and self.kind == "fixed" and getattr(self, key) is not None:
+                raise ValueError(
+                    f"'{key}': a held end (kind = 'fixed') carries no point mass, its support moves it; "
+                    "give it to an end of kind 'free', 'force' or 'spring', or to [[masses]]"
+                )
             if key not in allowed and getattr(self, key) is not None:
                 takes = sorted(k for k, (keys, _) in _END_KEYS.items() if key in keys)
                 raise ValueError(
@@ -440,6 +568,13 @@ class Case(BaseModel):
     title: str = Field("untitled", description="free text, written to the output files")
     string: StringSpec = Field(default_factory=StringSpec, description="the string law and its constants")
     gravity: GravitySpec = Field(default_factory=GravitySpec, description="uniform gravity along -z")
+    fields: list[FieldSpec] = Field(
+        default_factory=list, description="external fields added to gravity ([[fields]] tables)"
+    )
+    fluid: FluidSpec | None = Field(None, description="the fluid the line is immersed in ([fluid]); none: in vacuum")
+    masses: list[MassSpec] = Field(
+        default_factory=list, description="point masses along the line ([[masses]] tables)"
+    )
     ends: EndsSpec = Field(default_factory=EndsSpec, description="the end conditions at s = 0 (a) and s = l (b)")
     mesh: MeshSpec = Field(default_factory=MeshSpec, description="the discretisation in s")
     damping: DampingSpec = Field(default_factory=DampingSpec, description="viscous, internal and transverse damping")
@@ -458,6 +593,11 @@ class Case(BaseModel):
                 vectors[f"ends.{end_name}.force"] = end.force_function.vector_length()
             if end.motion is not None:
                 vectors[f"ends.{end_name}.motion"] = end.motion.vector_length()
+        for k, spec in enumerate(self.fields):
+            for key, n in spec.vectors().items():
+                vectors[f"fields[{k}].{key}"] = n
+        if self.fluid is not None and self.fluid.current is not None:
+            vectors["fluid.current"] = self.fluid.current_function.vector_length()
         if self.initial.direction is not None:
             vectors["initial.direction"] = len(self.initial.direction)
         if self.initial.perturbation is not None:
@@ -472,23 +612,42 @@ class Case(BaseModel):
                     f"{first[0]} has {first[1]} components, {name} has {n}; all vectors of a case "
                     "must have 2 (x, z) or all 3 (x, y, z) components"
                 )
+        for k, spec in enumerate(self.fields):
+            if spec.kind == "rotation" and len(spec.axis) != 3:  # type: ignore[arg-type]
+                raise ValueError(
+                    f"fields[{k}].axis has {len(spec.axis)} components: a rotating frame needs a 3-D case "  # type: ignore[arg-type]
+                    "(3 components: the Coriolis force leaves the plane of a planar motion)"
+                )
         if a.kind != "fixed" and b.kind != "fixed":
             raise ValueError(
                 f"at least one end must be fixed; got ends.a.kind = '{a.kind}', ends.b.kind = '{b.kind}'"
             )
-        if self.string.table is not None and self.string.model != "elastic":
+        for k, spec in enumerate(self.masses):
+            if spec.s > self.string.length:
+                raise ValueError(
+                    f"masses[{k}].s = {spec.s:g} is outside the line: it must lie in [0, string.length = "
+                    f"{self.string.length:g}]"
+                )
+            for name, end, at in (("a", a, 0.0), ("b", b, self.string.length)):
+                if spec.s == at and end.kind == "fixed":
+                    raise ValueError(
+                        f"masses[{k}].s = {spec.s:g} is at end {name}, which is held (kind = 'fixed'): "
+                        "a held node carries no point mass"
+                    )
+        model = MODELS[self.string.model]
+        if self.string.table is not None and not model.tabulated_laws:
             raise ValueError(
                 "string.stiffness: a tension table is for the elastic model only; the redistribution "
                 "model's springs are linear (give a number)"
             )
         if self.initial.shape is None:
             self._default_shape()
-        if self.string.model == "redistribution":
-            if self.string.compression != "spring":
-                raise ValueError(
-                    "string.compression = 'slack' is only for the elastic model; the "
-                    "redistribution springs carry compression (use 'spring')"
-                )
+        if self.string.compression != "spring" and not model.tension_only:
+            raise ValueError(
+                "string.compression = 'slack' is only for the elastic model; the "
+                "redistribution springs carry compression (use 'spring')"
+            )
+        if model.holds_length:
             if a.kind == "fixed" and b.kind == "fixed":
                 chord = math.dist(a.position, b.position)  # type: ignore[arg-type]
                 if chord > self.string.length:
@@ -513,7 +672,7 @@ class Case(BaseModel):
             down[-1] = -1.0 if a.kind in anchored else 1.0
             init.direction = down
             forced = b if b.kind == "force" else a if a.kind == "force" else None
-            if self.string.model == "redistribution" and forced is not None and forced.force_function is not None:
+            if MODELS[self.string.model].holds_length and forced is not None and forced.force_function is not None:
                 # The wire starts with a uniform stretch, so its consistent Theta makes the tension uniform and
                 # equal to F . e at the forced end: hanging straight down, an upward end force puts the whole
                 # wire in compression, at the switch T = 0 of the transverse relaxation, and the tension then
@@ -564,6 +723,11 @@ class Case(BaseModel):
             elif spec.kind == "force":
                 end["force"] = [float(v) for v in spec.force_function.value(t)]
         data["gravity"] = {"g": self.gravity.value(t), "ramp_time": 0.0}
+        for spec, field in zip(self.fields, data.get("fields", [])):
+            if spec.force is not None:
+                field["force"] = [float(v) for v in spec.force_function.value(t)]
+        if self.fluid is not None and self.fluid.current is not None:
+            data["fluid"]["current"] = [float(v) for v in self.fluid.current_function.value(t)]
         return case_from_dict(data)
 
     def to_dict(self) -> dict[str, Any]:
@@ -853,6 +1017,9 @@ __all__ = [
     "Case",
     "StringSpec",
     "GravitySpec",
+    "FieldSpec",
+    "FluidSpec",
+    "MassSpec",
     "EndSpec",
     "MeshSpec",
     "DampingSpec",

@@ -59,9 +59,15 @@ def cmd_statics(args: argparse.Namespace) -> int:
 
     case = _load(args)
     out = check_writable(args.output, args.overwrite)
+    from .errors import NoClosedForm
     from .statics import solve_static
 
-    sol = solve_static(case)
+    try:
+        sol = solve_static(case)
+    except NoClosedForm:  # a central or rotating field: the discrete chain's equilibrium
+        from .discretisation.static_solve import discrete_static
+
+        sol = discrete_static(case)
     write_static(sol, case, out, overwrite=args.overwrite)
     tension = [float(t) for t in sol.tension]
     print(
@@ -369,7 +375,9 @@ def build_parser() -> argparse.ArgumentParser:
              "(the difference is how far the run is from having settled). compare defaults to the closed "
              "form because it checks a run against the paper's solution; `catenaria report` defaults to "
              "discrete because it measures the relaxation, which only the discrete equilibrium shows to "
-             "solver tolerance",
+             "solver tolerance. Closed forms cover gravity and uniform fields (a tilted gravity); in a "
+             "central or rotating field ([[fields]]) there is none and closed_form means the discrete "
+             "Newton solve of the same chain",
     )
     p.set_defaults(func=cmd_compare)
 

@@ -20,6 +20,7 @@ from .discretisation.shapes import parabola, polyline_length, straight, unit
 from .discretisation.static_solve import discrete_static
 from .errors import CaseError
 from .physics.ends import ends_from_case
+from .physics.models import model_of
 
 
 def _rescale_free(r: np.ndarray, length: float) -> np.ndarray:
@@ -60,7 +61,7 @@ def initial_positions(case: Case, mesh: Mesh, t0: float = 0.0) -> tuple[np.ndarr
     N, l, dim = case.mesh.segments, case.string.length, case.dimension
     nodes = N + 1
     fractions = mesh.fractions
-    redis = case.string.model == "redistribution"
+    redis = model_of(case).holds_length
     sa, sb = ends_from_case(case)
     # a spring end starts at its anchor (spring unstretched), like a support
     both = sa.anchored and sb.anchored
@@ -129,11 +130,14 @@ def _check_static_exists(case: Case) -> None:
     "solution" (coincident nodes) and end in a NaN Jacobian; the threshold
     decides existence up front.
     """
-    from .errors import NoEquilibrium
+    from .errors import NoClosedForm, NoEquilibrium
     from .statics import solve_static, threshold
 
     advice = "start from shape = 'parabola' or 'straight' instead"
-    thr = float(threshold(case))
+    try:
+        thr = float(threshold(case))
+    except NoClosedForm:  # no closed form, no threshold: the discrete Newton solve decides existence
+        return
     if case.string.stiffness < thr:
         raise NoEquilibrium(
             f"initial.shape = 'static': string.stiffness = {case.string.stiffness:.6g} is below the static "
@@ -182,7 +186,7 @@ def _perturbed(case: Case, mesh: Mesh, r: np.ndarray, both: bool, a_fixed: bool,
     pert = case.initial.perturbation
     l = case.string.length
     fractions = mesh.fractions
-    redis = case.string.model == "redistribution"
+    redis = model_of(case).holds_length
     if pert is not None or displaced:
         s = fractions
         if pert is not None:

@@ -40,6 +40,8 @@ from .initial import initial_positions
 from .physics.damping import resolve_damping
 from .physics.ends import ends_from_case
 from .physics.laws import law_from_case
+from .physics.models import model_of
+from .physics.terms import load_time_functions
 
 #: a segment whose stretch falls below this has collapsed (redistribution event)
 STRETCH_FLOOR = 1e-3
@@ -147,7 +149,7 @@ def check_runnable(case: Case, t0: float = 0.0) -> None:
             f"(1e-9 run.t_end)"
         )
     if run.linsolver == "band":
-        neq = StateLayout(case.mesh.segments, case.dimension, case.string.model == "redistribution").size
+        neq = StateLayout(case.mesh.segments, case.dimension, model_of(case).holds_length).size
         need = 8.0 * neq * neq
         if need > BAND_TEMPLATE_LIMIT:
             raise CaseError(
@@ -171,6 +173,8 @@ def _phase_boundaries(case: Case, t0: float, t_end: float) -> list[float]:
         times.update(end.breakpoints())
     if case.gravity.ramp_time > 0:
         times.add(case.gravity.ramp_time)
+    for function in load_time_functions(case):  # fields, the current
+        times.update(function.breakpoints())
     # a kink closer to the start than the round-off of the time scale is no phase of its own
     # (IDA cannot take a step that short: "tstop is behind current t")
     floor = t0 + 64 * np.finfo(float).eps * max(abs(t0), t_end)
@@ -189,6 +193,10 @@ def _forcing_quiet_after(case: Case) -> float:
             last = max([last] + f.breakpoints())
         if spec.release_time is not None:
             last = max(last, spec.release_time)
+    for f in load_time_functions(case):
+        if f.type == "sine":
+            return math.inf
+        last = max([last] + f.breakpoints())
     return last
 
 
@@ -288,7 +296,7 @@ class _Solver:
             if not np.shares_memory(flat, JJ):
                 raise RuntimeError("the solver's Jacobian template is not contiguous")
             self._template, self._flat = JJ, flat
-        self.chain.jacobian_into(t, y, cj, self._flat, self._plan)
+        self.chain.jacobian_into(t, y, cj, self._flat, self._plan, yp)
 
     def _events(self, case: Case):
         chain = self.chain

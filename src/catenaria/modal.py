@@ -58,6 +58,7 @@ from threadpoolctl import threadpool_limits
 
 from .case import Case
 from .errors import CaseError, SolverFailure
+from .physics.models import model_of
 from .statics.solution import StaticSolution
 
 __all__ = ["modes", "write_modes", "open_modes", "mode_shape", "LinearisedChain", "linearise", "degrees_of_freedom",
@@ -86,7 +87,7 @@ def degrees_of_freedom(case: Case) -> int:
     from .physics.ends import ends_from_case
 
     free = case.mesh.segments + 1 - sum(bool(e.held) for e in ends_from_case(case))
-    return case.dimension * free - (1 if case.string.model == "redistribution" else 0)
+    return case.dimension * free - (1 if model_of(case).holds_length else 0)
 
 
 @dataclass
@@ -123,6 +124,10 @@ class LinearisedChain:
     frame: np.ndarray
     nodes: int
     node_mass: np.ndarray
+    #: the skew part of ``damping`` (Coriolis forces of a rotating frame), None without one
+    gyroscopic: sp.csr_matrix | None = None
+    #: the added mass of a line in a fluid (in the frame's components), on top of ``mass``; None without
+    added: sp.csr_matrix | None = None
 
     @property
     def dim(self) -> int:
@@ -140,7 +145,7 @@ def _chain_at_rest(case: Case, mesh, static: StaticSolution):
     chain = Chain.from_case(case, mesh)
     r = np.asarray(static.position, float)
     y, _ = chain.consistent_state(0.0, r, np.zeros_like(r))
-    if case.string.model == "redistribution":  # the static multiplier, not the consistent-start estimate
+    if chain.redistribution:  # the static multiplier, not the consistent-start estimate
         chain.layout.blocks(y)[:, chain.layout.theta] = static.theta
     return chain, y
 
@@ -159,8 +164,13 @@ def _plane_frame(position: np.ndarray, length: float) -> np.ndarray:
 
 
 def _default_time(case: Case) -> float:
-    """Where the case's loads are final: the end of a gravity ramp (0 without one)."""
-    return float(case.gravity.ramp_time)
+    """Where the case's loads are final: the end of a gravity ramp or of the loads' time functions (0 without)."""
+    from .physics.terms import load_time_functions
+
+    last = [float(case.gravity.ramp_time)]
+    for f in load_time_functions(case):  # fields, the current (a periodic one never ends: its start counts)
+        last += f.breakpoints()
+    return max(last)
 
 
 def linearise(case: Case, time: float | None = None) -> LinearisedChain:
@@ -200,26 +210,53 @@ def linearise(case: Case, time: float | None = None) -> LinearisedChain:
     K = Jv[:, r_idx]
     C = Jv[:, v_idx]
     b = None
-    if frozen.string.model == "redistribution":
+    if chain.redistribution:
         b = np.asarray(Jv[:, np.arange(nodes) * p + lay.theta].sum(axis=1)).ravel()
-    # at rest the springs' stiffness and the viscous terms are symmetric; check, then symmetrise round-off
-    for name, A in (("stiffness", K), ("damping", C)):
-        asym = abs(A - A.T).max() if A.nnz else 0.0
-        if asym > 1e-8 * max(abs(A).max(), 1e-300):
-            raise RuntimeError(f"linearised {name} matrix is not symmetric at rest ({asym:.3g})")
+    # at rest the springs' stiffness and the viscous terms are symmetric; check, then symmetrise round-off;
+    # the velocity columns' skew part is gyroscopic (Coriolis forces of a rotating frame: no power)
+    asym = abs(K - K.T).max() if K.nnz else 0.0
+    if asym > 1e-8 * max(abs(K).max(), 1e-300):
+        current = frozen.fluid.current_function if frozen.fluid is not None else None
+        if current is not None and np.any(current.value(0.0)):
+            raise CaseError(
+                "modes: fluid.current: the drag of a current is a circulatory load (its linearised stiffness is "
+                "not symmetric); natural modes are for conservative loads: set fluid.current to zero for modes")
+        raise RuntimeError(f"linearised stiffness matrix is not symmetric at rest ({asym:.3g})")
     frame = _plane_frame(static.position, case.string.length)
     T = sp.kron(sp.identity(free.size), sp.csr_matrix(frame), format="csr")
     K = (T.T @ (0.5 * (K + K.T)) @ T).tocsr()
+    skew = 0.5 * (C - C.T)
+    gyroscopic = None
+    if skew.nnz and abs(skew).max() > 1e-8 * max(abs(C).max(), 1e-300):
+        gyroscopic = (T.T @ skew @ T).tocsr()
     C = (T.T @ (0.5 * (C + C.T)) @ T).tocsr()
+    if gyroscopic is not None:
+        C = (C + gyroscopic).tocsr()
+    added = None
+    if chain.inertia is not None:  # the added mass on the normal acceleration: a block per node
+        blocks = chain.inertia.matrices(np.asarray(static.position, float))[free]
+        added = (T.T @ sp.block_diag(list(blocks), format="csr") @ T).tocsr()
     if b is not None:
         b = T.T @ b
     return LinearisedChain(
         static=static, free=free, mass=np.repeat(chain.mass[free], dim), stiffness=K, damping=C,
-        constraint=b, frame=frame, nodes=nodes, node_mass=chain.mass.copy(),
+        constraint=b, frame=frame, nodes=nodes, node_mass=chain.mass.copy(), gyroscopic=gyroscopic,
+        added=added,
     )
 
 
 # ---------------------------------------------------------------------- eigen-solves
+# the mass is a vector (node masses) or, with an added mass, a sparse matrix
+def _quad(m, V: np.ndarray, W: np.ndarray) -> np.ndarray:
+    """``V_j^T M W_j`` for every column ``j``."""
+    return np.einsum("i,ij,ij->j", m, V, W) if not sp.issparse(m) else np.einsum("ij,ij->j", V, m @ W)
+
+
+def _times(m, Q: np.ndarray) -> np.ndarray:
+    """``M Q``."""
+    return m[:, None] * Q if not sp.issparse(m) else m @ Q
+
+
 def _undamped(K: sp.csr_matrix, m: np.ndarray, b: np.ndarray | None, k: int, sigma: float):
     """The ``k`` lowest ``omega^2`` and mass-normalised shapes of ``K x = omega^2 M x`` (with ``b^T x = 0``)."""
     n = K.shape[0]
@@ -228,9 +265,10 @@ def _undamped(K: sp.csr_matrix, m: np.ndarray, b: np.ndarray | None, k: int, sig
     if not dense:
         if b is not None:
             A = sp.bmat([[K, sp.csr_matrix(b[:, None])], [sp.csr_matrix(b[None, :]), None]], format="csc")
-            Mb = sp.diags(np.r_[m, 0.0], format="csc")
+            Mb = sp.block_diag((m, sp.csr_matrix((1, 1))), format="csc") if sp.issparse(m) \
+                else sp.diags(np.r_[m, 0.0], format="csc")
         else:
-            A, Mb = K.tocsc(), sp.diags(m, format="csc")
+            A, Mb = K.tocsc(), (m.tocsc() if sp.issparse(m) else sp.diags(m, format="csc"))
         v0 = np.random.default_rng(0).standard_normal(A.shape[0])  # fixed start: reproducible to the last bit
         try:
             w, V = eigsh(A, k=k, M=Mb, sigma=sigma, which="LM", v0=v0)
@@ -241,7 +279,7 @@ def _undamped(K: sp.csr_matrix, m: np.ndarray, b: np.ndarray | None, k: int, sig
                 raise SolverFailure(f"modes: the sparse eigen-solver (ARPACK) failed on {n} unknowns ({err})") from None
             dense = True
     if dense:
-        Kd, Md = K.toarray(), np.diag(m)
+        Kd, Md = K.toarray(), (m.toarray() if sp.issparse(m) else np.diag(m))
         if b is not None:
             Z = la.null_space(b[None, :])
             w, V = la.eigh(Z.T @ Kd @ Z, Z.T @ Md @ Z)
@@ -249,14 +287,14 @@ def _undamped(K: sp.csr_matrix, m: np.ndarray, b: np.ndarray | None, k: int, sig
         else:
             w, V = la.eigh(Kd, Md)
         w, V = w[:k], V[:, :k]
-    V = V / np.sqrt(np.einsum("i,ij,ij->j", m, V, V))[None, :]
+    V = V / np.sqrt(_quad(m, V, V))[None, :]
     # deterministic sign: the largest displacement component is positive
     big = np.argmax(np.abs(V), axis=0)
     V = V * np.sign(V[big, np.arange(V.shape[1])])[None, :]
     return w, V
 
 
-def _damped(K, C, m, b, shapes: np.ndarray, omega2: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+def _damped(K, C, m, b, shapes: np.ndarray, omega2: np.ndarray, dense: bool = False) -> tuple[np.ndarray, np.ndarray]:
     """Eigenvalues ``lambda`` of ``M q'' + C q' + K q (+ b Theta) = 0`` matched to the undamped ``shapes``.
 
     Returns the eigenvalue of every shape (``Im >= 0``; for an overdamped
@@ -279,17 +317,20 @@ def _damped(K, C, m, b, shapes: np.ndarray, omega2: np.ndarray) -> tuple[np.ndar
         bc = sp.csr_matrix(b[:, None])
         blocks = [[None, I, None], [-K, -C, -bc], [bc.T, None, None]]
     A = sp.bmat(blocks, format="csc")
-    E = sp.diags(np.r_[np.ones(n), m, np.zeros(nc)], format="csc")
+    if sp.issparse(m):
+        E = sp.block_diag((sp.identity(n), m) + ((sp.csr_matrix((nc, nc)),) if nc else ()), format="csc")
+    else:
+        E = sp.diags(np.r_[np.ones(n), m, np.zeros(nc)], format="csc")
     size = 2 * n + nc
 
     def correlation(Q: np.ndarray) -> np.ndarray:
-        norms = np.sqrt(np.einsum("i,ij,ij->j", m, Q.conj(), Q).real)
-        return np.abs(shapes.T @ (m[:, None] * Q)) / norms[None, :]
+        norms = np.sqrt(_quad(m, Q.conj(), Q).real)
+        return np.abs(shapes.T @ _times(m, Q)) / norms[None, :]
 
     out = np.full(k, np.nan + 0j)
     match = np.zeros(k)
 
-    def dense() -> tuple[np.ndarray, np.ndarray]:
+    def solve_dense() -> tuple[np.ndarray, np.ndarray]:
         lam, X = la.eig(A.toarray(), E.toarray())
         keep = np.isfinite(lam) & (lam.imag >= -1e-9 * np.abs(lam))
         lam, X = lam[keep], X[:, keep]
@@ -298,8 +339,8 @@ def _damped(K, C, m, b, shapes: np.ndarray, omega2: np.ndarray) -> tuple[np.ndar
         out[rows], match[rows] = lam[cols], corr[rows, cols]
         return _slow_root(out), match
 
-    if n <= DENSE_LIMIT or size < 4:
-        return dense()
+    if n <= DENSE_LIMIT or size < 4 or dense:
+        return solve_dense()
     delta = 0.5 * np.einsum("ij,ij->j", shapes, C @ shapes)
     for j in range(k):
         disc = omega2[j] - delta[j] ** 2
@@ -317,7 +358,7 @@ def _damped(K, C, m, b, shapes: np.ndarray, omega2: np.ndarray) -> tuple[np.ndar
             if size > DENSE_FALLBACK:
                 raise SolverFailure(f"modes: the damped eigenvalue of mode {j + 1} was not found by the sparse "
                                     f"eigen-solver (ARPACK) on {size} unknowns ({err})") from None
-            return dense()
+            return solve_dense()
         out[j], match[j] = sigma + 1.0 / nu[0], correlation(X[:n])[j, 0]
     return _slow_root(out), match
 
@@ -339,7 +380,7 @@ def _sigma(lin: LinearisedChain, case: Case) -> float:
 
 def _solve_family(lin: LinearisedChain, idx: np.ndarray, count: int, sigma: float, damped: bool):
     """Undamped ``omega^2``, shapes, damped eigenvalues and shape correlations of one family."""
-    m = lin.mass[idx]
+    m = lin.mass[idx] if lin.added is None else (sp.diags(lin.mass) + lin.added)[idx][:, idx].tocsr()
     K = lin.stiffness[idx][:, idx]
     b = None if lin.constraint is None else lin.constraint[idx]
     # a family the constraint does not reach (the out-of-plane one): its column is round-off, not a
@@ -347,15 +388,22 @@ def _solve_family(lin: LinearisedChain, idx: np.ndarray, count: int, sigma: floa
     if b is not None and not np.abs(b).max() > _DECOUPLED * np.abs(lin.constraint).max():
         b = None
     w, V = _undamped(K, m, b, count, sigma)
-    scale = float(np.max(K.diagonal() / m)) if m.size else 0.0
+    diag_m = m.diagonal() if sp.issparse(m) else m
+    scale = float(np.max(K.diagonal() / diag_m)) if diag_m.size else 0.0
     if w.size and not w[0] > _NO_RESTORING * scale:
         tension = float(np.max(np.abs(lin.static.segment_tension))) if lin.static.segment_tension is not None else 0.0
         raise CaseError(
             f"modes: the static state has no restoring force (its lowest omega^2 = {w[0]:.3g} is zero against "
             f"the chain's {scale:.3g}; largest tension {tension:.3g}): a slack line without gravity or end force "
             "is a mechanism, its natural modes are undefined; give it tension (gravity.g > 0, a chord, an end force)")
+    G = None if lin.gyroscopic is None else lin.gyroscopic[idx][:, idx]
+    if G is not None:
+        # a rotating frame: the undamped frequencies are those of M q'' + G q' + K q = 0 (dense: the
+        # frame's rotation about its axis can be a zero mode, which a shift at 0 cannot factor)
+        lam0, _ = _damped(K, G, m, b, V, w, dense=True)
+        w = lam0.imag**2
     if damped:
-        lam, match = _damped(K, lin.damping[idx][:, idx], m, b, V, w)
+        lam, match = _damped(K, lin.damping[idx][:, idx], m, b, V, w, dense=G is not None)
     else:
         lam, match = 1j * np.sqrt(np.maximum(w, 0.0)), np.ones(w.size)
     return w, V, lam, match

@@ -59,6 +59,7 @@ import xarray as xr
 from . import schema
 from .case import Case
 from .physics.ends import configuration, ends_from_case
+from .physics.models import MODELS, model_of
 from .errors import CaseError, OutputError
 from .paths import PARTIAL_SUFFIX, check_writable, input_file, partial_path
 from .schema import CONVENTIONS, STATUSES
@@ -114,6 +115,7 @@ def _global_attrs(case: Case, *, kind: str, configuration: str, method: str) -> 
         "configuration": configuration,
         "method": method,
         "kind": kind,
+        "format_version": schema.FORMAT_VERSION,
     }
 
 
@@ -757,7 +759,8 @@ def validate(ds: xr.Dataset, path: str | os.PathLike[str], kind: str | None = No
         )
     dimension = 3 if "y" in ds.variables else 2
     missing, wrong = [], []
-    for v in schema.variables(layout, dimension):
+    # only the variables of the file's own layout version; variables this reader does not know are ignored
+    for v in schema.variables(layout, dimension, schema.file_version(attrs)):
         if v.name not in ds.variables:
             missing.append(v.name)
         elif tuple(ds[v.name].dims) != v.file_dims(layout):
@@ -944,13 +947,13 @@ def _check_fits(state: dict[str, Any], case: Case, path: str | os.PathLike[str],
             f"{what} {str(path)!r}: its state has {r.shape[0]} nodes in {r.shape[1]} dimensions; the case "
             f"needs mesh.segments + 1 = {nodes} nodes in {dim} (mesh.segments = {nodes - 1}); rejected"
         )
-    if case.string.model == "redistribution":
+    if model_of(case).holds_length:
         l = case.string.length
         from .discretisation.shapes import polyline_length
 
         length = polyline_length(r)
         if abs(length - l) > 1e-9 * l:
-            source = f" (the file is from the {state['model']} model)" if state["model"] != "redistribution" else ""
+            source = f" (the file is from the {state['model']} model)" if not MODELS[state["model"]].holds_length else ""
             raise CaseError(
                 f"{what} {str(path)!r}: its length {length:.12g} differs from string.length = {l:.12g} by "
                 f"{length - l:.3g}{source}; the redistribution wire keeps its length, so this state cannot "

@@ -28,6 +28,8 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Any, Callable, Iterator
 
+from .physics.models import MODELS
+
 #: CF version declared in the ``Conventions`` attribute (and checked by the tests).
 CONVENTIONS = "CF-1.10"
 
@@ -41,6 +43,13 @@ KINDS = ("static", "run")
 STATUSES = ("running", "complete", "settled", "interrupted", "failed", "event")
 
 COMPONENTS = ("x", "y", "z")
+
+#: Version of the file layout, written as the ``format_version`` global attribute. A file
+#: without it is version 1 (written before the attribute existed). A variable added to the
+#: layout carries the version that introduced it (``Variable.since``): readers require of a
+#: file only the variables of its own version, and ignore variables they do not know, so
+#: old files keep opening and files of a newer writer open too.
+FORMAT_VERSION = 2
 
 
 @dataclass(frozen=True)
@@ -71,7 +80,9 @@ class Variable:
     nan_ok : bool
         NaN is a legitimate value (``mu`` outside the both-ends-fixed family).
     restart : bool
-        Read back by :func:`catenaria.output.read_last_state`.
+        Read back by :func:`catenaria.output.read_last_state` (zero when a file predates it).
+    since : int
+        The :data:`FORMAT_VERSION` that added it (files of older versions lack it).
     """
 
     name: str
@@ -85,6 +96,7 @@ class Variable:
     coordinate: bool = False
     nan_ok: bool = False
     restart: bool = False
+    since: int = 1
 
     def attrs(self) -> dict[str, str]:
         """The CF attributes written with the variable."""
@@ -151,13 +163,22 @@ VARIABLES: tuple[Variable, ...] = (
 BY_NAME: dict[str, Variable] = {v.name: v for v in VARIABLES}
 
 
-def variables(kind: str, dimension: int | None = None) -> Iterator[Variable]:
-    """The variables a file of ``kind`` (with ``dimension`` components, if given) carries."""
+def variables(kind: str, dimension: int | None = None, version: int | None = None) -> Iterator[Variable]:
+    """The variables a file of ``kind`` (with ``dimension`` components, of format ``version``, if given) carries."""
     if kind not in KINDS:
         raise ValueError(f"kind must be one of {KINDS}, got {kind!r}")
     for v in VARIABLES:
-        if kind in v.kinds and (dimension is None or v.in_dimension(dimension)):
+        if (kind in v.kinds and (dimension is None or v.in_dimension(dimension))
+                and (version is None or v.since <= version)):
             yield v
+
+
+def file_version(attrs: dict[str, Any]) -> int:
+    """The layout version of a file from its global attributes (1 without ``format_version``)."""
+    try:
+        return int(attrs.get("format_version", 1))
+    except (TypeError, ValueError):
+        return 1
 
 
 # ---------------------------------------------------------------------- global attributes
@@ -206,7 +227,7 @@ ATTRIBUTES: tuple[Attribute, ...] = (
     Attribute("history", "when and by which command the file was written"),
     Attribute("case", "the full resolved case as TOML text"),
     Attribute("kind", "file kind", check=_one_of(KINDS), expected="one of " + ", ".join(KINDS)),
-    Attribute("model", "string model", check=_one_of(("elastic", "redistribution")),
+    Attribute("model", "string model", check=_one_of(tuple(MODELS)),
               expected="'elastic' or 'redistribution'"),
     Attribute("configuration", "configuration family (catenaria.physics.ends.configuration)"),
     Attribute("method", "how the state was computed"),
@@ -230,11 +251,13 @@ __all__ = [
     "Attribute",
     "BY_NAME",
     "CONVENTIONS",
+    "FORMAT_VERSION",
     "KINDS",
     "STATUSES",
     "TIME_UNITS",
     "VARIABLES",
     "Variable",
     "attributes",
+    "file_version",
     "variables",
 ]

@@ -44,7 +44,14 @@ import numpy as np
 from ..case import Case, GravitySpec
 from ..physics.damping import resolve_damping
 from ..physics.ends import EndCondition, ends_from_case
+from ..physics.fields import fields_from_case
+from ..physics.fluid import AddedMass, added_mass_of, fluid_terms
+from ..physics.masses import end_body_terms, point_masses
 from ..physics.laws import StringLaw, law_from_case
+from ..physics.models import model_of
+from ..physics.terms import Gravity, LinearDrag, NodeLoads, NodeTerm, SegmentLoads, SegmentTerm, add_loads, \
+    add_segment_loads, apply_jacobian, apply_loads, apply_segment_jacobian, apply_segment_loads, compiled_loads, \
+    compiled_segment_loads
 from . import kernels as _kernels
 from .constraint import UNCONSTRAINED, LengthConstraint, Unconstrained, length_gradient
 from .layout import StateLayout
@@ -97,11 +104,24 @@ class Chain:
         Residual and Jacobian from the numba kernels (:mod:`.kernels`) or
         from the numpy reference. Without numba, ``"compiled"`` falls back
         to numpy (with a one-time warning).
+    terms : sequence of NodeTerm
+        External loads besides gravity and drag (:mod:`catenaria.physics.terms`:
+        fields, buoyancy, ...); the chain adds their forces, blocks, powers
+        and energies without knowing what they are.
+    mass : ndarray, optional
+        Node masses (default the mesh's: ``lam h``); point masses add to them.
+    inertia : AddedMass, optional
+        A mass matrix on top of ``mass`` (the added mass of a line in a fluid).
+    end_bodies : sequence of NodeTerm
+        The loads on bodies carried by the end nodes (already among ``terms``): the end
+        forces written by :meth:`diagnostics` include them.
     """
 
     def __init__(self, mesh: Mesh, law: StringLaw, ends: tuple[EndCondition, EndCondition],
                  gravity: GravitySpec, *, dim: int, drag: float = 0.0, transverse: float = 0.0,
-                 constraint: Unconstrained = UNCONSTRAINED, kernels: str = "compiled") -> None:
+                 constraint: Unconstrained = UNCONSTRAINED, kernels: str = "compiled",
+                 terms: tuple[NodeTerm, ...] = (), mass: np.ndarray | None = None,
+                 inertia: AddedMass | None = None, end_bodies: tuple[NodeTerm, ...] = ()) -> None:
         self.mesh, self.law, self.gravity = mesh, law, gravity
         self.ends = tuple(ends)
         self.held = tuple(bool(e.held) for e in self.ends)
@@ -110,10 +130,19 @@ class Chain:
         self.dim = dim
         self.N = mesh.segments
         self.layout = StateLayout(self.N, dim, constraint.active)
-        self.s, self.h, self.mass = mesh.s, mesh.h, mesh.mass
+        self.s, self.h = mesh.s, mesh.h
+        self.mass = mesh.mass if mass is None else np.asarray(mass, float)
+        self.inertia = inertia
+        self.end_bodies = tuple(end_bodies)
         self.stiffness = law.stiffness
         self.tau_t = transverse
         self.drag = drag
+        # every external load is a term; gravity and drag on the node masses run inside the core kernel
+        self.terms = (Gravity(self.mass, gravity, fused=True), LinearDrag(self.mass, drag, fused=True), *terms)
+        self._segment_terms = [term for term in self.terms if isinstance(term, SegmentTerm)]
+        self._node_terms = [term for term in self.terms if not isinstance(term, SegmentTerm)]
+        self._fused = [term for term in self._node_terms if term.fused]
+        self._extra = [term for term in self._node_terms if not term.fused]
         self.end_nodes = (0, self.N)
         free = np.ones(self.N + 1)
         for node, held in zip(self.end_nodes, self.held):
@@ -131,7 +160,13 @@ class Chain:
             self._kh = np.ascontiguousarray(self.h, dtype=float)
             self._ktable = tuple(law.kernel_table())
             # Python floats whatever the case gave: an int would be a new signature (a compile)
-            self._kdamp = (float(drag), float(transverse))
+            self._kdamp = (float(sum(term.core(0.0)[2] for term in self._fused)), float(transverse))
+            # the core kernel's (g, g') once when no fused term varies (a residual call saves two lookups)
+            self._kcore = None if any(term.varies for term in self._fused) else self._core_scalars(0.0)
+            self._kloads = NodeLoads.zeros(self.N + 1, dim)
+            self._ksegments = SegmentLoads.zeros(self.N, dim)
+            self._kscratch = SegmentLoads.zeros(self.N, dim)
+            self._no_block = np.zeros((3, dim, dim))
             self._no_theta = np.zeros((self.N, dim))
             # held ends: their nodes, the W rows their reactions' power is booked on, and their
             # supports' (p, p', p'') stacked once if no support moves; loaded ends: flat slices
@@ -158,12 +193,16 @@ class Chain:
     def from_case(cls, case: Case, mesh: Mesh | None = None, t: float = 0.0) -> "Chain":
         """The chain of a case in the phase that contains ``t`` (ends released by ``t`` are free)."""
         mesh = Mesh.from_case(case) if mesh is None else mesh
-        constraint = LengthConstraint(case.string.length) if case.string.model == "redistribution" \
-            else UNCONSTRAINED
+        constraint = LengthConstraint(case.string.length) if model_of(case).holds_length else UNCONSTRAINED
         d = resolve_damping(case)  # absolute keys as given, relative ones scaled to the case
+        bodies = point_masses(case, mesh.s)
+        mass = mesh.mass + bodies.mass
+        terms = fields_from_case(case, mass, mesh.mass / mesh.density) + fluid_terms(case, mesh, bodies)
         return cls(mesh, law_from_case(case), tuple(e.active(t) for e in ends_from_case(case)),
                    case.gravity, dim=case.dimension, drag=d.drag, transverse=d.transverse,
-                   constraint=constraint, kernels=case.run.kernels)
+                   constraint=constraint, kernels=case.run.kernels, terms=tuple(terms),
+                   mass=mass if bodies.any else None, inertia=added_mass_of(case, mesh),
+                   end_bodies=tuple(end_body_terms(case, bodies)))
 
     @property
     def length(self) -> float:
@@ -207,10 +246,35 @@ class Chain:
         return [(node, end.load(t, r[node], v[node]))
                 for node, end in zip(self.end_nodes, self.ends) if not end.held]
 
-    def external_forces(self, t: float, r: np.ndarray, v: np.ndarray, loads: list | None = None) -> np.ndarray:
-        """Gravity, drag and end loads on every node (no reactions)."""
-        ext = -self.drag * self.mass[:, None] * v
-        ext[:, -1] -= self.mass * self.gravity.value(t)
+    def node_loads(self, t: float, r: np.ndarray, v: np.ndarray) -> NodeLoads:
+        """The node terms' loads on every node (gravity, drag, fields, ...; numpy)."""
+        return add_loads(self._node_terms, t, r, v)
+
+    def segment_loads(self, t: float, r: np.ndarray, v: np.ndarray) -> SegmentLoads | None:
+        """The segment terms' loads (line drag; numpy), None without segment terms."""
+        return add_segment_loads(self._segment_terms, t, r, v) if self._segment_terms else None
+
+    def _core_scalars(self, t: float) -> tuple[float, float]:
+        """``g(t), g'(t)`` of the fused terms, for the core kernel."""
+        g = grate = 0.0
+        for term in self._fused:
+            cg, cr, _ = term.core(t)
+            g += cg
+            grate += cr
+        return g, grate
+
+    def external_forces(self, t: float, r: np.ndarray, v: np.ndarray, loads: list | None = None,
+                        nodes: NodeLoads | None = None, segments: SegmentLoads | None = None) -> np.ndarray:
+        """The terms' forces (gravity, drag, fields, fluid) and the end loads on every node (no reactions)."""
+        if nodes is None:
+            ext = np.zeros_like(r)
+            for term in self._node_terms:
+                ext += term.force(t, r, v)
+        else:
+            ext = nodes.force.copy()
+        segments = self.segment_loads(t, r, v) if segments is None else segments
+        if segments is not None:
+            ext += segments.node_forces()
         for node, load in self.end_loads(t, r, v) if loads is None else loads:
             ext[node] += load.force
         return ext
@@ -227,8 +291,17 @@ class Chain:
         self.n_residual_calls += 1
         if self.kernels == "compiled":
             net = _kernels.residual(y, yp, res, self._kidx, self._kmass, self._kh, *self._kdamp,
-                                    float(self.gravity.value(t)), float(self.gravity.rate(t)),
-                                    float(self.constraint.length), *self._ktable)
+                                    *(self._kcore or self._core_scalars(t)), float(self.constraint.length),
+                                    *self._ktable)
+            if self._extra:
+                acc = compiled_loads(self._extra, t, y, self._kidx, self._kloads, False)
+                apply_loads(res, net, self._kidx, acc.force, acc.power, acc.dissipation)
+            if self._segment_terms:
+                sl = compiled_segment_loads(self._segment_terms, t, y, self._kidx, self._ksegments, self._kscratch,
+                                            False)
+                apply_segment_loads(res, net, self._kidx, sl.force, sl.power, sl.dissipation)
+            if self.inertia is not None:
+                self._inertia_rows(y, yp, res, net)
             self._end_rows(t, y, res, net)
             return
         lay = self.layout
@@ -238,15 +311,26 @@ class Chain:
         seg = self.segments(r, v, theta)
         F = self.internal_forces(seg)
         loads = self.end_loads(t, r, v)
-        ext = self.external_forces(t, r, v, loads)
+        nodes = self.node_loads(t, r, v)
+        segments = self.segment_loads(t, r, v)
+        ext = self.external_forces(t, r, v, loads, nodes, segments)
         m = self.mass[:, None]
         R[:, lay.r] = Bp[:, lay.r] - v
         self.constraint.position_rows(R, lay, seg, mu)
         R[:, lay.v] = m * Bp[:, lay.v] - F - ext
-        # dissipation: drag on every node, Kelvin-Voigt and transverse lag of segment i at node i
-        diss = self.drag * self.mass * np.einsum("ij,ij->i", v, v)
+        if self.inertia is not None:  # the added mass: M(r) v' on the velocity rows, its work on W
+            G, P_a, _ = self.inertia.inertia(r, v, Bp[:, lay.v])
+            R[:, lay.v] += G
+            ext = ext - G  # the held ends' reactions carry it
+        # dissipation: the terms' (drag) on every node, Kelvin-Voigt and transverse lag of segment i at node i
+        diss = nodes.dissipation.copy()
         diss[:-1] += seg.viscous * seg.rate**2 / self.h + seg.lag * np.einsum("ij,ij->i", seg.perp, seg.perp)
-        power = self.gravity.rate(t) * self.mass * r[:, -1]
+        power = nodes.power.copy()  # the terms' external work (a gravity ramp, a varying field, a current)
+        if segments is not None:  # booked on the segment's left node
+            diss[:-1] += segments.dissipation
+            power[:-1] += segments.power
+        if self.inertia is not None:
+            power[:-1] += P_a
         for node, load in loads:
             power[node] += load.power
             diss[node] += load.dissipation
@@ -261,6 +345,38 @@ class Chain:
         R[:, lay.D] = Bp[:, lay.D] - diss
         R[:, lay.W] = Bp[:, lay.W] - power
         self.constraint.residual(self, B, seg, R)
+
+    def _inertia_rows(self, y: np.ndarray, yp: np.ndarray, res: np.ndarray, net: np.ndarray) -> None:
+        """The added mass on top of the compiled residual: ``M(r) v'`` on the v rows, ``P_a`` on W."""
+        lay = self.layout
+        R = lay.blocks(res)
+        G, P_a = self.inertia.compiled(y, yp, self._kidx, False)[:2]
+        R[:, lay.v] += G
+        net -= G
+        R[:-1, lay.W] -= P_a
+
+    def _inertia_jacobian(self, J: np.ndarray, y: np.ndarray, yp: np.ndarray | None, cj: float):
+        """The added mass's blocks (``cj M``, ``d(M v')/dr``, ``dP_a``); returns them for the held nodes."""
+        lay = self.layout
+        rs, vs, W = lay.r, lay.v, lay.W
+        if self.kernels == "compiled":
+            _, _, M, XL, XR, P_d, P_vL, P_vR = self.inertia.compiled(
+                y, np.zeros_like(y) if yp is None else yp, self._kidx, True)
+        else:
+            B = lay.blocks(y)
+            r, v = B[:, rs], B[:, vs]
+            acc = np.zeros_like(v) if yp is None else lay.blocks(yp)[:, vs]
+            M, XL, XR, P_d, P_vL, P_vR = self.inertia.blocks(r, v, acc)
+        J[:, 1, vs, vs] += cj * M
+        J[:-1, 1, vs, rs] -= XL
+        J[:-1, 2, vs, rs] += XL
+        J[1:, 0, vs, rs] -= XR
+        J[1:, 1, vs, rs] += XR
+        J[:-1, 1, W, rs] += P_d
+        J[:-1, 2, W, rs] -= P_d
+        J[:-1, 1, W, vs] -= P_vL
+        J[:-1, 2, W, vs] -= P_vR
+        return cj * M, XL, XR
 
     def _end_rows(self, t: float, y: np.ndarray, res: np.ndarray, net: np.ndarray) -> None:
         """The end conditions on top of the compiled residual (``net`` = ``F + ext`` without end loads).
@@ -279,17 +395,34 @@ class Chain:
             res[iW] -= load.power
 
     # -------------------------------------------------------------- Jacobian
-    def jacobian_blocks(self, t: float, y: np.ndarray, cj: float) -> np.ndarray:
+    def jacobian_blocks(self, t: float, y: np.ndarray, cj: float, yp: np.ndarray | None = None) -> np.ndarray:
         """``dF/dy + cj dF/dy'`` as blocks ``J[i, k]`` = d res_i / d y_{i+k-1}.
 
-        Shape ``(N+1, 3, p, p)`` with ``p`` unknowns per node.
+        Shape ``(N+1, 3, p, p)`` with ``p`` unknowns per node. ``yp`` matters only with an
+        added mass (``d(M(r) v')/dr``); None counts as ``y' = 0`` (statics, modes).
         """
         if self.kernels == "compiled":
             J, K, C, net, g_theta = _kernels.jacobian(
-                y, self._kidx, self._kmass, self._kh, *self._kdamp, float(self.gravity.value(t)),
-                float(self.gravity.rate(t)), float(cj), *self._ktable)
+                y, self._kidx, self._kmass, self._kh, *self._kdamp, *(self._kcore or self._core_scalars(t)), float(cj),
+                *self._ktable)
+            acc = sl = None
+            if self._extra:
+                acc = compiled_loads(self._extra, t, y, self._kidx, self._kloads, True)
+                apply_jacobian(J, self._kidx, *acc.arrays()[3:])
+                net += acc.force
+            if self._segment_terms:
+                sl = compiled_segment_loads(self._segment_terms, t, y, self._kidx, self._ksegments, self._kscratch,
+                                            True)
+                apply_segment_jacobian(J, self._kidx, sl.force_d, sl.force_u, sl.power_d, sl.power_u,
+                                       sl.dissipation_d, sl.dissipation_u)
+                net += sl.node_forces()
+            inertia = None
+            if self.inertia is not None:
+                inertia = self._inertia_jacobian(J, y, yp, cj)
+                if any(self.held) and yp is not None:
+                    net -= self.inertia.compiled(y, yp, self._kidx, False)[0]
             r, v, _, _ = self.unpack(y)
-            self._end_jacobian(J, t, r, v, K, C, net, g_theta if self.redistribution else None)
+            self._end_jacobian(J, t, r, v, K, C, net, g_theta if self.redistribution else None, acc, sl, inertia)
             return J
         lay, dim, N = self.layout, self.dim, self.N
         p = lay.per_node
@@ -327,13 +460,16 @@ class Chain:
         J[:-1, 1, vs, vs] += C
         J[1:, 1, vs, vs] += C
         J[1:, 0, vs, vs] -= C
-        J[:, 1, vs, vs] += ((cj + self.drag) * m)[:, None, None] * eye
+        nodes = self.node_loads(t, r, v)
+        J[:, 1, vs, vs] += (cj * m)[:, None, None] * eye - nodes.force_dv
+        J[:, 1, vs, rs] -= nodes.force_dr
         # position rows: r' - v - mu G
         J[:, 1, rs, rs] += cj * eye
         J[:, 1, rs, vs] -= eye
         # dissipation rows
         J[:, 1, lay.D, lay.D] = cj
-        J[:, 1, lay.D, vs] -= 2 * self.drag * m[:, None] * v
+        J[:, 1, lay.D, vs] -= nodes.dissipation_dv
+        J[:, 1, lay.D, rs] -= nodes.dissipation_dr
         kv = 2 * visc * seg.rate / h  # d(c_KV rate^2 / h)/d rate
         J[:-1, 1, lay.D, vs] += kv[:, None] * e
         J[:-1, 2, lay.D, vs] -= kv[:, None] * e
@@ -346,18 +482,60 @@ class Chain:
         dd = (pp * da_dL)[:, None] * e - (2 * a * seg.rate / L)[:, None] * Pdu
         J[:-1, 2, lay.D, rs] -= dd
         J[:-1, 1, lay.D, rs] += dd
-        # work rows: W' - g'(t) m z - (end power)
+        # work rows: W' - (the terms' power) - (end power)
         J[:, 1, lay.W, lay.W] = cj
-        J[:, 1, lay.W, rs.start + dim - 1] -= self.gravity.rate(t) * m
+        J[:, 1, lay.W, rs] -= nodes.power_dr
+        J[:, 1, lay.W, vs] -= nodes.power_dv
+        segments = self.segment_loads(t, r, v)
+        if segments is not None:
+            apply_segment_jacobian(J, _kernels.layout_index(lay), segments.force_d, segments.force_u,
+                                   segments.power_d, segments.power_u, segments.dissipation_d, segments.dissipation_u)
         g_theta = self.theta_gradient(seg) if self.redistribution else None
         self.constraint.jacobian(self, J, seg, g_theta, Pm, Pdu, mu)
         # the reactions of held ends need the net forces once (a held end has no load)
-        net = self.internal_forces(seg) + self.external_forces(t, r, v, []) if any(self.held) else None
-        self._end_jacobian(J, t, r, v, K, C, net, g_theta)
+        net = self.internal_forces(seg) + self.external_forces(t, r, v, [], nodes, segments) \
+            if any(self.held) else None
+        inertia = None
+        if self.inertia is not None:
+            inertia = self._inertia_jacobian(J, y, yp, cj)
+            if net is not None:
+                acc = np.zeros_like(v) if yp is None else lay.blocks(yp)[:, lay.v]
+                net = net - self.inertia.inertia(r, v, acc)[0]
+        self._end_jacobian(J, t, r, v, K, C, net, g_theta, nodes, segments, inertia)
         return J
 
-    def _end_jacobian(self, J, t, r, v, K, C, net, g_theta) -> None:
-        """Blocks of the end conditions: the loads' derivatives, the held nodes' rows."""
+    def _held_blocks(self, node: int, nodes: NodeLoads | None, segments: SegmentLoads | None, inertia=None):
+        """``dF/dr``, ``dF/dv`` of a node's term forces in its neighbours ``k = 0, 1, 2`` (``(3, dim, dim)`` each).
+
+        ``inertia`` (``cj M``, ``XL``, ``XR`` of :meth:`_inertia_jacobian`): the added mass enters the
+        reaction as ``-M v'`` of the force.
+        """
+        Br, Bv = np.zeros((3, self.dim, self.dim)), np.zeros((3, self.dim, self.dim))
+        if inertia is not None:
+            cjM, XL, XR = inertia
+            Bv[1] -= cjM[node]
+            if node < self.N:
+                Br[1] += XL[node]
+                Br[2] -= XL[node]
+            if node > 0:
+                Br[0] += XR[node - 1]
+                Br[1] -= XR[node - 1]
+        if nodes is not None:
+            Br[1] += nodes.force_dr[node]
+            Bv[1] += nodes.force_dv[node]
+        if segments is not None:
+            sr, sv = segments.node_blocks(node)
+            Br += sr
+            Bv += sv
+        return Br, Bv
+
+    def _end_jacobian(self, J, t, r, v, K, C, net, g_theta, nodes: NodeLoads | None = None,
+                      segments: SegmentLoads | None = None, inertia=None) -> None:
+        """Blocks of the end conditions: the loads' derivatives, the held nodes' rows.
+
+        ``nodes``, ``segments`` the terms' loads with their blocks (the compiled path passes only
+        those outside the core kernel: the fused ones are added by the compiled held-node rows).
+        """
         lay, eye = self.layout, np.eye(self.dim)
         rs, vs = lay.r, lay.v
         for node, load in self.end_loads(t, r, v):
@@ -370,12 +548,15 @@ class Chain:
             if not end.held:
                 continue
             if self.kernels == "compiled":
+                ext_r, ext_v = (self._no_block, self._no_block) if nodes is None and segments is None \
+                    and inertia is None else self._held_blocks(node, nodes, segments, inertia)
                 _kernels.held_node_jacobian(J, node, np.ascontiguousarray(v[node]),
                                             np.asarray(end.point(t)[2], float), self._kidx, self._kmass,
                                             self._kdamp[0], K, C, net,
-                                            g_theta if g_theta is not None else self._no_theta)
+                                            g_theta if g_theta is not None else self._no_theta, ext_r, ext_v)
             else:
-                self._held_node_jacobian(J, t, node, end, v, K, C, net[node], g_theta)
+                self._held_node_jacobian(J, t, node, end, v, K, C, net[node], g_theta,
+                                         self._held_blocks(node, nodes, segments, inertia))
 
     def theta_gradient(self, seg: SegmentState) -> np.ndarray:
         """``-df_j / dTheta_j`` for every segment (redistribution model).
@@ -385,7 +566,7 @@ class Chain:
         k = -seg.theta_coefficient
         return k[:, None] * (seg.e + (self.tau_t * seg.taut / seg.length)[:, None] * seg.perp)
 
-    def _held_node_jacobian(self, J, t, node, end, v, K, C, net_force, g_theta) -> None:
+    def _held_node_jacobian(self, J, t, node, end, v, K, C, net_force, g_theta, blocks) -> None:
         """Rows of a prescribed node: algebraic position/velocity, reaction power."""
         lay, dim, N = self.layout, self.dim, self.N
         rs, vs = lay.r, lay.v
@@ -417,7 +598,8 @@ class Chain:
             dR_dr[0] -= K[node - 1]
             dR_dv[1] += C[node - 1]
             dR_dv[0] -= C[node - 1]
-        dR_dv[1] += self.drag * m * np.eye(dim)
+        dR_dr -= blocks[0]  # the terms' forces on the node (fields, drag, fluid) in its neighbours
+        dR_dv -= blocks[1]
         for k in range(3):
             jr[k, rs] -= vn @ dR_dr[k]
             jr[k, vs] -= vn @ dR_dv[k]
@@ -430,10 +612,10 @@ class Chain:
         for k in range(3 - shift):
             J[row, k + shift, lay.W, :] += jr[k]
 
-    def jacobian_values(self, t: float, y: np.ndarray, cj: float) -> np.ndarray:
+    def jacobian_values(self, t: float, y: np.ndarray, cj: float, yp: np.ndarray | None = None) -> np.ndarray:
         """Jacobian entries in :meth:`StateLayout.pattern` order, inside the matrix."""
         self.n_jacobian_calls += 1
-        return self.jacobian_blocks(t, y, cj).ravel()[self._index]
+        return self.jacobian_blocks(t, y, cj, yp).ravel()[self._index]
 
     def scatter_plan(self, positions: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Gather/scatter indices for :meth:`jacobian_into`: entry ``k`` of :meth:`jacobian_values` goes to ``out[positions[k]]``.
@@ -446,14 +628,14 @@ class Chain:
         return np.ascontiguousarray(self._index[order], dtype=np.int64), np.ascontiguousarray(positions[order])
 
     def jacobian_into(self, t: float, y: np.ndarray, cj: float, out: np.ndarray,
-                      plan: tuple[np.ndarray, np.ndarray]) -> None:
+                      plan: tuple[np.ndarray, np.ndarray], yp: np.ndarray | None = None) -> None:
         """Write the Jacobian entries into a solver's flat matrix storage along a :meth:`scatter_plan`.
 
         ``out`` is a band solver's dense template raveled, or a sparse
         matrix's data; the compiled path gathers and scatters in one pass.
         """
         self.n_jacobian_calls += 1
-        blocks = self.jacobian_blocks(t, y, cj).ravel()
+        blocks = self.jacobian_blocks(t, y, cj, yp).ravel()
         src, dst = plan
         if self.kernels == "compiled":
             _kernels.scatter(blocks, src, out, dst)
@@ -467,22 +649,31 @@ class Chain:
         r = self.layout.blocks(y)[:, self.layout.r]
         return float(np.min(np.linalg.norm(np.diff(r, axis=0), axis=1) / self.h))
 
-    def jacobian_dense(self, t: float, y: np.ndarray, cj: float) -> np.ndarray:
+    def jacobian_dense(self, t: float, y: np.ndarray, cj: float, yp: np.ndarray | None = None) -> np.ndarray:
         """The full Jacobian as a dense matrix (tests, small problems)."""
         n = self.layout.size
         Jd = np.zeros((n, n))
-        Jd[self._rows, self._cols] = self.jacobian_blocks(t, y, cj).ravel()[self._index]
+        Jd[self._rows, self._cols] = self.jacobian_blocks(t, y, cj, yp).ravel()[self._index]
         return Jd
 
     # ------------------------------------------------------ consistent start
     def accelerations(self, t: float, r: np.ndarray, v: np.ndarray, theta: float) -> np.ndarray:
         """Node accelerations for given positions, velocities and ``Theta``."""
         seg = self.segments(r, v, theta)
-        a = (self.internal_forces(seg) + self.external_forces(t, r, v)) / self.mass[:, None]
+        force = self.internal_forces(seg) + self.external_forces(t, r, v)
+        if self.inertia is None:
+            a = force / self.mass[:, None]
+        else:
+            a = np.linalg.solve(self.mass_matrices(r), force[:, :, None])[:, :, 0]
         for node, end in zip(self.end_nodes, self.ends):
             if end.held:
                 a[node] = end.point(t)[2]
         return a
+
+    def mass_matrices(self, r: np.ndarray) -> np.ndarray:
+        """Every node's mass matrix ``m_i I (+ M_i(r)`` of an added mass), ``(N+1, dim, dim)``."""
+        M = self.mass[:, None, None] * np.eye(self.dim)[None]
+        return M if self.inertia is None else M + self.inertia.matrices(r)
 
     def consistent_theta(self, t: float, r: np.ndarray, v: np.ndarray) -> float:
         """``Theta`` from the acceleration-level constraint (0 without a constraint)."""
@@ -557,9 +748,11 @@ class Chain:
         for node, end in zip(self.end_nodes, self.ends):
             if end.held:
                 forces.append(self.mass[node] * end.point(t)[2] - F[node] - ext[node])
-            else:
-                forces.append(by_node[node].force)
+            else:  # the end's load and the pull of a body it carries
+                forces.append(by_node[node].force + sum((term.force(t, r, v)[node] for term in self.end_bodies),
+                                                        np.zeros(self.dim)))
         g = self.gravity.value(t)
+        potential = sum(term.energy(t, r) for term in self._node_terms)
         th = float(np.ravel(theta)[0])  # Theta is uniform: its copies are equal
         # held nodes are written where their supports are (IDA solves r = p(t) only to round-off)
         position, velocity = r.copy(), v.copy()
@@ -577,9 +770,10 @@ class Chain:
             "theta": th,
             "length_error": self.length_defect(y),
             "gravity": g,
-            "kinetic": float(0.5 * np.sum(self.mass * np.einsum("ij,ij->i", v, v))),
+            "kinetic": float(0.5 * np.sum(self.mass * np.einsum("ij,ij->i", v, v)))
+            + (0.0 if self.inertia is None else float(0.5 * np.einsum("ij,ikq,iq->", v, self.inertia.matrices(r), v))),
             "elastic": elastic + sum(load.energy for _, load in loads),
-            "gravitational": float(g * np.sum(self.mass * r[:, -1])),
+            "gravitational": float(potential),
             "dissipated": float(np.sum(B[:, lay.D])),
             "work": float(np.sum(B[:, lay.W])),
             "force_a": forces[0],

@@ -16,9 +16,11 @@ import scipy.sparse as sp
 from scipy.sparse.linalg import spsolve
 
 from ..case import Case
-from ..errors import CatenariaError, NoEquilibrium, UnverifiedSolution
+from ..errors import CatenariaError, NoClosedForm, NoEquilibrium, UnverifiedSolution
 from ..physics.ends import configuration, ends_from_case
+from ..physics.fields import fields_from_case
 from ..physics.laws import law_from_case
+from ..physics.models import model_of
 from ..statics import solve_static
 from ..statics.solution import StaticSolution
 from .chain import Chain
@@ -40,12 +42,15 @@ def _initial_guess(case: Case, mesh: Mesh) -> tuple[np.ndarray, float]:
     (redistribution).
     """
     try:
-        sol = solve_static(case, mesh.s)
+        try:
+            sol = solve_static(case, mesh.s)
+        except NoClosedForm:
+            sol = solve_static(_uniform_approximation(case), mesh.s)
         return sol.position.copy(), float(sol.theta)
     except (CatenariaError, NotImplementedError):
         l, N, dim = case.string.length, case.mesh.segments, case.dimension
         strain = 0.5 * case.weight_per_length * l / law_from_case(case).stiffness + 1e-3
-        redis = case.string.model == "redistribution"
+        redis = model_of(case).holds_length
         length = l if redis else l * (1 + strain)
         a, b = ends_from_case(case)
         if a.anchored and b.anchored:
@@ -60,6 +65,36 @@ def _initial_guess(case: Case, mesh: Mesh) -> tuple[np.ndarray, float]:
             if not a.anchored:
                 r = r[::-1]
         return r, (-strain if redis else 0.0)
+
+
+def _uniform_approximation(case: Case) -> Case:
+    """The nearest case with closed-form statics: a start for Newton where the case has none.
+
+    Every field becomes the uniform field of its pull at the supports'
+    centre (the tilted catenary of the local field carries the right tension
+    and sag to first order); point masses along the line, bodies on spring
+    ends and the current are left out (Newton adds them).
+    """
+    ends = [end for end in ends_from_case(case) if end.anchored]
+    point = np.mean([end.point(0.0)[0] for end in ends], axis=0)
+    lam = case.string.density
+    fields = []
+    for spec, term in zip(case.fields, fields_from_case(case, np.ones(1), np.ones(1))):
+        a, _, _ = term.acceleration(0.0, point[None, :], np.zeros((1, point.size)))
+        pull = a[0] if spec.kind != "uniform" else a[0] / lam  # a uniform field is per unit length already
+        fields.append({"kind": "uniform", "force": [float(x) for x in lam * pull]})
+    data = case.to_dict()
+    data["fields"] = fields
+    data.pop("masses", None)
+    if "fluid" in data:
+        data["fluid"].pop("current", None)
+    for name in ("a", "b"):
+        if data["ends"][name]["kind"] == "spring":
+            for key in ("mass", "volume", "drag_area"):
+                data["ends"][name].pop(key, None)
+    from ..case import case_from_dict
+
+    return case_from_dict(data)
 
 
 def _verify(chain: Chain, t: float, y: np.ndarray, r: np.ndarray, diag: dict, tol: float, scale: float) -> None:
@@ -92,7 +127,7 @@ def _verify(chain: Chain, t: float, y: np.ndarray, r: np.ndarray, diag: dict, to
             f"discrete static solve: the wire length is off by {chain.length_defect(y):.3g} (string.length = {l:g})")
 
 
-def discrete_static(case: Case, t: float = 0.0, tol: float = 1e-11, max_iter: int = 60,
+def discrete_static(case: Case, t: float = 0.0, tol: float = 1e-11, max_iter: int = 200,
                     mesh: Mesh | None = None) -> StaticSolution:
     """Equilibrium of the discrete chain of ``case`` (loads and supports at time ``t``).
 
@@ -223,4 +258,5 @@ def discrete_static(case: Case, t: float = 0.0, tol: float = 1e-11, max_iter: in
         configuration=configuration(*chain.ends),
         method="discrete",
     )
+
 
