@@ -390,13 +390,17 @@ def _solve_family(lin: LinearisedChain, idx: np.ndarray, count: int, sigma: floa
     w, V = _undamped(K, m, b, count, sigma)
     diag_m = m.diagonal() if sp.issparse(m) else m
     scale = float(np.max(K.diagonal() / diag_m)) if diag_m.size else 0.0
-    if w.size and not w[0] > _NO_RESTORING * scale:
-        tension = float(np.max(np.abs(lin.static.segment_tension))) if lin.static.segment_tension is not None else 0.0
+    G = None if lin.gyroscopic is None else lin.gyroscopic[idx][:, idx]
+    tension = float(np.max(np.abs(lin.static.segment_tension))) if lin.static.segment_tension is not None else 0.0
+    # a zero omega^2 of a tensioned chain is a symmetry (a chain with both ends on a rotation axis turned
+    # about it); of a tensionless one (a strain below 1e-9 of its axial stiffness ~ K_ii h) a mechanism
+    axial = float(np.max(np.abs(K.diagonal()), initial=0.0)) * float(np.min(np.diff(lin.static.s)))
+    tensionless = tension <= 1e-9 * axial
+    if tensionless and w.size and not w[0] > _NO_RESTORING * scale:
         raise CaseError(
             f"modes: the static state has no restoring force (its lowest omega^2 = {w[0]:.3g} is zero against "
             f"the chain's {scale:.3g}; largest tension {tension:.3g}): a slack line without gravity or end force "
             "is a mechanism, its natural modes are undefined; give it tension (gravity.g > 0, a chord, an end force)")
-    G = None if lin.gyroscopic is None else lin.gyroscopic[idx][:, idx]
     if G is not None:
         # a rotating frame: the undamped frequencies are those of M q'' + G q' + K q = 0 (dense: the
         # frame's rotation about its axis can be a zero mode, which a shift at 0 cannot factor)
