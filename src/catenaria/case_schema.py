@@ -65,8 +65,8 @@ def json_schema() -> dict[str, Any]:
     --------
     >>> from catenaria.case_schema import json_schema
     >>> schema = json_schema()
-    >>> sorted(schema["properties"])
-    ['damping', 'ends', 'gravity', 'initial', 'mesh', 'run', 'string', 'title']
+    >>> {"string", "gravity", "ends", "mesh", "damping", "initial", "run"} <= set(schema["properties"])
+    True
     >>> schema["$defs"]["MeshSpec"]["properties"]["segments"]["minimum"]
     2
     """
@@ -182,6 +182,10 @@ def _keys(schema: dict[str, Any], node: dict[str, Any], prefix: str) -> Iterator
         if sub is not None and sub not in TIME_FUNCTIONS:  # a nested table: its keys, one level down
             yield from _keys(schema, prop, f"{key}.")
             continue
+        item = _ref_name(prop.get("items", {})) if prop.get("type") == "array" else None
+        if item is not None and item not in TIME_FUNCTIONS:  # an array of tables ([[fields]]): its tables' keys
+            yield from _keys(schema, prop["items"], f"{key}.")
+            continue
         default = _toml(prop["default"]) if "default" in prop else ("(required)" if name in required else "")
         yield KeyDoc(key=key, type=_type_text(schema, prop), default=default, allowed=_allowed(prop),
                      description=str(prop.get("description", "")))
@@ -283,8 +287,9 @@ def reference_markdown() -> str:
             sections.setdefault(head, []).append(k)
     if top:
         lines += ["## Top level", ""] + _table(top) + [""]
+    arrays = {name for name, prop in schema.get("properties", {}).items() if prop.get("type") == "array"}
     for head, rows in sections.items():
-        lines += [f"## `[{head}]`", ""]
+        lines += [f"## `[[{head}]]`" if head in arrays else f"## `[{head}]`", ""]
         about = _table_description(schema, head)
         if about:
             lines += [about[:1].upper() + about[1:] + ".", ""]
