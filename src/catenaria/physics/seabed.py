@@ -1,0 +1,135 @@
+"""The seabed: unilateral penalty contact of every node with a plane, and Coulomb friction on it.
+
+A plane ``n . r = c`` (unit normal ``n`` out of the seabed) supports the
+line where a node goes below it. Per unit length of line (the term's weight
+is each node's share of the rest length), with the penetration
+``delta = max(c - n . r, 0)`` and the normal velocity ``v_n = n . v``:
+
+* normal force ``f_n n`` with ``f_n = max(k delta - c_d v_n, 0)`` where
+  ``delta > 0``: a spring and a dashpot that push, never pull (a line
+  lifting off faster than the spring relaxes simply leaves);
+* Coulomb friction on the tangential velocity ``v_t = v - v_n n``,
+  ``-mu f_n v_t / sqrt(|v_t|^2 + v_s^2)``, regularised over the stick band
+  ``|v_t| ~ v_s``: below it the friction is viscous (a node "sticks" up to a
+  creep of order ``v_s`` times the ratio of the applied to the limiting
+  force), above it it has the Coulomb magnitude ``mu f_n``.
+
+The stored energy is ``k delta^2 / 2`` per unit length; the rest of
+``-F . v`` is dissipated (the dashpot, the friction, and the spring energy
+that a node lifting off faster than ``k delta / c_d`` leaves behind), so the
+energy balance closes.
+
+Defaults scale with the line (:func:`seabed_defaults`): the penetration
+under the line's own weight is ``1e-3`` of its diameter (or of the segment
+length without a diameter), the normal motion of a unit length is
+critically damped, and the stick band is ``1e-3 sqrt(g l)``, the same
+fraction of the line's natural velocity scale for a thread and a mooring line.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+#: penetration of a resting line under its own weight, as a fraction of its diameter (or segment length)
+PENETRATION = 1e-3
+#: stick band, as a fraction of the line's velocity scale sqrt(g l)
+STICK = 1e-3
+
+
+@dataclass(frozen=True)
+class SeabedDefaults:
+    """Resolved seabed parameters (the values a run uses and writes)."""
+
+    stiffness: float
+    damping: float
+    stick_speed: float
+
+
+def seabed_defaults(weight: float, density: float, size: float, g: float, length: float,
+                    stiffness: float | None = None, damping: float | None = None,
+                    stick_speed: float | None = None) -> SeabedDefaults:
+    """The seabed's penalty stiffness, damping and stick band, scaled to the line where not given.
+
+    Parameters
+    ----------
+    weight : float
+        Weight of the line per unit length on the seabed (N/m; submerged weight in water).
+    density : float
+        Mass per unit length ``lam`` (kg/m).
+    size : float
+        The diameter, or the segment length without one (m).
+    g, length : float
+        Gravity and line length: the velocity scale ``sqrt(g l)``.
+    stiffness, damping, stick_speed : float, optional
+        Given values (kept).
+    """
+    k = stiffness if stiffness is not None else weight / (PENETRATION * size)
+    c = damping if damping is not None else 2.0 * math.sqrt(k * density)
+    vs = stick_speed if stick_speed is not None else STICK * math.sqrt(max(g, 0.0) * length)
+    if not vs > 0:
+        vs = STICK * math.sqrt(weight / density) if weight > 0 else STICK
+    return SeabedDefaults(float(k), float(c), float(vs))
+
+
+def contact(r: np.ndarray, v: np.ndarray, normal: np.ndarray, offset: float, k: float, c: float,
+            mu: float, vs: float):
+    """Seabed force per unit length on every node, its blocks, stored energy and dissipation.
+
+    Parameters
+    ----------
+    r, v : ndarray, shape (n, dim)
+        Node positions and velocities.
+    normal : ndarray, shape (dim,)
+        Unit normal of the seabed plane, pointing out of the seabed.
+    offset : float
+        The plane is ``normal . r = offset``.
+    k, c, mu, vs : float
+        Penalty stiffness, normal damping, friction coefficient, stick speed.
+
+    Returns
+    -------
+    a : (n, dim)
+        Force per unit length.
+    a_r, a_v : (n, dim, dim)
+        Its derivatives in the node's position and velocity.
+    energy : (n,)
+        Stored energy per unit length ``k delta^2 / 2``.
+    q, q_r, q_v : (n,), (n, dim), (n, dim)
+        Dissipated power per unit length and its gradients.
+    """
+    n = np.asarray(normal, dtype=float)
+    N, dim = r.shape
+    delta = offset - r @ n
+    vn = v @ n
+    fn_raw = k * delta - c * vn
+    touching = delta > 0
+    pushing = touching & (fn_raw > 0)
+    fn = np.where(pushing, fn_raw, 0.0)
+    vt = v - vn[:, None] * n
+    q2 = np.einsum("ij,ij->i", vt, vt)
+    s = np.sqrt(q2 + vs * vs)
+    u = vt / s[:, None]
+    a = fn[:, None] * (n - mu * u)
+    # d fn / dr = -k n, d fn / dv = -c n where pushing
+    on = pushing.astype(float)
+    dfn_dr = -(k * on)[:, None] * n
+    dfn_dv = -(c * on)[:, None] * n
+    P = np.eye(dim) - np.outer(n, n)
+    du_dv = (P[None] - u[:, :, None] * u[:, None, :]) / s[:, None, None]
+    dir_ = n - mu * u
+    a_r = dir_[:, :, None] * dfn_dr[:, None, :]
+    a_v = dir_[:, :, None] * dfn_dv[:, None, :] - (mu * fn)[:, None, None] * du_dv
+    dpos = np.where(touching, delta, 0.0)
+    energy = 0.5 * k * dpos**2
+    # q = -a.v - dE/dt = k delta v_n - fn v_n + mu fn |v_t|^2 / s   (on touching nodes; 0 elsewhere)
+    kd = np.where(touching, k * delta, 0.0)
+    ratio = q2 / s
+    q = kd * vn - fn * vn + mu * fn * ratio
+    dkd_dr = -(k * touching)[:, None] * n
+    dratio_dv = vt * (2.0 / s - q2 / s**3)[:, None]
+    q_r = dkd_dr * vn[:, None] + (mu * ratio - vn)[:, None] * dfn_dr
+    q_v = (kd - fn)[:, None] * n + (mu * ratio - vn)[:, None] * dfn_dv + (mu * fn)[:, None] * dratio_dv
+    return a, a_r, a_v, energy, q, q_r, q_v
