@@ -211,6 +211,69 @@ class FieldSpec(_Section):
         return out
 
 
+class SeabedSpec(_Section):
+    """``[seabed]``: a plane the line rests on (penalty contact of every node, Coulomb friction).
+
+    Give either ``depth`` (the horizontal plane ``z = -depth``) or ``point`` and
+    ``normal`` (a sloped plane through ``point``, ``normal`` pointing up out of
+    the seabed). The penalty parameters default to values scaled to the line
+    (:func:`catenaria.physics.seabed.seabed_defaults`).
+    """
+
+    depth: FiniteFloat | None = Field(None, description="the horizontal seabed z = -depth (m)")
+    point: Vector | None = Field(None, description="a point of a sloped seabed plane (m)")
+    normal: Vector | None = Field(
+        None, description="normal of a sloped seabed plane, pointing up out of the seabed (normalised; z > 0)"
+    )
+    stiffness: PositiveFloat | None = Field(
+        None,
+        description=(
+            "penalty stiffness k (N/m per metre of line); default: the line's weight per length over "
+            "1e-3 of its diameter (or of its segment length without one): it rests 1e-3 diameters deep"
+        ),
+    )
+    damping: NonNegativeFloat | None = Field(
+        None, description="normal damping c (N s/m per metre of line); default 2 sqrt(k lam): critical"
+    )
+    friction: NonNegativeFloat = Field(
+        0.0, description="Coulomb friction coefficient mu of the seabed (friction force <= mu x normal force)"
+    )
+    stick_speed: PositiveFloat | None = Field(
+        None,
+        description=(
+            "width of the regularised stick band (m s-1): friction -mu f_n v_t / sqrt(|v_t|^2 + v_s^2); "
+            "default 1e-3 sqrt(g l)"
+        ),
+    )
+
+    @model_validator(mode="after")
+    def _plane(self) -> "SeabedSpec":
+        if (self.depth is None) == (self.point is None and self.normal is None):
+            raise ValueError("give either 'depth' (a horizontal seabed) or 'point' and 'normal' (a slope), not both")
+        if self.depth is None and (self.point is None or self.normal is None):
+            raise ValueError("a sloped seabed needs both 'point' and 'normal'")
+        for key in ("point", "normal"):
+            value = getattr(self, key)
+            if value is not None and len(value) not in (2, 3):
+                raise ValueError(f"'{key}' must have 2 or 3 components, got {len(value)}")
+        if self.normal is not None:
+            if len(self.normal) != len(self.point):
+                raise ValueError(f"'point' has {len(self.point)} components, 'normal' {len(self.normal)}")
+            if not self.normal[-1] > 0:
+                raise ValueError(f"'normal' = {self.normal} must point up out of the seabed (a positive z component)")
+        return self
+
+    def plane(self, dim: int) -> tuple[np.ndarray, float]:
+        """Unit normal ``n`` and offset ``c`` of the plane ``n . r = c`` in ``dim`` dimensions."""
+        if self.depth is not None:
+            n = np.zeros(dim)
+            n[-1] = 1.0
+            return n, -float(self.depth)
+        n = np.asarray(self.normal, dtype=float)
+        n = n / np.linalg.norm(n)
+        return n, float(n @ np.asarray(self.point, dtype=float))
+
+
 #: the keys each end kind takes (besides 'kind'), and those it requires
 _END_KEYS = {
     "fixed": ({"position", "motion", "release_time"}, {"position"}),
@@ -454,6 +517,7 @@ class Case(BaseModel):
     fields: list[FieldSpec] = Field(
         default_factory=list, description="external fields added to gravity ([[fields]] tables)"
     )
+    seabed: SeabedSpec | None = Field(None, description="a seabed plane the line rests on (none by default)")
     ends: EndsSpec = Field(default_factory=EndsSpec)
     mesh: MeshSpec = Field(default_factory=MeshSpec)
     damping: DampingSpec = Field(default_factory=DampingSpec)
@@ -479,6 +543,8 @@ class Case(BaseModel):
             vectors["initial.direction"] = len(self.initial.direction)
         if self.initial.perturbation is not None:
             vectors["initial.perturbation.amplitude"] = len(self.initial.perturbation.amplitude)
+        if self.seabed is not None and self.seabed.point is not None:
+            vectors["seabed.point"] = len(self.seabed.point)
         for name, n in vectors.items():
             if n not in (2, 3):
                 raise ValueError(f"{name} has {n} components; vectors have 2 (x, z) or 3 (x, y, z)")
@@ -505,6 +571,8 @@ class Case(BaseModel):
                 "string.stiffness: a tension table is for the elastic model only; the redistribution "
                 "model's springs are linear (give a number)"
             )
+        if self.seabed is not None:
+            self._above_seabed()
         if self.initial.shape is None:
             self._default_shape()
         if self.string.compression != "spring" and not model.tension_only:
@@ -522,6 +590,21 @@ class Case(BaseModel):
                         "the wire cannot reach (the chord must be <= length)"
                     )
         return self
+
+    def _above_seabed(self) -> None:
+        """Supports and anchors must not lie below the seabed (a penetration of round-off is the seabed itself)."""
+        n, c = self.seabed.plane(self.dimension)
+        scale = max(self.string.length, abs(c))
+        for name, end in (("a", self.ends.a), ("b", self.ends.b)):
+            if end.position is None:
+                continue
+            gap = float(n @ np.asarray(end.position, dtype=float)) - c
+            if gap < -1e-9 * scale:
+                raise ValueError(
+                    f"ends.{name}.position = {end.position} lies {-gap:.6g} m below the seabed "
+                    f"({'depth = ' + repr(self.seabed.depth) if self.seabed.depth is not None else 'its plane'}); "
+                    "a support must be on or above it"
+                )
 
     def _default_shape(self) -> None:
         """Resolve an unset ``initial.shape`` to the shape that fits the ends (written to the output)."""

@@ -202,3 +202,98 @@ def seabed_catenary(l: float, w: float, SE: float, span: float, height: float,
     touchdown = lb + float(grounded_stretch(H, friction * w, lb, lb, SE))
     return SeabedCatenary(l=l, w=w, SE=SE, friction=friction, H=H, V=w * ls, grounded=lb, suspended=ls,
                           touchdown=touchdown, anchor_tension=max(H - friction * w * lb, 0.0))
+
+
+# ------------------------------------------------------------------ cases
+def _anchored_line(case) -> tuple[int, np.ndarray, np.ndarray] | None:
+    """``(anchor end index, anchor, fairlead)`` when the case is a line anchored on a horizontal seabed.
+
+    That is: both ends fixed, a horizontal seabed, one end on it (to round-off)
+    and the other above it, the elastic model with the linear law, gravity the only field.
+    """
+    from ..physics.laws import law_from_case  # the statics package reads laws, never the reverse
+
+    bed = case.seabed
+    if bed is None or case.ends.a.kind != "fixed" or case.ends.b.kind != "fixed":
+        return None
+    if case.string.model != "elastic" or not law_from_case(case).is_linear:
+        return None
+    dim = case.dimension
+    n, c = bed.plane(dim)
+    if not np.array_equal(n, np.eye(dim)[-1]):
+        return None
+    pa, pb = (np.asarray(e.position, dtype=float) for e in (case.ends.a, case.ends.b))
+    tol = 1e-9 * max(case.string.length, abs(c))
+    gaps = [float(p[-1]) - c for p in (pa, pb)]
+    if abs(gaps[0]) <= tol and gaps[1] > tol:
+        return 0, pa, pb
+    if abs(gaps[1]) <= tol and gaps[0] > tol:
+        return 1, pb, pa
+    return None
+
+
+def solve_on_seabed(case, s: np.ndarray):
+    """The closed-form static line on the seabed of a case, sampled at ``s``; None where it does not apply.
+
+    It applies to a line anchored on a horizontal seabed (:func:`_anchored_line`)
+    whose fairlead leaves part of it on the seabed; otherwise the caller
+    solves the case without the seabed (a line that hangs clear) or with the
+    discrete solver.
+
+    Returns
+    -------
+    StaticSolution or None
+        With ``extra["seabed"]``: the :class:`SeabedCatenary`, and the
+        touchdown point's arc length ``extra["touchdown_s"]`` and the grounded
+        length ``extra["grounded_length"]`` in the case's ``s``.
+    """
+    from .solution import StaticSolution
+    from .verify import verify
+
+    found = _anchored_line(case)
+    if found is None:
+        return None
+    anchor_end, anchor, fairlead = found
+    l, w, SE = case.string.length, case.weight_per_length, float(case.string.stiffness)
+    chord = fairlead - anchor
+    horizontal = chord.copy()
+    horizontal[-1] = 0.0
+    span, height = float(np.linalg.norm(horizontal)), float(chord[-1])
+    if span == 0.0 or w <= 0.0:
+        return None
+    line = seabed_catenary(l, w, SE, span, height, case.seabed.friction)
+    if line is None:
+        return None
+    e_h = horizontal / span
+    e_z = np.eye(case.dimension)[-1]
+    s_line = s if anchor_end == 0 else (l - s)[::-1]  # arc length from the anchor
+    nodes = line.shape(s_line)
+    mids = line.shape(0.5 * (s_line[1:] + s_line[:-1]))
+    # the suspended part, checked like every other static solution (shape = integral of r_s, second support)
+    hang = s_line >= line.grounded
+    s_hang = np.concatenate([[0.0], s_line[hang] - line.grounded])
+    x_hang = np.concatenate([[0.0], nodes.x[hang] - line.touchdown])
+    z_hang = np.concatenate([[0.0], nodes.z[hang]])
+    st = 1.0 + np.hypot(line.H, w * s_hang) / SE
+    verify("seabed", "elastic", line.suspended / l, 1.0, SE / (w * l), None,
+           (line.H / (w * l), line.V / (w * l)), 0.0, s_hang / l,
+           PlanarShape(x=x_hang / l, z=z_hang / l, stretch=st, tension=np.hypot(line.H, w * s_hang) / (w * l),
+                       theta=0.0),
+           target=((span - line.touchdown) / l, height / l))
+    position = anchor + np.outer(nodes.x, e_h) + np.outer(nodes.z, e_z)
+    arrays = [position, nodes.stretch, nodes.tension, mids.stretch, mids.tension]
+    force_anchor = -line.anchor_tension * e_h
+    force_fairlead = line.H * e_h + line.V * e_z
+    touchdown_s = line.grounded
+    if anchor_end == 1:
+        arrays = [a[::-1].copy() for a in arrays]
+        touchdown_s = l - line.grounded
+    position, stretch, tension, seg_stretch, seg_tension = arrays
+    force_a, force_b = (force_anchor, force_fairlead) if anchor_end == 0 else (force_fairlead, force_anchor)
+    return StaticSolution(
+        s=s, position=position, stretch=stretch, tension=tension, segment_stretch=seg_stretch,
+        segment_tension=seg_tension, theta=0.0, mu=math.nan, force_a=force_a, force_b=force_b,
+        configuration="both_fixed", method="closed_form",
+        extra={"model": "elastic", "min_stretch": float(np.min(stretch)), "seabed": line,
+               "touchdown_s": float(touchdown_s), "grounded_length": float(line.grounded),
+               "planar_force": (float(line.H), float(line.V))})
