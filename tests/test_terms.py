@@ -14,6 +14,7 @@ from catenaria.case import GravitySpec, load_case
 from catenaria.discretisation import kernels
 from catenaria.discretisation.chain import Chain
 from catenaria.physics.fields import CentralField, Rotation, UniformField
+from catenaria.physics.seabed import SeabedContact
 from catenaria.physics.terms import Gravity, LinearDrag, NodeLoads
 from catenaria.timefunctions import constant
 
@@ -45,6 +46,8 @@ def _terms(dim, n):
     }
     if dim == 3:
         terms["rotation"] = Rotation(w, [0.1, 0.2, -0.3], [0.3, -0.2, 1.0], 1.4)
+    normal = np.array([0.3, -0.2, 1.0][-dim:])
+    terms["seabed"] = SeabedContact(w, normal / np.linalg.norm(normal), 0.2, 5.0, 0.7, 0.4, 0.3)
     return terms
 
 

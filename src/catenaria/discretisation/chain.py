@@ -47,6 +47,7 @@ from ..physics.ends import EndCondition, ends_from_case
 from ..physics.fields import fields_from_case
 from ..physics.laws import StringLaw, law_from_case
 from ..physics.models import model_of
+from ..physics.seabed import seabed_from_case
 from ..physics.terms import Gravity, LinearDrag, NodeLoads, NodeTerm, add_loads, apply_jacobian, apply_loads, \
     compiled_loads
 from . import kernels as _kernels
@@ -178,7 +179,8 @@ class Chain:
         mesh = Mesh.from_case(case) if mesh is None else mesh
         constraint = LengthConstraint(case.string.length) if model_of(case).holds_length else UNCONSTRAINED
         d = resolve_damping(case)  # absolute keys as given, relative ones scaled to the case
-        terms = fields_from_case(case, mesh.mass, mesh.mass / mesh.density)
+        length = mesh.mass / mesh.density  # each node's share of the rest length
+        terms = [*fields_from_case(case, mesh.mass, length), *seabed_from_case(case, length)]
         return cls(mesh, law_from_case(case), tuple(e.active(t) for e in ends_from_case(case)),
                    case.gravity, dim=case.dimension, drag=d.drag, transverse=d.transverse,
                    constraint=constraint, kernels=case.run.kernels, terms=tuple(terms))

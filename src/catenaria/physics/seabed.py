@@ -33,6 +33,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..jit import MAXDIM
+from ..jit import jit as _jit
+from .terms import NodeTerm
+
 #: penetration of a resting line under its own weight, as a fraction of its diameter (or segment length)
 PENETRATION = 1e-3
 #: stick band, as a fraction of the line's velocity scale sqrt(g l)
@@ -133,3 +137,99 @@ def contact(r: np.ndarray, v: np.ndarray, normal: np.ndarray, offset: float, k: 
     q_r = dkd_dr * vn[:, None] + (mu * ratio - vn)[:, None] * dfn_dr
     q_v = (kd - fn)[:, None] * n + (mu * ratio - vn)[:, None] * dfn_dv + (mu * fn)[:, None] * dratio_dv
     return a, a_r, a_v, energy, q, q_r, q_v
+
+
+class SeabedContact(NodeTerm):
+    """The seabed on every node: penalty contact and friction per unit length (weight = node rest lengths)."""
+
+    name = "seabed"
+
+    def __init__(self, weight: np.ndarray, normal: np.ndarray, offset: float, stiffness: float, damping: float,
+                 friction: float, stick_speed: float) -> None:
+        super().__init__(weight)
+        self.normal = np.asarray(normal, dtype=float)
+        self.offset, self.k, self.c = float(offset), float(stiffness), float(damping)
+        self.mu, self.vs = float(friction), float(stick_speed)
+
+    def _contact(self, r, v):
+        return contact(r, v, self.normal, self.offset, self.k, self.c, self.mu, self.vs)
+
+    def acceleration(self, t, r, v):
+        a, a_r, a_v, *_ = self._contact(r, v)
+        return a, a_r, a_v
+
+    def potential(self, t, r):
+        return self._contact(r, np.zeros_like(r))[3]
+
+    def dissipation(self, t, r, v):
+        return self._contact(r, v)[4:]
+
+    def parameters(self, t):
+        n = np.zeros(MAXDIM)
+        n[:self.normal.size] = self.normal
+        return np.array([*n, self.offset, self.k, self.c, self.mu, self.vs])
+
+
+@_jit
+def _seabed_kernel(y, idx, w, prm, jac, F, P, Q, Fr, Fv, Pr, Pv, Qr, Qv):
+    p, dim, r0, v0 = idx[0], idx[1], idx[2], idx[3]
+    off, k, c, mu, vs = prm[MAXDIM], prm[MAXDIM + 1], prm[MAXDIM + 2], prm[MAXDIM + 3], prm[MAXDIM + 4]
+    vt = np.zeros(MAXDIM)
+    u = np.zeros(MAXDIM)
+    for i in range(w.size):
+        a = i * p
+        rn = 0.0
+        vn = 0.0
+        for q in range(dim):
+            rn += prm[q] * y[a + r0 + q]
+            vn += prm[q] * y[a + v0 + q]
+        delta = off - rn
+        if delta <= 0.0:
+            continue
+        fn = k * delta - c * vn
+        pushing = fn > 0.0
+        if not pushing:
+            fn = 0.0
+        q2 = 0.0
+        for q in range(dim):
+            vt[q] = y[a + v0 + q] - vn * prm[q]
+            q2 += vt[q] * vt[q]
+        s = math.sqrt(q2 + vs * vs)
+        for q in range(dim):
+            u[q] = vt[q] / s
+        wi = w[i]
+        ratio = q2 / s
+        for q in range(dim):
+            F[i, q] += wi * fn * (prm[q] - mu * u[q])
+        # dissipation: k delta v_n - f_n v_n + mu f_n |v_t|^2 / s (the rest of -F.v after the stored energy's rate)
+        Q[i] += wi * (k * delta * vn - fn * vn + mu * fn * ratio)
+        if not jac:
+            continue
+        on = 1.0 if pushing else 0.0
+        coef = mu * ratio - vn
+        for q in range(dim):
+            dfn_dr = -k * on * prm[q]
+            dfn_dv = -c * on * prm[q]
+            Qr[i, q] += wi * (-k * prm[q] * vn + coef * dfn_dr)
+            Qv[i, q] += wi * ((k * delta - fn) * prm[q] + coef * dfn_dv + mu * fn * vt[q] * (2.0 / s - q2 / (s * s * s)))
+            for j in range(dim):
+                d = prm[j] - mu * u[j]
+                Fr[i, j, q] += wi * d * dfn_dr
+                proj = (1.0 if j == q else 0.0) - prm[j] * prm[q]
+                Fv[i, j, q] += wi * (d * dfn_dv - mu * fn * (proj - u[j] * u[q]) / s)
+
+
+SeabedContact.kernel = staticmethod(_seabed_kernel)
+
+
+def seabed_from_case(case, length: np.ndarray) -> list[NodeTerm]:
+    """The ``[seabed]`` of a validated case as a term (node rest lengths ``length``), or none."""
+    bed = case.seabed
+    if bed is None:
+        return []
+    normal, offset = bed.plane(case.dimension)
+    lam = case.string.density
+    size = getattr(case.string, "diameter", None) or case.string.length / case.mesh.segments
+    d = seabed_defaults(case.weight_per_length, lam, size, case.gravity.g, case.string.length,
+                        bed.stiffness, bed.damping, bed.stick_speed)
+    return [SeabedContact(length, normal, offset, d.stiffness, d.damping, bed.friction, d.stick_speed)]

@@ -86,6 +86,7 @@ from ..physics.laws import StringLaw, TabulatedLaw, law_from_case
 from . import closed_forms as cf
 from . import general
 from .sampling import node_coordinates
+from .seabed import solve_on_seabed
 from .solution import StaticSolution
 from .verify import verify
 
@@ -826,9 +827,27 @@ def solve_static(case: Case, s: np.ndarray | None = None) -> StaticSolution:
     if case.fields:
         return _solve_tilted(case, s)
     nodes = _nodes(case, s)
+    if case.seabed is not None:
+        on_bed = solve_on_seabed(case, nodes)
+        if on_bed is not None:
+            return on_bed
     plan = _plan(case)
     with _numerical_guard(plan.configuration):
-        return _assemble(plan, _solve_planar(plan), nodes)
+        sol = _assemble(plan, _solve_planar(plan), nodes)
+    if case.seabed is not None:
+        _clear_of_seabed(case, sol)
+    return sol
+
+
+def _clear_of_seabed(case: Case, sol: StaticSolution) -> None:
+    """A solution without the seabed holds with it only if no node lies below it."""
+    n, c = case.seabed.plane(case.dimension)
+    depth = float(np.max(c - sol.position @ n))
+    if depth > 1e-9 * max(case.string.length, abs(c)):
+        raise NoClosedForm(
+            f"seabed: the line touches it {depth:.3g} m deep without a seabed, and is not a line anchored on a "
+            "horizontal seabed (the closed form's case); the static state is the discrete chain's equilibrium "
+            "with the seabed's penalty contact (Newton on the run's residual)")
 
 
 def _bisect_threshold(exists: Callable[[float], bool], w: float, l: float) -> float:
