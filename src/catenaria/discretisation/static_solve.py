@@ -149,6 +149,11 @@ def discrete_static(case: Case, t: float = 0.0, tol: float = 1e-11, max_iter: in
     chain = Chain.from_case(case, mesh)
     lay, dim, N = chain.layout, chain.dim, chain.N
     r, theta = _initial_guess(case, mesh)
+    for term in chain.terms:  # e.g. a seabed puts the nodes on it at their resting depth (a kink at contact)
+        r = term.static_guess(r)
+    for node, end in zip(chain.end_nodes, chain.ends):
+        if end.held:
+            r[node] = end.point(t)[0]
     free = [i for i in range(N + 1) if not (i in chain.end_nodes and chain.held[chain.end_nodes.index(i)])]
     free = np.array(free)
     p = lay.per_node

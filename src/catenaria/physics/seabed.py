@@ -145,11 +145,22 @@ class SeabedContact(NodeTerm):
     name = "seabed"
 
     def __init__(self, weight: np.ndarray, normal: np.ndarray, offset: float, stiffness: float, damping: float,
-                 friction: float, stick_speed: float) -> None:
+                 friction: float, stick_speed: float, rest_depth: float = 0.0) -> None:
         super().__init__(weight)
         self.normal = np.asarray(normal, dtype=float)
         self.offset, self.k, self.c = float(offset), float(stiffness), float(damping)
         self.mu, self.vs = float(friction), float(stick_speed)
+        self.rest_depth = float(rest_depth)
+
+    def static_guess(self, r):
+        # nodes on or below the seabed start at the depth where the penalty carries the line's weight:
+        # a start exactly on the plane sits on the contact's kink, where Newton sees no stiffness
+        gap = r @ self.normal - self.offset
+        scale = np.max(np.abs(r)) + abs(self.offset)
+        on = gap <= 1e-9 * scale
+        out = r.copy()
+        out[on] -= (gap[on] + self.rest_depth)[:, None] * self.normal
+        return out
 
     def _contact(self, r, v):
         return contact(r, v, self.normal, self.offset, self.k, self.c, self.mu, self.vs)
@@ -232,4 +243,5 @@ def seabed_from_case(case, length: np.ndarray) -> list[NodeTerm]:
     size = getattr(case.string, "diameter", None) or case.string.length / case.mesh.segments
     d = seabed_defaults(case.weight_per_length, lam, size, case.gravity.g, case.string.length,
                         bed.stiffness, bed.damping, bed.stick_speed)
-    return [SeabedContact(length, normal, offset, d.stiffness, d.damping, bed.friction, d.stick_speed)]
+    return [SeabedContact(length, normal, offset, d.stiffness, d.damping, bed.friction, d.stick_speed,
+                          rest_depth=max(case.weight_per_length * float(normal[-1]), 0.0) / d.stiffness)]

@@ -138,6 +138,10 @@ class NodeTerm:
         """Times where the term's data are not smooth (the integrator starts a phase there)."""
         return []
 
+    def static_guess(self, r: np.ndarray) -> np.ndarray:
+        """A start for the discrete static solve, improved from ``r`` where the term knows better (its part of statics)."""
+        return r
+
 
 def add_loads(terms, t: float, r: np.ndarray, v: np.ndarray) -> NodeLoads:
     """The sum of the terms' :meth:`NodeTerm.loads` (numpy)."""

@@ -1,0 +1,104 @@
+"""The seabed in statics and dynamics: the penalty statics against the closed form, friction on a slope,
+the energy balance with contact and friction."""
+
+import math
+
+import numpy as np
+import pytest
+
+import catenaria as cat
+from catenaria import analysis
+from catenaria.discretisation.static_solve import discrete_static
+from catenaria.physics.seabed import STICK
+
+G = 9.80392156862745  # w = lam g = 500 N/m with lam = 51 kg/m
+
+
+def _mooring(N, **seabed):
+    return cat.load_case({
+        "string": {"length": 100.0, "density": 51.0, "stiffness": 5e7},
+        "gravity": {"g": G},
+        "seabed": {"depth": 30.0, **seabed},
+        "ends": {"a": {"kind": "fixed", "position": [0.0, -30.0]}, "b": {"kind": "fixed", "position": [80.0, 0.0]}},
+        "mesh": {"segments": N},
+    })
+
+
+def test_the_discrete_penalty_statics_converge_to_the_closed_form_at_second_order():
+    """The discrete chain on the penalty seabed tends to the closed form at O(h^2).
+
+    The touchdown point falls between nodes: the segment that straddles it
+    is flat where the continuum already curves, a local error up to
+    ``kappa h^2 / 2`` (``kappa = w / H``, the curvature at touchdown) whose
+    constant depends on where the point falls, so the error is bounded by
+    that, and its fitted order over four meshes is second order, rather
+    than each ratio being exactly 4.
+    """
+    hs, errors = [], []
+    for N in (25, 50, 100, 200):
+        case = _mooring(N)
+        closed = cat.solve_static(case)
+        assert closed.extra["touchdown_s"] == pytest.approx(63.82046297646, rel=1e-10)  # MoorPy's LBot
+        discrete = discrete_static(case)
+        hs.append(100.0 / N)
+        errors.append(float(np.max(np.linalg.norm(discrete.position - closed.position, axis=1))))
+        kappa = 500.0 / closed.extra["seabed"].H
+        assert errors[-1] <= 0.5 * kappa * hs[-1] ** 2
+    order = np.polyfit(np.log(hs), np.log(errors), 1)[0]
+    assert order > 1.7
+
+
+def test_the_penetration_of_the_resting_line_is_its_weight_over_the_stiffness():
+    case = _mooring(50)
+    sol = discrete_static(case)
+    h = 100.0 / 50
+    # well inside the grounded part (touchdown at 63.8 m), away from the anchor held on the plane itself
+    grounded = (sol.s > 10.0) & (sol.s < 55.0)
+    depth = -30.0 - sol.position[grounded, -1]
+    # the default penalty: the line's own weight sinks it 1e-3 of its segment length (no diameter given)
+    assert np.allclose(depth, 1e-3 * h, rtol=1e-9)
+    stiff = discrete_static(_mooring(50, stiffness=1e6))
+    assert np.allclose(-30.0 - stiff.position[grounded, -1], 500.0 / 1e6, rtol=1e-9)
+
+
+def _slope(mu, t_end=1.0, N=20):
+    a = math.radians(30.0)
+    down = [math.cos(a), -math.sin(a)]
+    case = cat.load_case({
+        "string": {"length": 1.0, "density": 1.0, "stiffness": 1e3},
+        "gravity": {"g": 9.81},
+        "seabed": {"point": [0.0, 0.0], "normal": [math.sin(a), math.cos(a)], "friction": mu},
+        # released at once: the whole line lies on the slope, held by friction only
+        "ends": {"a": {"kind": "fixed", "position": [0.0, 0.0], "release_time": 1e-3}, "b": {"kind": "free"}},
+        "mesh": {"segments": N},
+        "damping": {"drag": 0.0},  # numerical drag would brake the slide
+        "initial": {"shape": "straight", "direction": down},
+        "run": {"t_end": t_end, "output_interval": 0.05},
+    })
+    ds = cat.simulate(case, None).dataset()
+    along = (ds.x * down[0] + ds.z * down[1]).mean("s").values
+    t = ds.time.values
+    sel = t >= 0.2  # after the line has sunk to its penalty depth
+    return a, np.polyfit(t[sel], along[sel], 2), ds
+
+
+@pytest.mark.slow
+def test_above_the_friction_angle_the_line_slides_at_g_sin_minus_mu_cos():
+    a, (c2, _, _), ds = _slope(0.3)
+    assert 2 * c2 == pytest.approx(9.81 * (math.sin(a) - 0.3 * math.cos(a)), rel=1e-3)
+    budget = analysis.energy_budget(ds)
+    assert float(budget.attrs["max_relative_balance_error"]) < 1e-6
+    assert float(ds.dissipated.isel(time=-1)) > 0  # friction dissipates
+
+
+@pytest.mark.slow
+def test_below_the_friction_angle_the_line_creeps_only_within_the_stick_band():
+    mu = 0.8
+    a, (c2, c1, _), _ = _slope(mu, t_end=2.0)
+    # steady creep of the regularised law: mu f_n v / sqrt(v^2 + v_s^2) = w sin a
+    vs = STICK * math.sqrt(9.81 * 1.0)
+    r = math.tan(a) / mu
+    creep = vs * r / math.sqrt(1.0 - r * r)
+    assert abs(2 * c2) < 1e-6  # no acceleration: it sticks
+    assert c1 + 2 * c2 * 1.0 == pytest.approx(creep, rel=1e-3)
+    assert creep < 2 * vs  # the band's width, not a slide
