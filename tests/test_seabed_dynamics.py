@@ -9,6 +9,7 @@ import pytest
 import catenaria as cat
 from catenaria import analysis
 from catenaria.discretisation.static_solve import discrete_static
+from catenaria.output import write_static
 from catenaria.physics.seabed import STICK
 
 G = 9.80392156862745  # w = lam g = 500 N/m with lam = 51 kg/m
@@ -102,3 +103,21 @@ def test_below_the_friction_angle_the_line_creeps_only_within_the_stick_band():
     assert abs(2 * c2) < 1e-6  # no acceleration: it sticks
     assert c1 + 2 * c2 * 1.0 == pytest.approx(creep, rel=1e-3)
     assert creep < 2 * vs  # the band's width, not a slide
+
+
+def test_touchdown_and_grounded_length_are_written_and_follow_the_closed_form(tmp_path):
+    case = _mooring(50).updated({"initial.shape": "static", "run.t_end": 1.0, "run.output_interval": 0.5})
+    static = tmp_path / "s.nc"
+    run = tmp_path / "r.nc"
+    write_static(cat.solve_static(case), case, static)
+    cat.simulate(case, run)
+    s, r = cat.open_output(static), cat.open_output(run)
+    assert float(s.touchdown_s) == pytest.approx(63.82046297646, rel=1e-10)
+    assert float(s.grounded_length) == float(s.touchdown_s)
+    # the discrete chain's touchdown is a node: the one within a segment of the closed form's
+    assert abs(float(r.touchdown_s.isel(time=-1)) - float(s.touchdown_s)) <= 100.0 / 50
+    assert float(r.grounded_length.isel(time=-1)) == float(r.touchdown_s.isel(time=-1))
+    # a case without a seabed writes NaN (the variable may be absent in meaning, never in layout)
+    plain = tmp_path / "p.nc"
+    write_static(cat.solve_static(cat.load_case("cases/sag/default.toml")), cat.load_case("cases/sag/default.toml"), plain)
+    assert np.isnan(float(cat.open_output(plain).touchdown_s))

@@ -152,6 +152,15 @@ def _record_value(var: schema.Variable, value: Any, dimension: int) -> np.ndarra
 
 
 # ---------------------------------------------------------------------- statics
+def _static_value(solution: Any, var: schema.Variable) -> Any:
+    """A static variable's value: the solution's attribute, else its ``extra`` entry, else NaN where that is allowed."""
+    if hasattr(solution, var.key):
+        return getattr(solution, var.key)
+    if var.key in solution.extra or not var.nan_ok:
+        return solution.extra[var.key]
+    return math.nan
+
+
 def static_dataset(solution: StaticSolution, case: Case) -> xr.Dataset:
     """A static equilibrium as a CF-conforming :class:`xarray.Dataset`.
 
@@ -179,7 +188,7 @@ def static_dataset(solution: StaticSolution, case: Case) -> xr.Dataset:
     data_vars: dict[str, Any] = {}
     coords: dict[str, Any] = {}
     for var in schema.variables("static", dim):
-        raw = np.asarray(getattr(solution, var.key), dtype=float)
+        raw = np.asarray(_static_value(solution, var), dtype=float)
         expected = tuple(sizes[d] for d in var.dims) + ((dim,) if var.component is not None else ())
         if var.component is not None and not var.dims:
             raw = raw.reshape(-1)  # an end force, whatever its array shape
@@ -431,6 +440,8 @@ class RunWriter:
 
     def _check_state(self, t: float, state: Mapping[str, Any]) -> dict[str, Any]:
         dim = self.dimension
+        # a variable that may be NaN is NaN where no producer gives it (a seabed's touchdown without a seabed)
+        state = {**{v.key: math.nan for v in self._schema if v.nan_ok and not v.dims}, **state}
         keys = list(dict.fromkeys(v.key for v in self._schema if not v.coordinate))
         missing = [k for k in keys if k not in state]
         if missing:

@@ -155,6 +155,12 @@ VARIABLES: tuple[Variable, ...] = (
              key="dissipated", restart=True),
     Variable("work", (), "J", "work done on the string by supports and end forces since the start",
              kinds=("run",), key="work", restart=True),
+    Variable("grounded_length", (), "m", "unstretched length of line resting on the seabed (NaN without one)",
+             key="grounded_length", nan_ok=True, since=2),
+    Variable("touchdown_s", (), "m",
+             "arc length of the touchdown point: the end of the grounded part that runs from an end on the "
+             "seabed (the farthest node in contact if no end is; NaN without a seabed or contact)",
+             key="touchdown_s", nan_ok=True, since=2),
     *(v for end, where in _END.items() for v in _vector(
         f"force_{end}_{{c}}", (), "N", f"force on the string at end {end} ({where}), {{c}} component",
         f"force_{end}")),

@@ -180,7 +180,7 @@ class Chain:
         constraint = LengthConstraint(case.string.length) if model_of(case).holds_length else UNCONSTRAINED
         d = resolve_damping(case)  # absolute keys as given, relative ones scaled to the case
         length = mesh.mass / mesh.density  # each node's share of the rest length
-        terms = [*fields_from_case(case, mesh.mass, length), *seabed_from_case(case, length)]
+        terms = [*fields_from_case(case, mesh.mass, length), *seabed_from_case(case, length, mesh.s)]
         return cls(mesh, law_from_case(case), tuple(e.active(t) for e in ends_from_case(case)),
                    case.gravity, dim=case.dimension, drag=d.drag, transverse=d.transverse,
                    constraint=constraint, kernels=case.run.kernels, terms=tuple(terms))
@@ -636,6 +636,7 @@ class Chain:
             "work": float(np.sum(B[:, lay.W])),
             "force_a": forces[0],
             "force_b": forces[1],
+            **{key: value for term in self.terms for key, value in term.outputs(t, r).items()},
         }
 
     def static_residual(self, t: float, y: np.ndarray) -> float:

@@ -237,6 +237,7 @@ def discrete_static(case: Case, t: float = 0.0, tol: float = 1e-11, max_iter: in
         force_b=np.asarray(diag["force_b"]),
         configuration=configuration(*chain.ends),
         method="discrete",
+        extra={key: value for term in chain.terms for key, value in term.outputs(t, r).items()},
     )
 
 

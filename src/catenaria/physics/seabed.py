@@ -145,12 +145,19 @@ class SeabedContact(NodeTerm):
     name = "seabed"
 
     def __init__(self, weight: np.ndarray, normal: np.ndarray, offset: float, stiffness: float, damping: float,
-                 friction: float, stick_speed: float, rest_depth: float = 0.0) -> None:
+                 friction: float, stick_speed: float, rest_depth: float = 0.0, s: np.ndarray | None = None) -> None:
         super().__init__(weight)
+        # node arc lengths (the touchdown output); from the rest-length shares if not given
+        self.s = np.concatenate([[0.0], np.cumsum(2.0 * self.weight[:-1])]) if s is None else np.asarray(s, float)
         self.normal = np.asarray(normal, dtype=float)
         self.offset, self.k, self.c = float(offset), float(stiffness), float(damping)
         self.mu, self.vs = float(friction), float(stick_speed)
         self.rest_depth = float(rest_depth)
+
+    def outputs(self, t, r):
+        # in contact, or on the plane to round-off (a support on the seabed)
+        touching = self.offset - r @ self.normal >= -1e-9 * (np.max(np.abs(r)) + abs(self.offset))
+        return grounded(self.s, touching)
 
     def static_guess(self, r):
         # nodes on or below the seabed start at the depth where the penalty carries the line's weight:
@@ -233,8 +240,28 @@ def _seabed_kernel(y, idx, w, prm, jac, F, P, Q, Fr, Fv, Pr, Pv, Qr, Qv):
 SeabedContact.kernel = staticmethod(_seabed_kernel)
 
 
-def seabed_from_case(case, length: np.ndarray) -> list[NodeTerm]:
-    """The ``[seabed]`` of a validated case as a term (node rest lengths ``length``), or none."""
+def grounded(s: np.ndarray, touching: np.ndarray) -> dict[str, float]:
+    """Length on the seabed and the touchdown point's arc length, from the nodes in contact.
+
+    The grounded length sums the rest lengths of the segments with both nodes in contact.
+    The touchdown point ends the grounded run that starts at an end in
+    contact (end a first); with neither end in contact it is the farthest
+    node in contact from end a. NaN for both without contact.
+    """
+    if not np.any(touching):
+        return {"grounded_length": math.nan, "touchdown_s": math.nan}
+    if touching[0]:
+        last = int(np.argmin(touching)) - 1 if not np.all(touching) else touching.size - 1
+    elif touching[-1]:
+        last = touching.size - int(np.argmin(touching[::-1]))
+    else:
+        last = int(np.nonzero(touching)[0][-1])
+    both = touching[1:] & touching[:-1]
+    return {"grounded_length": float(np.sum(np.diff(s)[both])), "touchdown_s": float(s[last])}
+
+
+def seabed_from_case(case, length: np.ndarray, s: np.ndarray | None = None) -> list[NodeTerm]:
+    """The ``[seabed]`` of a validated case as a term (node rest lengths ``length``, node arc lengths ``s``), or none."""
     bed = case.seabed
     if bed is None:
         return []
@@ -244,4 +271,4 @@ def seabed_from_case(case, length: np.ndarray) -> list[NodeTerm]:
     d = seabed_defaults(case.weight_per_length, lam, size, case.gravity.g, case.string.length,
                         bed.stiffness, bed.damping, bed.stick_speed)
     return [SeabedContact(length, normal, offset, d.stiffness, d.damping, bed.friction, d.stick_speed,
-                          rest_depth=max(case.weight_per_length * float(normal[-1]), 0.0) / d.stiffness)]
+                          rest_depth=max(case.weight_per_length * float(normal[-1]), 0.0) / d.stiffness, s=s)]

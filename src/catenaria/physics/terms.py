@@ -138,6 +138,10 @@ class NodeTerm:
         """Times where the term's data are not smooth (the integrator starts a phase there)."""
         return []
 
+    def outputs(self, t: float, r: np.ndarray) -> dict[str, float]:
+        """Output values the term produces (keys of :mod:`catenaria.schema` variables; none by default)."""
+        return {}
+
     def static_guess(self, r: np.ndarray) -> np.ndarray:
         """A start for the discrete static solve, improved from ``r`` where the term knows better (its part of statics)."""
         return r
