@@ -121,3 +121,35 @@ def test_touchdown_and_grounded_length_are_written_and_follow_the_closed_form(tm
     plain = tmp_path / "p.nc"
     write_static(cat.solve_static(cat.load_case("cases/sag/default.toml")), cat.load_case("cases/sag/default.toml"), plain)
     assert np.isnan(float(cat.open_output(plain).touchdown_s))
+
+
+@pytest.mark.slow
+def test_a_fairlead_pulled_out_moves_the_touchdown_and_the_line_settles_onto_the_closed_form():
+    case = cat.load_case("cases/contact/mooring_moving_fairlead.toml", {"mesh.segments": 50})
+    ds = cat.simulate(case, None).dataset()
+    assert int(ds.attrs["settled"]) == 1
+    # the closed form at the final fairlead (80 + 6, 0): MoorPy's catenary gives the same (test_statics_seabed)
+    final = cat.solve_static(case.at_time(float(ds.time[-1])), ds.s.values)
+    td0, td1 = float(ds.touchdown_s.isel(time=0)), float(ds.touchdown_s.isel(time=-1))
+    assert td1 < td0 - 5.0  # pulled toward the anchor (63.8 m -> 53.0 m)
+    assert abs(td1 - final.extra["touchdown_s"]) <= 100.0 / 50
+    r = np.stack([ds.x.isel(time=-1), ds.z.isel(time=-1)], axis=1)
+    kappa = 500.0 / final.extra["seabed"].H
+    assert float(np.max(np.linalg.norm(r - final.position, axis=1))) <= 0.5 * kappa * (100.0 / 50) ** 2
+
+
+@pytest.mark.parametrize("seabed, needle", [
+    ({"depth": 30.0, "friction": -0.1}, "seabed.friction"),
+    ({"depth": 10.0}, "ends.a.position"),  # the anchor at z = -30 lies below a seabed at -10
+    ({"point": [0.0, -30.0]}, "needs both 'point' and 'normal'"),
+    ({"point": [0.0, -30.0], "normal": [1.0, 0.0]}, "must point up"),
+    ({"point": [0.0, -30.0, 0.0], "normal": [0.0, 0.0, 1.0]}, "components"),
+    ({"depth": 30.0, "point": [0.0, -30.0], "normal": [0.0, 1.0]}, "not both"),
+    ({"depth": 30.0, "stiffness": 0.0}, "seabed.stiffness"),
+])
+def test_bad_seabed_input_is_a_one_line_error_naming_the_field(seabed, needle):
+    data = _mooring(20).to_dict()
+    data["seabed"] = seabed
+    with pytest.raises(cat.CaseError) as err:
+        cat.load_case(data)
+    assert needle in str(err.value) and "\n" not in str(err.value).strip()

@@ -244,6 +244,12 @@ def cmd_info(args: argparse.Namespace) -> int:
             for end in ("a", "b"):
                 comps = [c for c in ("x", "y", "z") if f"force_{end}_{c}" in ds]
                 rows.append((f"force at {end}", _vec(float(ds[f"force_{end}_{c}"]) for c in comps)))
+        if "touchdown_s" in ds:  # a seabed (format version 2): the last output time of a run
+            last = {k: float(ds[k].isel(time=-1) if "time" in ds[k].dims else ds[k])
+                    for k in ("touchdown_s", "grounded_length")} if ds.sizes.get("time", 1) else {}
+            if last and math.isfinite(last["touchdown_s"]):
+                rows.append(("touchdown", f"s = {_fmt(last['touchdown_s'])} m, length on the seabed "
+                                          f"{_fmt(last['grounded_length'])} m"))
         if a.get("notes"):
             rows.append(("notes", a["notes"]))
         rows.append(("source", a.get("source", "")))

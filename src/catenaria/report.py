@@ -189,6 +189,9 @@ def _summary(ds: xr.Dataset, run_path: Path, metrics: xr.Dataset, files: dict[st
         vec = ", ".join(f"{float(forces[f'force_{end}_{c}']):.5g}" for c in names)
         lines.append(f"| force on the string at end {end}, final | ({vec}) N, "
                      f"magnitude {float(forces[f'force_{end}_magnitude']):.5g} N |")
+    if "touchdown_s" in ds and ds.sizes.get("time", 0) and math.isfinite(float(ds.touchdown_s.isel(time=-1))):
+        lines.append(f"| touchdown point, final | s = {float(ds.touchdown_s.isel(time=-1)):.5g} m, "
+                     f"length on the seabed {float(ds.grounded_length.isel(time=-1)):.5g} m |")
     notes = str(metrics.attrs.get("notes", ""))
     if notes:
         lines += ["", f"Notes: {notes}"]

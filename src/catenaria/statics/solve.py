@@ -824,6 +824,9 @@ def solve_static(case: Case, s: np.ndarray | None = None) -> StaticSolution:
         (or a non-vertical chord equal to ``l`` for the redistribution wire),
         or ``g = 0`` with both ends fixed and a slack chord.
     """
+    if case.fields and case.seabed is not None:
+        raise NoClosedForm("seabed with [[fields]]: no closed form; the static state is the discrete chain's "
+                           "equilibrium (Newton on the run's residual)")
     if case.fields:
         return _solve_tilted(case, s)
     nodes = _nodes(case, s)
