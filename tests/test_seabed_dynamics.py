@@ -153,3 +153,17 @@ def test_bad_seabed_input_is_a_one_line_error_naming_the_field(seabed, needle):
     with pytest.raises(cat.CaseError) as err:
         cat.load_case(data)
     assert needle in str(err.value) and "\n" not in str(err.value).strip()
+
+
+@pytest.mark.slow
+def test_a_redistribution_wire_on_the_seabed_settles_onto_its_discrete_statics():
+    case = cat.load_case("cases/contact/mooring_moving_fairlead.toml",
+                         {"mesh.segments": 30, "string.model": "redistribution"})
+    ds = cat.simulate(case, None, progress=False).dataset()
+    assert int(ds.attrs["settled"]) == 1
+    static = discrete_static(case.at_time(float(ds.time[-1])))
+    r = np.stack([ds.x.isel(time=-1), ds.z.isel(time=-1)], axis=1)
+    assert float(np.max(np.linalg.norm(r - static.position, axis=1))) < 1e-6
+    assert abs(float(ds.length_error.isel(time=-1))) < 1e-9 * 100.0
+    assert float(ds.theta.isel(time=-1)) == pytest.approx(static.theta, rel=1e-6)
+    assert float(ds.touchdown_s.isel(time=-1)) == pytest.approx(static.extra["touchdown_s"])

@@ -130,17 +130,22 @@ def _check_static_exists(case: Case) -> None:
     "solution" (coincident nodes) and end in a NaN Jacobian; the threshold
     decides existence up front.
     """
-    from .errors import NoEquilibrium
+    from .errors import NoClosedForm, NoEquilibrium
     from .statics import solve_static, threshold
 
     advice = "start from shape = 'parabola' or 'straight' instead"
-    thr = float(threshold(case))
+    try:
+        thr = float(threshold(case))
+    except NoClosedForm:  # on a seabed: the discrete solve decides
+        return
     if case.string.stiffness < thr:
         raise NoEquilibrium(
             f"initial.shape = 'static': string.stiffness = {case.string.stiffness:.6g} is below the static "
             f"existence threshold SE = {thr:.6g} of this redistribution wire; {advice}", thr)
     try:
         solve_static(case)
+    except NoClosedForm:  # a field or a seabed: the discrete solve decides
+        return
     except NoEquilibrium as err:
         raise NoEquilibrium(f"initial.shape = 'static': {err}; {advice}", err.threshold) from None
 

@@ -15,7 +15,7 @@ import numpy as np
 import scipy.sparse as sp
 from scipy.sparse.linalg import spsolve
 
-from ..case import Case
+from ..case import Case, case_from_dict
 from ..errors import CatenariaError, NoClosedForm, NoEquilibrium, UnverifiedSolution
 from ..physics.ends import configuration, ends_from_case
 from ..physics.fields import fields_from_case
@@ -68,11 +68,30 @@ def _initial_guess(case: Case, mesh: Mesh) -> tuple[np.ndarray, float]:
 
 
 def _uniform_approximation(case: Case) -> Case:
-    """The case with every field replaced by the uniform field of its pull at the supports' centre.
+    """The case with every field replaced by the uniform field of its pull at the supports' centre, and no seabed.
 
     A start for Newton in a central or rotating field: the tilted catenary
     of the local field carries the right tension and sag to first order.
+    On a seabed the start is the elastic line's closed form on it where there
+    is one (a redistribution wire anchored on it), else the line without the
+    seabed, which the seabed's :meth:`~catenaria.physics.terms.NodeTerm.static_guess`
+    lifts onto it.
     """
+    if case.seabed is not None:
+        data = case.to_dict()
+        data.pop("initial", None)  # a start is not part of statics
+        if not case.fields and model_of(case).holds_length:
+            data["string"]["model"] = "elastic"
+            elastic = case_from_dict(data)
+            try:
+                solve_static(elastic)
+                return elastic
+            except NoClosedForm:
+                data["string"]["model"] = case.string.model
+        data.pop("seabed")
+        case = case_from_dict(data)
+        if not case.fields:
+            return case
     ends = [end for end in ends_from_case(case) if end.anchored]
     point = np.mean([end.point(0.0)[0] for end in ends], axis=0)
     lam = case.string.density

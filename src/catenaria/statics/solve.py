@@ -929,6 +929,9 @@ def threshold(case: Case) -> float:
     although :func:`solve_static` rejects that taut geometry), or a geometry
     whose equilibrium persists down to ``SE = 1e-12 w l``.
     """
+    if case.seabed is not None:
+        raise NoClosedForm("seabed: the existence threshold of a wire resting on a seabed has no closed form; "
+                           "the discrete static solve decides (initial.shape = 'static', catenaria statics)")
     if case.fields:  # a uniform field is a tilted gravity (no closed form for the others)
         return threshold(_tilted(case)[0])
     plan = replace(_plan(case), model="redistribution", law=None)
