@@ -13,7 +13,18 @@ import numpy as np
 
 import catenaria as cat
 
-case = cat.load_case("../cases/contact/mooring_moving_fairlead.toml", {"mesh.segments": 40})
+case = cat.load_case({  # cases/contact/mooring_moving_fairlead.toml on 40 segments
+    "title": "mooring line on the seabed, fairlead pulled out",
+    "string": {"length": 100.0, "density": 500.0 / 9.81, "stiffness": 5e7},
+    "gravity": {"g": 9.81},
+    "seabed": {"depth": 30.0},
+    "ends": {"a": {"kind": "fixed", "position": [0.0, -30.0]},
+             "b": {"kind": "fixed", "position": [80.0, 0.0],
+                   "motion": {"type": "ramp", "start": [0.0, 0.0], "end": [6.0, 0.0], "t0": 0.0, "t1": 20.0}}},
+    "mesh": {"segments": 40},
+    "initial": {"shape": "static"},
+    "run": {"t_end": 60.0, "output_interval": 1.0, "stop_when_settled": True},
+})
 ds = cat.simulate(case, None, progress=False).dataset()
 print(ds.attrs["status"], "at t =", float(ds.time[-1]), "s")
 
