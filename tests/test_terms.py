@@ -15,6 +15,7 @@ from catenaria.discretisation import kernels
 from catenaria.discretisation.chain import Chain
 from catenaria.physics.fields import CentralField, Rotation, UniformField
 from catenaria.physics.fluid import MorisonDrag, PointDrag
+from catenaria.physics.seabed import SeabedContact
 from catenaria.physics.terms import Gravity, LinearDrag, NodeLoads, SegmentLoads
 from catenaria.timefunctions import constant
 
@@ -47,6 +48,8 @@ def _terms(dim, n):
     }
     if dim == 3:
         terms["rotation"] = Rotation(w, [0.1, 0.2, -0.3], [0.3, -0.2, 1.0], 1.4)
+    normal = np.array([0.3, -0.2, 1.0][-dim:])
+    terms["seabed"] = SeabedContact(w, normal / np.linalg.norm(normal), 0.2, 5.0, 0.7, 0.4, 0.3)
     return terms
 
 

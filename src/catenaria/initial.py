@@ -144,6 +144,8 @@ def _check_static_exists(case: Case) -> None:
             f"existence threshold SE = {thr:.6g} of this redistribution wire; {advice}", thr)
     try:
         solve_static(case)
+    except NoClosedForm:  # a field or a seabed: the discrete solve decides
+        return
     except NoEquilibrium as err:
         raise NoEquilibrium(f"initial.shape = 'static': {err}; {advice}", err.threshold) from None
 

@@ -49,6 +49,7 @@ from ..physics.fluid import AddedMass, added_mass_of, fluid_terms
 from ..physics.masses import end_body_terms, point_masses
 from ..physics.laws import StringLaw, law_from_case
 from ..physics.models import model_of
+from ..physics.seabed import seabed_from_case
 from ..physics.terms import Gravity, LinearDrag, NodeLoads, NodeTerm, SegmentLoads, SegmentTerm, add_loads, \
     add_segment_loads, apply_jacobian, apply_loads, apply_segment_jacobian, apply_segment_loads, compiled_loads, \
     compiled_segment_loads
@@ -197,7 +198,9 @@ class Chain:
         d = resolve_damping(case)  # absolute keys as given, relative ones scaled to the case
         bodies = point_masses(case, mesh.s)
         mass = mesh.mass + bodies.mass
-        terms = fields_from_case(case, mass, mesh.mass / mesh.density) + fluid_terms(case, mesh, bodies)
+        length = mesh.mass / mesh.density  # each node's share of the rest length
+        terms = (fields_from_case(case, mass, length) + fluid_terms(case, mesh, bodies)
+                 + seabed_from_case(case, length, mesh.s))
         return cls(mesh, law_from_case(case), tuple(e.active(t) for e in ends_from_case(case)),
                    case.gravity, dim=case.dimension, drag=d.drag, transverse=d.transverse,
                    constraint=constraint, kernels=case.run.kernels, terms=tuple(terms),
@@ -778,6 +781,7 @@ class Chain:
             "work": float(np.sum(B[:, lay.W])),
             "force_a": forces[0],
             "force_b": forces[1],
+            **{key: value for term in self.terms for key, value in term.outputs(t, r).items()},
         }
 
     def static_residual(self, t: float, y: np.ndarray) -> float:

@@ -15,7 +15,7 @@ import numpy as np
 import scipy.sparse as sp
 from scipy.sparse.linalg import spsolve
 
-from ..case import Case
+from ..case import Case, case_from_dict
 from ..errors import CatenariaError, NoClosedForm, NoEquilibrium, UnverifiedSolution
 from ..physics.ends import configuration, ends_from_case
 from ..physics.fields import fields_from_case
@@ -73,8 +73,25 @@ def _uniform_approximation(case: Case) -> Case:
     Every field becomes the uniform field of its pull at the supports'
     centre (the tilted catenary of the local field carries the right tension
     and sag to first order); point masses along the line, bodies on spring
-    ends and the current are left out (Newton adds them).
+    ends and the current are left out (Newton adds them). On a seabed the
+    start is the elastic line's closed form on it where there is one (a
+    redistribution wire anchored on it), else the line without the seabed,
+    which the seabed's :meth:`~catenaria.physics.terms.NodeTerm.static_guess`
+    lifts onto it.
     """
+    if case.seabed is not None:
+        data = case.to_dict()
+        data.pop("initial", None)  # a start is not part of statics
+        if model_of(case).holds_length:
+            data["string"]["model"] = "elastic"
+            try:
+                elastic = case_from_dict(data)
+                solve_static(elastic)
+                return elastic
+            except CatenariaError:
+                data["string"]["model"] = case.string.model
+        data.pop("seabed")
+        case = case_from_dict(data)
     ends = [end for end in ends_from_case(case) if end.anchored]
     point = np.mean([end.point(0.0)[0] for end in ends], axis=0)
     lam = case.string.density
@@ -92,8 +109,6 @@ def _uniform_approximation(case: Case) -> Case:
         if data["ends"][name]["kind"] == "spring":
             for key in ("mass", "volume", "drag_area"):
                 data["ends"][name].pop(key, None)
-    from ..case import case_from_dict
-
     return case_from_dict(data)
 
 
@@ -174,6 +189,11 @@ def discrete_static(case: Case, t: float = 0.0, tol: float = 1e-11, max_iter: in
     chain = Chain.from_case(case, mesh)
     lay, dim, N = chain.layout, chain.dim, chain.N
     r, theta = _initial_guess(case, mesh)
+    for term in chain.terms:  # e.g. a seabed puts the nodes on it at their resting depth (a kink at contact)
+        r = term.static_guess(r)
+    for node, end in zip(chain.end_nodes, chain.ends):
+        if end.held:
+            r[node] = end.point(t)[0]
     free = [i for i in range(N + 1) if not (i in chain.end_nodes and chain.held[chain.end_nodes.index(i)])]
     free = np.array(free)
     p = lay.per_node
@@ -257,6 +277,7 @@ def discrete_static(case: Case, t: float = 0.0, tol: float = 1e-11, max_iter: in
         force_b=np.asarray(diag["force_b"]),
         configuration=configuration(*chain.ends),
         method="discrete",
+        extra={key: value for term in chain.terms for key, value in term.outputs(t, r).items()},
     )
 
 
