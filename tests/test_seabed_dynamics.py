@@ -167,3 +167,22 @@ def test_a_redistribution_wire_on_the_seabed_settles_onto_its_discrete_statics()
     assert abs(float(ds.length_error.isel(time=-1))) < 1e-9 * 100.0
     assert float(ds.theta.isel(time=-1)) == pytest.approx(static.theta, rel=1e-6)
     assert float(ds.touchdown_s.isel(time=-1)) == pytest.approx(static.extra["touchdown_s"])
+
+
+def test_in_water_the_line_on_the_seabed_is_the_closed_form_with_its_submerged_weight():
+    D, rho = 0.1, 1025.0
+    area = math.pi * D**2 / 4
+    data = _mooring(40).to_dict()
+    data["string"]["diameter"] = D
+    data["fluid"] = {"density": rho}
+    wet = cat.solve_static(cat.load_case(data))
+    from catenaria.statics.seabed import seabed_catenary
+
+    w_sub = (51.0 - rho * area) * G
+    line = seabed_catenary(100.0, w_sub, 5e7, 80.0, 30.0)
+    assert wet.extra["touchdown_s"] == pytest.approx(line.grounded, rel=1e-10)
+    assert wet.force_b == pytest.approx([line.H, line.V], rel=1e-10)
+    # and the discrete chain in water (buoyancy as a term, the penalty scaled to the submerged weight) agrees
+    discrete = discrete_static(cat.load_case(data))
+    kappa = w_sub / line.H
+    assert float(np.max(np.linalg.norm(discrete.position - wet.position, axis=1))) <= 0.5 * kappa * 2.5**2

@@ -406,6 +406,14 @@ class SegmentTerm:
     def energy(self, t: float, r: np.ndarray) -> float:
         return 0.0
 
+    def outputs(self, t: float, r: np.ndarray) -> dict[str, float]:
+        """Output values the term produces (none: see :meth:`NodeTerm.outputs`)."""
+        return {}
+
+    def static_guess(self, r: np.ndarray) -> np.ndarray:
+        """A start for the discrete static solve (unchanged: see :meth:`NodeTerm.static_guess`)."""
+        return r
+
     def breakpoints(self) -> list[float]:
         return []
 
