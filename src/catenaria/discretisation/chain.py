@@ -10,22 +10,27 @@ closed forms by O(h^2), free and forced ends included.
 
 Equations per node (``F_i = T_i e_i - T_{i-1} e_{i-1}``)::
 
-    free node   r_i' - v_i - mu_i (e_{i-1} - e_i)          = 0
-                m_i v_i' - F_i + m_i g(t) e_z + c m_i v_i - P_i(t) = 0
-    held node   r_i - p(t) = 0,    v_i - p'(t) = 0          (algebraic)
-    all nodes   D_i' - c m_i |v_i|^2 - c_KV h (d lam_i/dt)^2 - (end dashpot) = 0
-                W_i' - (external power at node i)           = 0
+    free node   r_i' - v_i - mu_i (e_{i-1} - e_i)                     = 0
+                (m_i I + M_i(r)) v_i' - F_i - ext_i(t, r, v) - P_i(t)  = 0
+    held node   r_i - p(t) = 0,    v_i - p'(t) = 0                     (algebraic)
+    all nodes   D_i' - (dissipated power: terms, Kelvin-Voigt, transverse lag, end dashpot) = 0
+                W_i' - (external power at node i)                      = 0
 
-``P_i`` is the load of a loaded end (a force, a spring). ``D`` and ``W`` accumulate
-the dissipated energy and the work of the external agents (end forces,
-moving supports through their reactions, a gravity ramp ``g'(t) m z``), so
-that ``kinetic + elastic + gravitational + dissipated - work`` is constant.
+``ext_i`` is the sum of the physics terms (:mod:`catenaria.physics.terms`:
+gravity ``-m_i g(t) e_z`` and drag ``-c m_i v_i``, fused into the core
+kernel, fields, buoyancy, fluid drag), ``M_i`` an added mass (or none),
+``P_i`` the load of a loaded end (a force, a spring). ``D`` and ``W``
+accumulate the dissipated energy and the work of the external agents (end
+forces, moving supports through their reactions, a gravity ramp
+``g'(t) m z``, a varying field, a current), so that ``kinetic + elastic +
+gravitational + dissipated - work`` is constant.
 
 Pieces it is assembled from (the chain knows none of their details):
 
 * :class:`~catenaria.discretisation.mesh.Mesh` -- nodes, rest lengths ``h``, masses;
 * a :class:`~catenaria.physics.laws.StringLaw` -- the tension and its derivatives;
 * two :class:`~catenaria.physics.ends.EndCondition` -- held points or end loads;
+* the physics terms (node and segment terms) and an optional added mass;
 * a constraint add-on (:mod:`.constraint`): the redistribution model's
   length constraint (``sigma, rho, Theta, mu`` rows), or none.
 
