@@ -257,3 +257,23 @@ def test_the_rotating_chain_and_a_line_in_a_current_converge_at_second_order():
                "ends": {"a": {"kind": "fixed", "position": [0.0, 0.0]}, "b": {"kind": "fixed", "position": [0.6, 0.2]}}}
     cur = _richardson_order(lambda N: load_case(current, {"mesh.segments": N}))
     assert np.all(np.abs(cur - 2.0) < 0.15), cur
+
+
+def test_energy_balance_closes_during_a_spin_up(tmp_path):
+    """omega ramped 0 -> 2 rad/s: the Euler force's work and the growing centrifugal potential are booked,
+    kinetic + elastic + potential + dissipated - work stays constant; mu varying too."""
+    case = load_case({
+        "string": {"stiffness": 200.0}, "gravity": {"g": 0.5}, "mesh": {"segments": 16},
+        "fields": [{"kind": "rotation", "axis": [1.0, 0.0, 0.0], "omega": {"type": "ramp", "start": [0.0],
+                                                                       "end": [2.0], "t1": 3.0}},
+                   {"kind": "central", "centre": [0.4, 0.0, -5.0], "mu": {"type": "sine", "amplitude": [2.0],
+                                                                          "frequency": 0.5}}],
+        "ends": {"a": {"kind": "fixed", "position": [0.0, 0.0, 0.0]}, "b": {"kind": "fixed", "position": [0.8, 0.0, 0.0]}},
+        "initial": {"shape": "parabola"},
+        "run": {"t_end": 4.0, "output_interval": 0.1, "rtol": 1e-9, "atol": 1e-12},
+    })
+    ds = xr.open_dataset(simulate(case, tmp_path / "spin.nc", progress=False).path)
+    E = ds.kinetic + ds.elastic + ds.gravitational + ds.dissipated - ds.work
+    scale = float(max(np.abs(ds.kinetic).max(), np.abs(ds.elastic).max(), np.abs(ds.gravitational).max()))
+    assert abs(float(ds.work[-1])) > 0.01
+    assert float(np.abs(E - E[0]).max()) / scale < 1e-6

@@ -10,7 +10,7 @@ them: Jacobian vs finite differences, compiled vs numpy, with held ends.
 import numpy as np
 import pytest
 
-from catenaria.case import GravitySpec, load_case
+from catenaria.case import FieldSpec, GravitySpec, load_case
 from catenaria.discretisation import kernels
 from catenaria.discretisation.chain import Chain
 from catenaria.physics.fields import CentralField, Rotation, UniformField
@@ -42,11 +42,18 @@ def _terms(dim, n):
         "drag": LinearDrag(w, 0.8),
         "uniform": UniformField(w, constant([0.3, -0.1, 0.2][:dim])),
         "uniform-ramp": UniformField(w, _timefunction(RAMP, dim)),
-        "central": CentralField(w, [0.2, -3.0, -4.0][:dim] if dim == 3 else [0.2, -5.0], 30.0),
+        "central": CentralField(w, [0.2, -3.0, -4.0][:dim] if dim == 3 else [0.2, -5.0], constant([30.0])),
         "point-drag": PointDrag(w, _timefunction(RAMP, dim), dim),
     }
+    terms["central-varying"] = CentralField(w, [0.2, -3.0, -4.0][:dim] if dim == 3 else [0.2, -5.0],
+                                            FieldSpec(kind="central", centre=[0.0] * dim, mu={
+                                                "type": "sine", "amplitude": [5.0], "frequency": 0.3}
+                                            ).scalar_function("mu"))
     if dim == 3:
-        terms["rotation"] = Rotation(w, [0.1, 0.2, -0.3], [0.3, -0.2, 1.0], 1.4)
+        terms["rotation"] = Rotation(w, [0.1, 0.2, -0.3], [0.3, -0.2, 1.0], constant([1.4]))
+        terms["rotation-spin-up"] = Rotation(w, [0.1, 0.2, -0.3], [0.3, -0.2, 1.0], FieldSpec(
+            kind="rotation", axis=[0.0, 0.0, 1.0], omega={"type": "sine", "amplitude": [1.2], "frequency": 0.4}
+        ).scalar_function("omega"))
     return terms
 
 
@@ -71,9 +78,10 @@ def test_term_consistency(dim, name):
         dx[k, c] = eps
         return (f(x + dx) - f(x - dx)) / (2 * eps)
 
-    # force = -grad U (at rest: the velocity-dependent part is not conservative)
+    # force = -grad U at rest, but for the part external agents power (dP/dv at rest: a spin-up's Euler force)
     if term.potential(t, r) is not None:
-        at_rest = term.loads(t, r, np.zeros_like(v)).force
+        rest = term.loads(t, r, np.zeros_like(v))
+        at_rest = rest.force - rest.power_dv
         for k in range(n):
             for c in range(dim):
                 grad = fd(lambda x: term.energy(t, x), r, k, c)

@@ -185,15 +185,17 @@ class FieldSpec(_Section):
         None, description="uniform: force per unit rest length (N m-1), a vector or a time function"
     )
     centre: Vector | None = Field(None, description="central: position of the attracting centre (m)")
-    mu: PositiveFloat | None = Field(
-        None, description="central: gravitational parameter G M of the centre (m3 s-2)"
+    mu: Union[PositiveFloat, TimeFunction, None] = Field(
+        None, description="central: gravitational parameter G M of the centre (m3 s-2), a number or a "
+                          "one-component time function"
     )
     point: Vector | None = Field(
         None, description="rotation: a point on the rotation axis (m); default the origin"
     )
     axis: Vector | None = Field(None, description="rotation: direction of the rotation axis (1, normalised)")
-    omega: FiniteFloat | None = Field(
-        None, description="rotation: angular velocity about 'axis' (rad s-1, right-handed)"
+    omega: Union[FiniteFloat, TimeFunction, None] = Field(
+        None, description="rotation: angular velocity about 'axis' (rad s-1, right-handed), a number or a "
+                          "one-component time function (a spin-up adds the Euler force)"
     )
 
     @model_validator(mode="after")
@@ -208,11 +210,22 @@ class FieldSpec(_Section):
                 raise ValueError(
                     f"'{key}' is only allowed with kind = {' or '.join(repr(k) for k in takes)}, not '{self.kind}'"
                 )
+        for key in ("mu", "omega"):
+            value = getattr(self, key)
+            if value is not None and not isinstance(value, (int, float)) and value.vector_length() != 1:
+                raise ValueError(f"'{key}' as a time function has one component ([value]), got {value.vector_length()}")
         if self.axis is not None and not any(self.axis):
             raise ValueError("'axis' must not be the zero vector (it gives the direction of the rotation axis)")
         if self.kind == "rotation" and self.point is None:
             self.point = [0.0] * len(self.axis)  # type: ignore[arg-type]
         return self
+
+    def scalar_function(self, key: str) -> TimeFunction | None:
+        """``mu`` or ``omega`` as a one-component time function (a number becomes a constant)."""
+        value = getattr(self, key)
+        if value is None:
+            return None
+        return constant([value]) if isinstance(value, (int, float)) else value
 
     @property
     def force_function(self) -> TimeFunction | None:
@@ -657,6 +670,9 @@ class Case(BaseModel):
         for spec, field in zip(self.fields, data.get("fields", [])):
             if spec.force is not None:
                 field["force"] = [float(v) for v in spec.force_function.value(t)]
+            for key in ("mu", "omega"):
+                if getattr(spec, key) is not None:
+                    field[key] = float(spec.scalar_function(key).value(t)[0])
         if self.fluid is not None and self.fluid.current is not None:
             data["fluid"]["current"] = [float(v) for v in self.fluid.current_function.value(t)]
         return case_from_dict(data)

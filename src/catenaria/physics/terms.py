@@ -160,7 +160,8 @@ def load_time_functions(case) -> list:
     The integrator starts a phase at their breakpoints and knows when the
     loads stop changing (the one place that lists the loads' time keys).
     """
-    functions = [spec.force_function for spec in case.fields]
+    functions = [f for spec in case.fields
+                 for f in (spec.force_function, spec.scalar_function("mu"), spec.scalar_function("omega"))]
     if case.fluid is not None:
         functions.append(case.fluid.current_function)
     return [f for f in functions if f is not None]
