@@ -219,3 +219,33 @@ def test_a_settled_run_with_an_end_body_has_the_end_force_of_its_statics(tmp_pat
     assert ds.attrs["status"] == "settled"
     cmp = compare_to_static(ds)
     assert cmp["force_b_difference_norm"] < 1e-8 and cmp["max_distance"] < 1e-3  # O(h^2) at N = 20
+
+
+def test_a_mid_line_mass_joins_two_arcs_of_the_end_force_family():
+    """Closed form, built here: below the mass the internal force carries its weight too, so
+    r(s) = r_F'(s) for s <= s0 with F' = F - M g e_z, and r(s0) + r_F(s) - r_F(s0) above; the chain with
+    the mass on a node converges to it at O(h^2)."""
+    from catenaria.statics import closed_forms as cf
+
+    M, s0, F, SE = 0.4, 0.4, (0.3, 0.1), 20.0
+
+    def case(N):
+        return load_case({"string": {"stiffness": SE}, "gravity": {"g": 1.0}, "mesh": {"segments": N},
+                          "masses": [{"s": s0, "mass": M}],
+                          "ends": {"a": {"kind": "fixed", "position": [0.0, 0.0]},
+                                   "b": {"kind": "force", "force": list(F)}}})
+
+    def exact(s):
+        below = cf.end_force_shape(np.minimum(s, s0), 1.0, 1.0, SE, F[0], F[1] - M)
+        above, at = cf.end_force_shape(s, 1.0, 1.0, SE, *F), cf.end_force_shape(np.array([s0]), 1.0, 1.0, SE, *F)
+        x = np.where(s <= s0, below.x, below.x + above.x - at.x[0])
+        z = np.where(s <= s0, below.z, below.z + above.z - at.z[0])
+        return np.column_stack([x, z])
+
+    errs = []
+    for N in (25, 50, 100):
+        sol = discrete_static(case(N))
+        errs.append(np.max(np.abs(sol.position - exact(sol.s))))
+    orders = np.log2(np.array(errs[:-1]) / errs[1:])
+    assert np.all(np.abs(orders - 2.0) < 0.15), (errs, orders)
+    assert errs[-1] < 1e-4
