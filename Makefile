@@ -32,6 +32,7 @@ bench: $(STAMP)
 	$(BIN)/pip install --quiet -e ".[bench]"
 	$(BIN)/python bench/bench_settle.py
 	$(BIN)/python bench/bench_moordyn.py
+	$(BIN)/python bench/bench_transient.py
 
 figures: $(STAMP)
 	$(BIN)/python postprocess/paper_figures.py -o $(OUT)/figures --overwrite

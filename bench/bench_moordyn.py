@@ -63,22 +63,23 @@ import numpy as np
 
 import catenaria as cat
 
-L, CHORD, W, G, EA = 100.0, 80.0, 500.0, 9.81, 5e7
-LAM = W / G
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from moordyn_driver import CHORD, EA, G, L, LAM, W, moordyn_dt, open_line  # noqa: E402
+
 CHUNK = 0.15 * math.sqrt(L / G)
 V_SETTLE = 1e-5 * math.sqrt(G * L)
 T_MAX = 600.0  # simulated seconds before a run counts as not settled
 MD_SIZES, CAT_SIZES = (50, 100, 200), (50, 100, 200, 400, 800, 1600, 3200)
 FIT_FROM = 400
-AIR = 1.225  # kg/m^3, the fluid MoorDyn's drag acts in
 MD_SCAN = [(1.0, 1.0), (1.0, 3.0), (0.5, 5.0), (1.0, 5.0), (1.0, 10.0)]  # (zeta, rho Cd d [kg/m^2])
 
 
 # ------------------------------------------------------------------ catenaria
-def catenaria_case(N: int, shape: str = "straight", model: str = "elastic", **run) -> cat.Case:
+def catenaria_case(N: int, shape: str = "straight", model: str = "elastic", compression: str = "slack",
+                   **run) -> cat.Case:
     string = {"model": model, "length": L, "density": LAM, "stiffness": EA}
     if model == "elastic":
-        string["compression"] = "slack"
+        string["compression"] = compression
     return cat.load_case({
         "title": f"bench_moordyn {model} {shape} N={N}",
         "string": string,
@@ -118,91 +119,27 @@ def run_child(N: int, shape: str, model: str = "elastic", **run) -> dict:
 
 
 # -------------------------------------------------------------------- MoorDyn
-def moordyn_input(N: int, zeta: float, kd: float) -> str:
-    dl = L / N
-    dt = 0.7 * dl / math.sqrt(EA / LAM)
-    d = 0.1
-    area = math.pi / 4 * d * d
-    ba = zeta * dl * math.sqrt(EA * LAM)  # MoorDyn's negative-BA formula, for the lengthened line
-    cd = kd / (AIR * d)
-    mass = LAM + AIR * area  # net weight in the fluid is exactly w
-    return f"""--------------------- MoorDyn Input File ------------------------------------
-catenaria bench_moordyn: stiff line released from slack
------------------------ LINE TYPES ------------------------------------------
-TypeName   Diam    Mass/m     EA         BA/-zeta    EI   Cd     Ca   CdAx   CaAx
-(name)     (m)     (kg/m)     (N)        (N-s/-)     (N-m^2) (-)  (-)  (-)    (-)
-line       {d!r}   {mass!r}   {EA!r}     {ba!r}      0    {cd!r} 0    0      0
----------------------- POINT PROPERTIES --------------------------------
-ID    Type      X       Y       Z       Mass   Volume  CdA    Ca
-(#)   (-)       (m)     (m)     (m)     (kg)   (m^3)   (m^2)  (-)
-1     Fixed     0       0       0       0      0       0      0
-2     Fixed     {CHORD!r} 0     0       0      0       0      0
----------------------- LINES ----------------------------------------
-ID   LineType   AttachA  AttachB  UnstrLen  NumSegs  LineOutputs
-(#)   (name)     (#)      (#)       (m)       (-)     (-)
-1     line       1        2         {0.999 * CHORD!r}  {N}  -
----------------------- OPTIONS -----------------------------------------
-0             writeLog
-{dt!r}        dtM
-{G!r}         g
-{AIR!r}       WtrDnsty
-100000        WtrDpth
-0             TmaxIC
-RK4           tScheme
-1             disableOutput
-1             disableOutTime
-------------------------- need this line --------------------------------------
-"""
-
-
-class _Quiet:
-    """MoorDyn's C++ core prints to file descriptor 1; keep it out of the tables."""
-
-    def __enter__(self):
-        sys.stdout.flush()
-        self.saved = os.dup(1)
-        self.null = os.open(os.devnull, os.O_WRONLY)
-        os.dup2(self.null, 1)
-
-    def __exit__(self, *exc):
-        os.dup2(self.saved, 1)
-        os.close(self.null)
-        os.close(self.saved)
-
-
 def run_moordyn(N: int, zeta: float, kd: float, workdir: Path, t_max: float | None = None) -> dict:
-    import moordyn
-
     t_max = T_MAX if t_max is None else t_max
-
-    path = workdir / f"md_{N}_{zeta}_{kd}.txt"
-    path.write_text(moordyn_input(N, zeta, kd))
-    dt = 0.7 * (L / N) / math.sqrt(EA / LAM)
+    dt = moordyn_dt(N)
     t0, c0 = time.perf_counter(), time.process_time()
-    with _Quiet():
-        system = moordyn.Create(str(path))
-        moordyn.Init(system, [], [])
-    line = moordyn.GetLine(system, 1)
-    moordyn.SetLineUnstretchedLength(line, L)
-    t, speeds, tensions, status = 0.0, [], [], "not settled"
-    try:
-        while t < t_max:
-            with _Quiet():
-                moordyn.Step(system, [], [], t, CHUNK)
-            t += CHUNK
-            speeds.append(max(float(np.linalg.norm(moordyn.GetLineNodeVel(line, i))) for i in range(N + 1)))
-            tensions.append(float(np.linalg.norm(moordyn.GetLineNodeTen(line, N))))
-            if len(speeds) > 5 and max(speeds[-6:]) < V_SETTLE and \
-                    max(tensions[-6:]) - min(tensions[-6:]) < 1e-4 * tensions[-1]:
-                status = "settled"
-                break
-    except RuntimeError as err:  # MoorDyn's explicit scheme blew up (NaN)
-        status = f"failed ({err})"
-    wall, cpu = time.perf_counter() - t0, time.process_time() - c0
-    failed = status.startswith("failed")
-    xz = None if failed else np.array([moordyn.GetLineNodePos(line, i) for i in range(N + 1)])[:, [0, 2]]
-    with _Quiet():
-        moordyn.Close(system)
+    speeds, tensions, status, xz = [], [], "not settled", None
+    with open_line(N, zeta, kd, workdir) as md:
+        try:
+            while md.t < t_max:
+                md.step(CHUNK)
+                speeds.append(md.max_speed())
+                tensions.append(md.end_tension())
+                if len(speeds) > 5 and max(speeds[-6:]) < V_SETTLE and \
+                        max(tensions[-6:]) - min(tensions[-6:]) < 1e-4 * tensions[-1]:
+                    status = "settled"
+                    break
+        except RuntimeError as err:  # MoorDyn's explicit scheme blew up (NaN)
+            status = f"failed ({err})"
+        wall, cpu = time.perf_counter() - t0, time.process_time() - c0
+        t = md.t
+        if not status.startswith("failed"):
+            xz = md.positions_xz()
     return dict(wall=wall, cpu=cpu, steps=int(round(t / dt)), status=status, t=t,
                 dist=shape_distance(xz, N) if xz is not None else math.nan)
 
@@ -221,7 +158,8 @@ def slope(ns, ws) -> float:
     return float(np.polyfit(np.log(np.asarray(ns, float)), np.log(np.asarray(ws, float)), 1)[0])
 
 
-def header(args) -> None:
+def header(args, title: str | None = None, case_lines: list[str] | None = None) -> None:
+    """The machine, versions and command lines every benchmark table starts with."""
     import moordyn
     import sksundae
     from importlib.metadata import version
@@ -233,17 +171,19 @@ def header(args) -> None:
     except (OSError, StopIteration):
         pass
     print("=" * 110)
-    print("bench_moordyn: stiff mooring line released from slack, catenaria (IDA) vs MoorDyn v2 (RK4)")
+    print(title or "bench_moordyn: stiff mooring line released from slack, catenaria (IDA) vs MoorDyn v2 (RK4)")
     print("=" * 110)
     print(f"case     : l = {L:g} m, chord {CHORD:g} m, w = {W:g} N/m, g = {G}, EA = {EA:g} N, compression slack,")
-    print(f"           released from the straight segment; settle checks every {CHUNK:.4g} s (0.15 sqrt(l/g));")
-    print(f"           MoorDyn settled: speeds < {V_SETTLE:.3g} m/s and end tension within 1e-4 over 5 chunks;")
-    print(f"           runs stop at t = {T_MAX:g} s (then 'not settled')")
+    for line in case_lines if case_lines is not None else [
+            f"released from the straight segment; settle checks every {CHUNK:.4g} s (0.15 sqrt(l/g));",
+            f"MoorDyn settled: speeds < {V_SETTLE:.3g} m/s and end tension within 1e-4 over 5 chunks;",
+            f"runs stop at t = {T_MAX:g} s (then 'not settled')"]:
+        print(f"           {line}")
     print(f"machine  : {platform.platform()}, python {platform.python_version()}, CPU {cpu}, nproc {os.cpu_count()},"
           f" load {' '.join(f'{x:.2f}' for x in os.getloadavg())}")
     print(f"versions : numpy {np.__version__}, scikit-sundae {sksundae.__version__}, moordyn {version('moordyn')}, "
           f"catenaria {cat.__version__}")
-    print(f"command  : {' '.join([os.path.relpath(sys.executable), os.path.relpath(__file__), *sys.argv[1:]])}")
+    print(f"command  : {' '.join([os.path.relpath(sys.executable), os.path.relpath(sys.argv[0]), *sys.argv[1:]])}")
     print()
 
 

@@ -364,6 +364,17 @@ class RunSpec(_Section):
     settle_dwell: NonNegativeFloat = Field(
         1.0, description="the settle criteria must hold this long before the run stops"
     )
+    method: Literal["auto", "ida", "imex"] = Field(
+        "auto",
+        description=(
+            "time integration: 'ida' (SUNDIALS IDA, implicit BDF, every phase), 'imex' (compiled "
+            "implicit-explicit ARS(2,2,2) with step control: springs and gravity explicit, damping "
+            "implicit; elastic string with still or free ends and constant gravity), 'auto' = imex "
+            "while the motion is wave-dominated, IDA once it is stiff-dominated or in a phase imex "
+            "does not take; the redistribution model always runs on IDA; the file's 'method' "
+            "attribute says what ran"
+        ),
+    )
     kernels: Literal["compiled", "numpy"] = Field(
         "compiled",
         description=(

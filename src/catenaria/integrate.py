@@ -129,6 +129,10 @@ def check_runnable(case: Case, t0: float = 0.0) -> None:
             f"gravity.ramp_time = {case.gravity.ramp_time:g}: must be 0 (no ramp) or >= {shortest:g} "
             f"(1e-9 run.t_end)"
         )
+    if run.method == "imex":
+        why = _imex_refusal(case)
+        if why:
+            raise CaseError(f"run.method = 'imex': {why}; use run.method = 'auto' or 'ida'")
     if run.linsolver == "band":
         neq = StateLayout(case.mesh.segments, case.dimension, case.string.model == "redistribution").size
         need = 8.0 * neq * neq
@@ -144,6 +148,22 @@ def check_runnable(case: Case, t0: float = 0.0) -> None:
                 f"ends.{name}.release_time = {end.release_time}: must lie inside the run, "
                 f"{t0} < release_time < run.t_end = {run.t_end}"
             )
+
+
+def _imex_refusal(case: Case) -> str | None:
+    """Why no phase of ``case`` may run on the IMEX scheme (None: every phase can)."""
+    if case.string.model != "elastic":
+        return "the redistribution model is a DAE and runs on IDA"
+    if case.run.kernels != "compiled":
+        return "it needs run.kernels = 'compiled'"
+    if case.gravity.ramp_time > 0:
+        return "gravity.ramp_time must be 0 (a ramped gravity runs on IDA)"
+    for name, end in (("a", case.ends.a), ("b", case.ends.b)):
+        if end.kind == "fixed" and end.motion is not None:
+            return f"ends.{name}.motion: a moving support runs on IDA"
+        if end.kind not in ("fixed", "free"):
+            return f"ends.{name}.kind = {end.kind!r}: only fixed (still) and free ends run on IMEX"
+    return None
 
 
 def _phase_boundaries(case: Case, t0: float, t_end: float) -> list[float]:
@@ -183,17 +203,9 @@ class _Solver:
         lay = chain.layout
         rows, cols = chain._rows, chain._cols
         self._rows, self._cols = rows, cols
-        scale_v = _speed_scale(case)
-        atol = np.empty((lay.nodes, lay.per_node))
-        a = case.run.atol
-        atol[:, lay.r] = a * case.string.length
-        atol[:, lay.v] = a * scale_v
-        atol[:, [lay.D, lay.W]] = a * case.string.mass * scale_v**2
+        atol = absolute_tolerances(case, chain)
         algebraic: list[int] = []
         if chain.redistribution:
-            atol[:, [lay.sigma]] = a * case.string.length
-            atol[:, [lay.rho]] = a * scale_v
-            atol[:, [lay.theta, lay.mu]] = MULTIPLIER_ATOL
             for k in (lay.sigma, lay.rho, lay.theta, lay.mu):
                 algebraic += list(np.arange(lay.nodes) * lay.per_node + k)
         for node, held in zip(chain.end_nodes, chain.held):
@@ -201,7 +213,7 @@ class _Solver:
                 algebraic += list(node * lay.per_node + lay.r.start + np.arange(2 * chain.dim))
         options = dict(
             rtol=case.run.rtol,
-            atol=atol.ravel(),
+            atol=atol,
             algebraic_idx=sorted(int(i) for i in algebraic) or None,
             max_num_steps=step_limit(case),
             max_step=case.run.max_step,
@@ -427,6 +439,27 @@ def step_limit(case: Case) -> int:
     return case.run.max_num_steps or max(100_000, 100 * case.mesh.segments)
 
 
+def absolute_tolerances(case: Case, chain: Chain) -> np.ndarray:
+    """Absolute tolerance of every unknown (IDA's and the IMEX scheme's): ``run.atol`` times its scale.
+
+    Positions scale with ``l``, velocities with :func:`_speed_scale`, energies
+    with ``m`` times its square; the redistribution multipliers are kept out of
+    the error test (:data:`MULTIPLIER_ATOL`).
+    """
+    lay = chain.layout
+    scale_v = _speed_scale(case)
+    atol = np.empty((lay.nodes, lay.per_node))
+    a = case.run.atol
+    atol[:, lay.r] = a * case.string.length
+    atol[:, lay.v] = a * scale_v
+    atol[:, [lay.D, lay.W]] = a * case.string.mass * scale_v**2
+    if chain.redistribution:
+        atol[:, [lay.sigma]] = a * case.string.length
+        atol[:, [lay.rho]] = a * scale_v
+        atol[:, [lay.theta, lay.mu]] = MULTIPLIER_ATOL
+    return atol.ravel()
+
+
 def _speed_scale(case: Case) -> float:
     """The velocity scale of IDA's absolute tolerances, ``sqrt(g l + SE / lam)``."""
     return math.sqrt(max(case.gravity.g * case.string.length, 1e-300)
@@ -537,6 +570,8 @@ class _Run:
         self.interrupts = _Interrupts()
         self.chains: list[Chain] = []
         self.status, self.message, self.events = "complete", "", []
+        #: (method, from, to) of every stretch of the run, in order (the ``method`` attribute of the file)
+        self.spans: list[list] = []
         self.t = self.t0
         self.written = -math.inf
         self.next_out = self.t0
@@ -554,7 +589,10 @@ class _Run:
         st["solver_jacobian_calls"] = sum(c.n_jacobian_calls for c in self.chains)
         st["solver_wall_time"] = _time.perf_counter() - self.wall0
         settled = self.status == "settled"
-        self.writer.set_attrs(**st, settled=int(settled), events="; ".join(self.events),
+        methods = list(dict.fromkeys(m for m, _, _ in self.spans)) or ["ida"]
+        st["solver_method_spans"] = "; ".join(f"{m} {a:.6g}..{self.t if b is None else b:.6g}"
+                                              for m, a, b in self.spans)
+        self.writer.set_attrs(**st, method="+".join(methods), settled=int(settled), events="; ".join(self.events),
                               settle_time=self.settle.start if settled else float("nan"))
 
     # ----------------------------------------------------------- running
@@ -595,13 +633,35 @@ class _Run:
             y, yp = chain.consistent_state(self.t, self.r, self.v, self.D, self.W)
             if self.written == -math.inf:
                 self._emit(chain, y)
+            self.stats["solver_phases"] += 1
+            if self._imex(chain, phase_end):
+                from .imex.phase import run_phase
+
+                y, needs_ida = run_phase(self, chain, y, phase_end, switch=self.case.run.method == "auto")
+                if not needs_ida:
+                    if self.status == "settled":
+                        break
+                    continue
+                B, lay = chain.layout.blocks(y), chain.layout
+                y, yp = chain.consistent_state(self.t, B[:, lay.r], B[:, lay.v], float(np.sum(B[:, lay.D])),
+                                               float(np.sum(B[:, lay.W])))
+            self.spans.append(["ida", self.t, None])  # closed in _record if the phase raises
             y = self._phase(chain, y, yp, phase_end)
+            self.spans[-1][2] = self.t
             if self.status == "settled":
                 break
         if self.written < self.t:  # the last state is always on file
             self._emit(chain, y)
         if self.status == "complete":
             self.message = f"reached t_end = {self.case.run.t_end:g}"
+
+    def _imex(self, chain: Chain, phase_end: float) -> bool:
+        """Whether this phase starts on the IMEX scheme (``run.method``, :mod:`catenaria.imex`)."""
+        if self.case.run.method == "ida":
+            return False
+        from .imex.forces import unsupported
+
+        return unsupported(chain, self.case.gravity, self.t, phase_end) is None
 
     def _phase(self, chain: Chain, y: np.ndarray, yp: np.ndarray, phase_end: float) -> np.ndarray:
         """Step one phase to its end (or to an event / settling); returns the last state.
@@ -618,7 +678,6 @@ class _Run:
         solver.interrupts = self.interrupts
         self.chains.append(chain)
         solver.start(self.t, y, yp)
-        st["solver_phases"] += 1
         while self.t < phase_end * (1 - 1e-14) - 1e-300:
             target = min(self.next_out, phase_end)
             before = solver.steps

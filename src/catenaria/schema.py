@@ -209,7 +209,8 @@ ATTRIBUTES: tuple[Attribute, ...] = (
     Attribute("model", "string model", check=_one_of(("elastic", "redistribution")),
               expected="'elastic' or 'redistribution'"),
     Attribute("configuration", "configuration family (catenaria.physics.ends.configuration)"),
-    Attribute("method", "how the state was computed"),
+    Attribute("method", "how the state was computed (run files: the integrators that ran, in order: "
+              "'ida', 'imex' or 'imex+ida'; solver_method_spans gives their time spans)"),
     Attribute("status", "how the run ended", kinds=("run",), check=_one_of(STATUSES),
               expected="one of " + ", ".join(STATUSES)),
     Attribute("status_reason", "why the run ended", kinds=("run",)),

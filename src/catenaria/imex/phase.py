@@ -1,0 +1,176 @@
+"""The implicit-explicit scheme inside a run: one phase (or its wave-dominated start) stepped by :mod:`.scheme`.
+
+:func:`run_phase` is what :class:`catenaria.integrate._Run` calls for a
+phase the scheme can take (:func:`.forces.unsupported`). It steps from
+output to output with :func:`.scheme.advance` (compiled; Python only at the
+outputs and every :data:`CALL_STEPS` steps, for signals and the progress
+bar), writes the outputs and checks settling there, exactly as the IDA loop
+does.
+
+``run.method = "auto"`` hands the rest of the phase to IDA at the first
+output where the motion has become stiff-dominated, i.e. where the
+springs' stability, not accuracy, limits the explicit part of the step
+(IDA's implicit steps are not limited that way):
+
+* the interval's mean accepted step reached :data:`SWITCH_FRACTION` of the
+  springs' stability step :func:`stability_step` while a segment is taut
+  (large steps of a slack line in free fall are not limited by anything), or
+* the line is nearly at rest: every node slower than :data:`SWITCH_QUIET`
+  times the velocity tolerance ``atol_v`` (an explicit step's error at the
+  level of its tolerance keeps the nodes jittering at ~``atol_v``, above
+  the settle test's speed threshold, while IDA's Newton iteration drives
+  them to rest: the unit hanging chain at N = 100 kept speeds ~1e-9 to
+  t = 200 and never said it had settled), or
+* more than :data:`SWITCH_REJECTED` of its step attempts (at least
+  :data:`SWITCH_MIN_ATTEMPTS`) were rejected (an instability the error
+  estimate caught), or
+* the step collapsed (a segment chattering at the kink of the tension-only
+  law, whose one-sided Kelvin-Voigt force the error test cannot resolve):
+  IDA takes over from the last accepted state (with ``"imex"`` the run
+  fails with the advice of IDA's collapsed-step message).
+
+Held at its stability limit, an explicit step neither damps nor excites
+the marginal mode, and a line that IDA settles to rest (kinetic energy
+1e-13 of its scale) keeps a residual jitter (1e-9 measured, the settle test
+never passes). Like LSODA's switch from Adams to BDF this detects stiffness
+from the explicit method's step; unlike LSODA it does not switch back
+inside the phase (a release starts a new phase, which starts on this
+scheme again).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from ..errors import SolverFailure
+from . import scheme
+from .forces import rhs_parameters
+
+#: "auto" switches to IDA after an output interval with more than this share of rejected attempts
+#: (snaps of a release from slack reject ~20 % of the attempts; a step held at the springs'
+#: stability limit rejects about every second one)
+SWITCH_REJECTED = 0.5
+#: "auto" switches to IDA once every node is slower than this many velocity tolerances
+SWITCH_QUIET = 1000.0
+#: ... and at least this many attempts (a few rejections in a quiet interval say nothing)
+SWITCH_MIN_ATTEMPTS = 10
+#: "auto" switches to IDA once the mean accepted step of an output interval reaches this share of
+#: :func:`stability_step` (a release's snaps keep the step far below it: 3e-4 s against 0.019 s on
+#: the benchmark line at N = 100)
+SWITCH_FRACTION = 0.25
+#: node-steps per compiled call between two looks from Python (signals, progress bar): ~0.1 s
+CALL_WORK = 500_000
+
+
+def _taut(chain, y: np.ndarray) -> bool:
+    """Whether a segment of the state is longer than its rest length."""
+    r = chain.layout.blocks(y)[:, chain.layout.r]
+    return bool(np.any(np.linalg.norm(np.diff(r, axis=0), axis=1) > chain.h))
+
+
+def stability_step(chain, case) -> float:
+    """The springs' stability step of the explicit part, ``2 / omega*``.
+
+    With the damping implicit, a mode of frequency ``omega`` that Kelvin-Voigt
+    overdamps (``omega > 2 / tau``) is stable up to a step of ~``2 tau``; the
+    underdamped ones need ``h omega <~ 2``. So ``omega*`` is the lower of
+    ``2 / tau`` and the grid's highest axial frequency ``2 sqrt(SE / lam) / h``.
+    """
+    table = chain._ktable
+    slope = float(np.max(table[2]))
+    tau = float(table[4]) / float(table[3]) if table[3] > 0 else 0.0
+    omega_grid = 2.0 * math.sqrt(slope / case.string.density) / float(np.min(chain.h))
+    omega = min(2.0 / tau, omega_grid) if tau > 0 else omega_grid
+    return 2.0 / omega
+
+
+class ExplicitStepper:
+    """The implicit-explicit step on one chain: the compiled forces, tolerances and counters."""
+
+    def __init__(self, chain, case, t: float, atol: np.ndarray) -> None:
+        self.P = rhs_parameters(chain, case.gravity, t)
+        self.idx, self.mass = chain._kidx, chain._kmass
+        self.free = np.ascontiguousarray(chain.free_nodes, dtype=float)
+        self.rtol = float(case.run.rtol)
+        self.atol = np.ascontiguousarray(atol, dtype=float)
+        self.hmax = case.run.max_step if case.run.max_step > 0 else math.inf
+        self.h = 0.0
+        self.stats = np.zeros(4)
+
+    def advance(self, y: np.ndarray, t: float, target: float, max_steps: int) -> tuple[float, int]:
+        """Step ``y`` in place towards ``target``; returns ``(t, status)`` (:data:`scheme.REACHED`, ...)."""
+        t, self.h, status = scheme.advance(y, t, target, self.h, self.rtol, self.atol, self.hmax, max_steps,
+                                         self.P, self.idx, self.mass, self.free, self.stats)
+        return t, status
+
+
+def run_phase(run, chain, y: np.ndarray, phase_end: float, switch: bool) -> tuple[np.ndarray, bool]:
+    """Step one phase of ``run`` (a :class:`catenaria.integrate._Run`) with RKC.
+
+    Returns the last state and whether the phase still needs IDA from
+    ``run.t`` on (``switch`` allowed and the motion became stiff-dominated).
+    """
+    from ..integrate import _step_note, absolute_tolerances, step_limit
+
+    case, st = run.case, run.stats
+    stepper = ExplicitStepper(chain, case, run.t, absolute_tolerances(case, chain))
+    y = np.array(y, dtype=float)
+    limit = step_limit(case)
+    h_stab = stability_step(chain, case)
+    atol_v = float(np.min(chain.layout.blocks(stepper.atol)[:, chain.layout.v]))
+    call_steps = max(100, CALL_WORK // chain.N)
+    t_start = run.t
+    for key in ("solver_imex_steps", "solver_imex_rejected", "solver_imex_force_calls"):
+        st.setdefault(key, 0)
+    needs_ida = False
+    try:
+        while run.t < phase_end * (1 - 1e-14) - 1e-300:
+            target = min(run.next_out, phase_end)
+            before, interval_start = stepper.stats.copy(), run.t
+            while run.t < target:
+                done = stepper.stats[scheme.STEPS] + stepper.stats[scheme.REJECTED] - before[scheme.STEPS] \
+                    - before[scheme.REJECTED]
+                failure = None
+                if done >= limit:
+                    failure = (f"the IMEX scheme could not reach the next output time {target:.6g} in "
+                               f"run.max_num_steps = {limit} steps (at t = {run.t:.6g}, step {stepper.h:.3g}")
+                else:
+                    t0 = run.t
+                    run.t, status = stepper.advance(y, run.t, target, int(min(call_steps, limit - done)))
+                    run.interrupts.check()
+                    run.bar.update(run.t - t0)
+                    if status == scheme.TOO_SMALL:
+                        failure = f"the IMEX scheme's step fell to {stepper.h:.3g} at t = {run.t:.6g}"
+                if failure:
+                    if switch:  # IDA takes over from the last accepted state
+                        return y, True
+                    raise SolverFailure(
+                        f"{failure} ({_step_note(case, chain, stepper.h)}); the output holds the run up to the "
+                        "last completed output time")
+            steps = stepper.stats[scheme.STEPS] - before[scheme.STEPS]
+            if steps:
+                st["solver_last_step"] = (run.t - interval_start) / steps
+            if run.t >= run.next_out - 1e-12 * max(1.0, abs(run.next_out)):
+                run._emit(chain, y)
+            if case.run.stop_when_settled and run.settle.update(chain, run.t, y):
+                run.status = "settled"
+                run.message = f"settled at t = {run.settle.start:.6g} (criteria held for {run.settle.dwell:g})"
+                break
+            rejected = stepper.stats[scheme.REJECTED] - before[scheme.REJECTED]
+            attempts = steps + rejected
+            unstable = attempts >= SWITCH_MIN_ATTEMPTS and rejected > SWITCH_REJECTED * attempts
+            at_limit = steps and (run.t - interval_start) / steps >= SWITCH_FRACTION * h_stab and _taut(chain, y)
+            quiet = float(np.max(np.abs(chain.layout.blocks(y)[:, chain.layout.v]))) <= SWITCH_QUIET * atol_v
+            if switch and (unstable or at_limit or quiet) and run.t < phase_end:
+                needs_ida = True
+                break
+    finally:
+        s = stepper.stats
+        st["solver_steps"] += int(s[scheme.STEPS] + s[scheme.REJECTED])
+        st["solver_imex_steps"] += int(s[scheme.STEPS])
+        st["solver_imex_rejected"] += int(s[scheme.REJECTED])
+        st["solver_imex_force_calls"] += int(s[scheme.RHS_CALLS])
+        run.spans.append(("imex", t_start, run.t))
+    return y, needs_ida

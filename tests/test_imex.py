@@ -1,0 +1,134 @@
+"""The IMEX scheme (catenaria.imex) against independent truths: IDA, its order, energy, statics.
+
+The line is the stiff benchmark line of ``bench/bench_moordyn.py`` (l = 100 m,
+EA = 5e7 N, tension-only) on a coarse mesh, released from the straight
+slack start: every segment snaps taut, the case the scheme is for.
+"""
+
+import math
+
+import numpy as np
+import pytest
+import xarray as xr
+
+from catenaria.case import load_case
+from catenaria.discretisation.chain import Chain
+from catenaria.discretisation.mesh import Mesh
+from catenaria.errors import CaseError
+from catenaria.integrate import absolute_tolerances, simulate
+
+L, CHORD, LAM, EA, G = 100.0, 80.0, 500.0 / 9.81, 5e7, 9.81
+
+
+def line(N=20, **run):
+    return load_case({
+        "string": {"length": L, "density": LAM, "stiffness": EA, "compression": "slack"},
+        "gravity": {"g": G},
+        "ends": {"a": {"kind": "fixed", "position": [0.0, 0.0]}, "b": {"kind": "fixed", "position": [CHORD, 0.0]}},
+        "mesh": {"segments": N},
+        "initial": {"shape": "straight"},
+        "run": {"t_end": 3.0, "output_interval": 0.25, **run},
+    })
+
+
+def positions(ds):
+    return np.stack([ds.x.values, ds.z.values], axis=-1)
+
+
+def run(case, tmp_path, name):
+    result = simulate(case, tmp_path / name, progress=False)
+    return result, xr.open_dataset(result.path)
+
+
+@pytest.fixture(scope="module")
+def reference(tmp_path_factory):
+    """IDA at rtol 1e-10: the converged release transient (an independent integrator)."""
+    tmp = tmp_path_factory.mktemp("imex")
+    _, ds = run(line(method="ida", rtol=1e-10, atol=1e-12), tmp, "ida.nc")
+    return positions(ds)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("rtol", [1e-4, 1e-6])
+def test_error_follows_the_tolerance_through_the_snaps(reference, tmp_path, rtol):
+    result, ds = run(line(method="imex", rtol=rtol, atol=min(1e-9, 1e-2 * rtol)), tmp_path, "imex.nc")
+    assert result.stats["solver_imex_steps"] > 0 and result.stats["solver_residual_calls"] == 0
+    assert float(np.min(ds.segment_stretch.values.max(axis=0))) > 1.0  # every segment has snapped taut
+    error = float(np.max(np.linalg.norm(positions(ds) - reference, axis=-1))) / L
+    assert error <= 10 * rtol
+
+
+def test_second_order_at_fixed_steps():
+    """Fixed steps (no error control) h, h/2, h/4 of a swing about the static state: error / 4 per halving."""
+    from catenaria.imex import scheme
+    from catenaria.imex.forces import rhs_parameters
+
+    from catenaria.statics import solve_static
+
+    case = line(N=40, method="imex")
+    mesh = Mesh.from_case(case)
+    chain = Chain.from_case(case, mesh)
+    r = solve_static(case).position.copy()  # the closed-form catenary (taut), pulled down in the middle
+    r[:, 1] -= 0.005 * np.sin(np.linspace(0.0, math.pi, 41))
+    y0, _ = chain.consistent_state(0.0, r, np.zeros_like(r))
+    assert float(np.min(chain.diagnostics(0.0, y0)["segment_stretch"])) > 1.0  # taut: no snaps, a smooth motion
+    P = rhs_parameters(chain, case.gravity, 0.0)
+    free = np.asarray(chain.free_nodes, float)
+    atol = np.full(y0.size, 1e30)  # every step accepted: the step is max_step
+
+    def final(n, t_end=0.5):
+        y, h = y0.copy(), t_end / n
+        scheme.advance(y, 0.0, t_end, h, 1.0, atol, h, 10**7, P, chain._kidx, chain._kmass, free, np.zeros(4))
+        return chain.layout.blocks(y)[:, chain.layout.r].copy()
+
+    exact = final(2**14)
+    errors = [float(np.max(np.abs(final(n) - exact))) for n in (128, 256, 512, 1024)]
+    orders = np.log2(np.array(errors[:-1]) / np.array(errors[1:]))
+    assert np.all(orders > 1.8) and np.all(orders < 2.3), (errors, orders)
+
+
+def test_energy_balance_through_the_snaps(tmp_path):
+    """kinetic + elastic + gravitational + dissipated - work stays constant (D: the scheme's own quadrature)."""
+    result, ds = run(line(method="imex", rtol=1e-7, atol=1e-10), tmp_path, "imex.nc")
+    E = ds.kinetic + ds.elastic + ds.gravitational + ds.dissipated - ds.work
+    scale = float(np.abs(ds.gravitational).max())
+    assert float(ds.dissipated[-1]) > 0.1 * scale  # the snaps dissipate: the check is not trivial
+    assert float(np.abs(E - E[0]).max()) / scale < 1e-4
+
+
+def test_settles_where_ida_settles(tmp_path):
+    """'auto': IMEX through the snaps, IDA once stiff-dominated; settled where IDA alone settles."""
+    from catenaria.statics import solve_static
+
+    case = line(N=20, t_end=200.0, output_interval=0.5, stop_when_settled=True)
+    result, ds = run(case, tmp_path, "auto.nc")
+    assert result.status == "settled"
+    assert ds.attrs["method"] == "imex+ida" and result.stats["solver_imex_steps"] > 1000
+    ida, ds_ida = run(line(N=20, t_end=200.0, output_interval=0.5, stop_when_settled=True, method="ida"),
+                      tmp_path, "ida.nc")
+    assert ida.status == "settled"
+    assert np.max(np.abs(positions(ds)[-1] - positions(ds_ida)[-1])) <= 1e-6 * L
+    # and on the static limit, to the chain's O(h^2) (5.7e-5 l at N = 50 in bench_moordyn)
+    assert np.max(np.linalg.norm(positions(ds)[-1] - solve_static(case).position, axis=1)) <= 1e-3 * L
+
+
+def test_method_recorded_and_refused(tmp_path):
+    result, ds = run(line(method="ida", t_end=0.5), tmp_path, "ida.nc")
+    assert ds.attrs["method"] == "ida" and "solver_imex_steps" not in result.stats
+    result, ds = run(line(method="imex", t_end=0.5), tmp_path, "imex.nc")
+    assert ds.attrs["method"] == "imex" and ds.attrs["solver_method_spans"] == "imex 0..0.5"
+    # the redistribution model is a DAE: IMEX refuses it with the field named
+    red = line(method="imex").model_dump()
+    red["string"].update(model="redistribution", compression="spring")
+    with pytest.raises(CaseError, match="run.method = 'imex'"):
+        simulate(load_case(red), tmp_path / "red.nc", progress=False)
+
+
+def test_same_tolerances_as_ida():
+    """The scheme reads IDA's per-unknown absolute tolerances (one definition)."""
+    case = line()
+    chain = Chain.from_case(case)
+    atol = absolute_tolerances(case, chain)
+    lay = chain.layout
+    B = atol.reshape(lay.nodes, lay.per_node)
+    assert np.all(B[:, lay.r] == case.run.atol * L)
