@@ -132,3 +132,36 @@ def test_same_tolerances_as_ida():
     lay = chain.layout
     B = atol.reshape(lay.nodes, lay.per_node)
     assert np.all(B[:, lay.r] == case.run.atol * L)
+
+
+@pytest.mark.parametrize("dim", [2, 3])
+def test_block_solve_is_the_dense_solve(dim):
+    """The block-tridiagonal factor/solve equals numpy's dense solve of the assembled damping matrix."""
+    from catenaria.imex import scheme
+
+    rng = np.random.default_rng(7)
+    n = 9
+    e = rng.normal(size=(n - 1, dim))
+    e /= np.linalg.norm(e, axis=1)[:, None]
+    kv, a = rng.uniform(0.1, 5.0, n - 1), rng.uniform(0.0, 2.0, n - 1)
+    C = np.array([kv[j] * np.outer(e[j], e[j]) + a[j] * (np.eye(dim) - np.outer(e[j], e[j])) for j in range(n - 1)])
+    mass, free = rng.uniform(0.5, 2.0, n), np.ones(n)
+    free[0] = 0.0  # a held node
+    drag, k = 0.3, 0.7
+    A = np.zeros((n * dim, n * dim))
+    for i in range(n):
+        blk = slice(i * dim, (i + 1) * dim)
+        if not free[i]:
+            A[blk, blk] = np.eye(dim)
+            continue
+        A[blk, blk] = mass[i] * (1 + k * drag) * np.eye(dim)
+        for j, other in ((i - 1, i - 1), (i, i + 1)):  # segment j joins i and `other`
+            if 0 <= j < n - 1:
+                A[blk, blk] += k * C[j]
+                if free[other]:
+                    A[blk, other * dim:(other + 1) * dim] -= k * C[j]
+    b = rng.normal(size=(n, dim))
+    Dinv, Lf, x = np.zeros((n, dim, dim)), np.zeros((n, dim, dim)), np.zeros((n, dim))
+    scheme.factor(C, mass, free, drag, k, Dinv, Lf)
+    scheme.solve(C, free, k, Dinv, Lf, b, x)
+    assert np.allclose(x.ravel(), np.linalg.solve(A, b.ravel()), rtol=1e-12, atol=1e-12)

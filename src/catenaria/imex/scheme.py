@@ -74,13 +74,55 @@ def _inv(A, out, dim):
 
 
 @_jit
+def _factor2(C, mass, free, drag, k, Dinv, Lf):
+    """:func:`factor` for 2-D blocks, in scalars (the common case; ~5x faster than the general loops)."""
+    n = mass.size
+    p00 = p01 = p11 = 0.0  # previous pivot's inverse (symmetric)
+    for i in range(n):
+        if free[i] > 0.0:
+            m = mass[i] * (1.0 + k * drag)
+            d00, d01, d11 = m, 0.0, m
+            if i > 0:
+                d00 += k * C[i - 1, 0, 0]
+                d01 += k * C[i - 1, 0, 1]
+                d11 += k * C[i - 1, 1, 1]
+            if i < n - 1:
+                d00 += k * C[i, 0, 0]
+                d01 += k * C[i, 0, 1]
+                d11 += k * C[i, 1, 1]
+            if i > 0 and free[i - 1] > 0.0:
+                a00, a01, a11 = -k * C[i - 1, 0, 0], -k * C[i - 1, 0, 1], -k * C[i - 1, 1, 1]
+                # L = A Dinv_{i-1};  D -= L A (A symmetric)
+                l00 = a00 * p00 + a01 * p01
+                l01 = a00 * p01 + a01 * p11
+                l10 = a01 * p00 + a11 * p01
+                l11 = a01 * p01 + a11 * p11
+                Lf[i, 0, 0], Lf[i, 0, 1], Lf[i, 1, 0], Lf[i, 1, 1] = l00, l01, l10, l11
+                d00 -= l00 * a00 + l01 * a01
+                d01 -= l00 * a01 + l01 * a11
+                d11 -= l10 * a01 + l11 * a11
+            else:
+                Lf[i, 0, 0] = Lf[i, 0, 1] = Lf[i, 1, 0] = Lf[i, 1, 1] = 0.0
+        else:
+            d00, d01, d11 = 1.0, 0.0, 1.0
+            Lf[i, 0, 0] = Lf[i, 0, 1] = Lf[i, 1, 0] = Lf[i, 1, 1] = 0.0
+        det = d00 * d11 - d01 * d01
+        p00, p01, p11 = d11 / det, -d01 / det, d00 / det
+        Dinv[i, 0, 0], Dinv[i, 0, 1], Dinv[i, 1, 0], Dinv[i, 1, 1] = p00, p01, p01, p11
+
+
+@_jit
 def factor(C, mass, free, drag, k, Dinv, Lf):
     """Block LU of ``M (1 + k drag) + k L(C)`` (``L`` the damping Laplacian; held nodes: identity rows).
 
     ``Dinv[i]`` the inverted pivot blocks, ``Lf[i]`` the elimination factors
-    (block Thomas), for :func:`solve`.
+    (block Thomas), for :func:`solve`. The matrix is symmetric positive
+    definite (``C_j`` are), so no pivoting is needed.
     """
     n, dim = mass.size, C.shape[1]
+    if dim == 2:
+        _factor2(C, mass, free, drag, k, Dinv, Lf)
+        return
     Dp = np.empty((dim, dim))
     for i in range(n):
         for c in range(dim):
@@ -122,6 +164,25 @@ def factor(C, mass, free, drag, k, Dinv, Lf):
 def solve(C, free, k, Dinv, Lf, b, x):
     """``x`` from the factors of :func:`factor` and the right-hand side ``b`` (``(n, dim)``; held rows: b)."""
     n, dim = b.shape
+    if dim == 2:
+        w0 = w1 = 0.0
+        for i in range(n):  # forward sweep, in place in x
+            s0, s1 = b[i, 0], b[i, 1]
+            if i > 0:
+                s0 -= Lf[i, 0, 0] * w0 + Lf[i, 0, 1] * w1
+                s1 -= Lf[i, 1, 0] * w0 + Lf[i, 1, 1] * w1
+            x[i, 0], x[i, 1] = s0, s1
+            w0, w1 = s0, s1
+        x0 = x1 = 0.0
+        for i in range(n - 1, -1, -1):
+            t0, t1 = x[i, 0], x[i, 1]
+            if i < n - 1 and free[i] > 0.0 and free[i + 1] > 0.0:
+                t0 += k * (C[i, 0, 0] * x0 + C[i, 0, 1] * x1)
+                t1 += k * (C[i, 1, 0] * x0 + C[i, 1, 1] * x1)
+            x0 = Dinv[i, 0, 0] * t0 + Dinv[i, 0, 1] * t1
+            x1 = Dinv[i, 1, 0] * t0 + Dinv[i, 1, 1] * t1
+            x[i, 0], x[i, 1] = x0, x1
+        return
     w = x  # forward sweep in place: x[i + 1] is only read after it was overwritten by the back sweep
     t = np.empty(3)
     for i in range(n):
