@@ -268,7 +268,7 @@ def linsolver_crossover(sizes=(200, 800, 1600)) -> None:
     for N in sizes:
         out = {}
         for kind in ("band", "sparse"):
-            out[kind] = run_catenaria(N, "parabola", linsolver=kind, t_end=8.0, stop_when_settled=False)
+            out[kind] = run_catenaria(N, "parabola", linsolver=kind, t_end=8.0, stop_when_settled=False, method="ida")
         b, s = out["band"], out["sparse"]
         pb, ps = 1e3 * b["wall"] / b["steps"], 1e3 * s["wall"] / s["steps"]
         print(f"{N:>5} {6 * (N + 1):>8} | {b['wall']:>7.2f} {b['steps']:>6} {pb:>8.3f} | {s['wall']:>8.2f} "
