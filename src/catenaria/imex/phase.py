@@ -3,7 +3,7 @@
 :func:`run_phase` is what :class:`catenaria.integrate._Run` calls for a
 phase the scheme can take (:func:`.forces.unsupported`). It steps from
 output to output with :func:`.scheme.advance` (compiled; Python only at the
-outputs and every :data:`CALL_STEPS` steps, for signals and the progress
+outputs and every :data:`CALL_WORK` node-steps, for signals and the progress
 bar), writes the outputs and checks settling there, exactly as the IDA loop
 does.
 
@@ -21,13 +21,16 @@ springs' stability, not accuracy, limits the explicit part of the step
   the settle test's speed threshold, while IDA's Newton iteration drives
   them to rest: the unit hanging chain at N = 100 kept speeds ~1e-9 to
   t = 200 and never said it had settled), or
-* more than :data:`SWITCH_REJECTED` of its step attempts (at least
-  :data:`SWITCH_MIN_ATTEMPTS`) were rejected (an instability the error
-  estimate caught), or
 * the step collapsed (a segment chattering at the kink of the tension-only
   law, whose one-sided Kelvin-Voigt force the error test cannot resolve):
   IDA takes over from the last accepted state (with ``"imex"`` the run
   fails with the advice of IDA's collapsed-step message).
+
+(A third rule, on the share of rejected attempts, was measured and
+dropped: the bursts of rejections near the end of a release's snaps, more
+than half the attempts at t = 2.85 s on the benchmark line at N = 400 and
+rtol 1e-3, handed the last snaps to IDA: 11.2 s instead of ~4 s. A step
+held at the springs' limit is caught by the first rule.)
 
 Held at its stability limit, an explicit step neither damps nor excites
 the marginal mode, and a line that IDA settles to rest (kinetic energy
@@ -48,14 +51,8 @@ from ..errors import SolverFailure
 from . import scheme
 from .forces import rhs_parameters
 
-#: "auto" switches to IDA after an output interval with more than this share of rejected attempts
-#: (snaps of a release from slack reject ~20 % of the attempts; a step held at the springs'
-#: stability limit rejects about every second one)
-SWITCH_REJECTED = 0.5
 #: "auto" switches to IDA once every node is slower than this many velocity tolerances
 SWITCH_QUIET = 1000.0
-#: ... and at least this many attempts (a few rejections in a quiet interval say nothing)
-SWITCH_MIN_ATTEMPTS = 10
 #: "auto" switches to IDA once the mean accepted step of an output interval reaches this share of
 #: :func:`stability_step` (a release's snaps keep the step far below it: 3e-4 s against 0.019 s on
 #: the benchmark line at N = 100)
@@ -158,12 +155,9 @@ def run_phase(run, chain, y: np.ndarray, phase_end: float, switch: bool) -> tupl
                 run.status = "settled"
                 run.message = f"settled at t = {run.settle.start:.6g} (criteria held for {run.settle.dwell:g})"
                 break
-            rejected = stepper.stats[scheme.REJECTED] - before[scheme.REJECTED]
-            attempts = steps + rejected
-            unstable = attempts >= SWITCH_MIN_ATTEMPTS and rejected > SWITCH_REJECTED * attempts
             at_limit = steps and (run.t - interval_start) / steps >= SWITCH_FRACTION * h_stab and _taut(chain, y)
             quiet = float(np.max(np.abs(chain.layout.blocks(y)[:, chain.layout.v]))) <= SWITCH_QUIET * atol_v
-            if switch and (unstable or at_limit or quiet) and run.t < phase_end:
+            if switch and (at_limit or quiet) and run.t < phase_end:
                 needs_ida = True
                 break
     finally:
