@@ -26,7 +26,7 @@ _jit = _kernels._jit
 
 
 def unsupported(chain, gravity, t0: float, t1: float) -> str | None:
-    """Why the explicit scheme cannot take this phase of ``chain`` on ``[t0, t1]`` (None: it can)."""
+    """Why the IMEX scheme cannot take this phase of ``chain`` on ``[t0, t1]`` (None: it can)."""
     if chain.redistribution:
         return "the redistribution model is a DAE (length constraint)"
     if chain.kernels != "compiled":

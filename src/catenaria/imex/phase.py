@@ -83,7 +83,7 @@ def stability_step(chain, case) -> float:
     return 2.0 / omega
 
 
-class ExplicitStepper:
+class ImexStepper:
     """The implicit-explicit step on one chain: the compiled forces, tolerances and counters."""
 
     def __init__(self, chain, case, t: float, atol: np.ndarray) -> None:
@@ -104,7 +104,7 @@ class ExplicitStepper:
 
 
 def run_phase(run, chain, y: np.ndarray, phase_end: float, switch: bool) -> tuple[np.ndarray, bool]:
-    """Step one phase of ``run`` (a :class:`catenaria.integrate._Run`) with RKC.
+    """Step one phase of ``run`` (a :class:`catenaria.integrate._Run`) with the IMEX scheme.
 
     Returns the last state and whether the phase still needs IDA from
     ``run.t`` on (``switch`` allowed and the motion became stiff-dominated).
@@ -112,7 +112,7 @@ def run_phase(run, chain, y: np.ndarray, phase_end: float, switch: bool) -> tupl
     from ..integrate import _step_note, absolute_tolerances, step_limit
 
     case, st = run.case, run.stats
-    stepper = ExplicitStepper(chain, case, run.t, absolute_tolerances(case, chain))
+    stepper = ImexStepper(chain, case, run.t, absolute_tolerances(case, chain))
     y = np.array(y, dtype=float)
     limit = step_limit(case)
     h_stab = stability_step(chain, case)

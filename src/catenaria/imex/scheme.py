@@ -5,7 +5,7 @@ every axial mode above ``2 / tau`` overdamped, with ``lambda ~ -tau omega^2``
 up to ``4 SE tau / (lam h^2)``, and the transverse relaxation does the same
 for the transverse modes. Those forces are linear in the velocities at
 fixed positions (``f_j = C_j (v_{j+1} - v_j)``, drag ``-c m v``;
-:func:`.chain_rhs.chain_split`), so an implicit treatment of them costs one
+:func:`.forces.chain_split`), so an implicit treatment of them costs one
 block-tridiagonal solve (``dim x dim`` blocks, O(N)), while the springs
 and gravity stay explicit. With the damping implicit, the overdamped modes
 are stable up to a step of ~``2 tau``, whatever the mesh: the step is set by
