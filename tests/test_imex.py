@@ -165,3 +165,21 @@ def test_block_solve_is_the_dense_solve(dim):
     scheme.factor(C, mass, free, drag, k, Dinv, Lf)
     scheme.solve(C, free, k, Dinv, Lf, b, x)
     assert np.allclose(x.ravel(), np.linalg.solve(A, b.ravel()), rtol=1e-12, atol=1e-12)
+
+
+def test_phases_with_physics_terms_run_on_ida():
+    """IMEX knows gravity and the linear drag only: a field, a fluid or a seabed must not be integrated without them."""
+    base = {"string": {"stiffness": 50.0}, "mesh": {"segments": 10},
+            "ends": {"a": {"kind": "fixed", "position": [0.0, 0.0]}, "b": {"kind": "fixed", "position": [0.8, 0.0]}},
+            "run": {"t_end": 0.2, "output_interval": 0.1}}
+    extras = [{"fields": [{"kind": "uniform", "force": [0.3, 0.0]}]},
+              {"fluid": {"density": 0.5}, "string": {"stiffness": 50.0, "diameter": 0.1}},
+              {"seabed": {"depth": 0.3}}]
+    for extra in extras:
+        case = load_case({**base, **extra})
+        ds = simulate(case, None).dataset()
+        assert ds.attrs["method"] == "ida", extra
+        with pytest.raises(CaseError, match="run.method"):
+            simulate(case.updated({"run.method": "imex"}), None)
+    plain = simulate(load_case(base), None).dataset()
+    assert plain.attrs["method"].startswith("imex")

@@ -171,10 +171,15 @@ def check_runnable(case: Case, t0: float = 0.0) -> None:
 
 def _imex_refusal(case: Case) -> str | None:
     """Why no phase of ``case`` may run on the IMEX scheme (None: every phase can)."""
-    if case.string.model != "elastic":
+    if model_of(case).holds_length:
         return "the redistribution model is a DAE and runs on IDA"
     if case.run.kernels != "compiled":
         return "it needs run.kernels = 'compiled'"
+    ends = (case.ends.a, case.ends.b)
+    if case.fields or case.seabed is not None or (case.fluid is not None and case.fluid.density > 0) \
+            or any(end.mass or end.volume or end.drag_area for end in ends):
+        return ("fields, a fluid, bodies at the ends and a seabed are physics terms the IMEX step does not "
+                "take (they run on IDA)")
     if case.gravity.ramp_time > 0:
         return "gravity.ramp_time must be 0 (a ramped gravity runs on IDA)"
     for name, end in (("a", case.ends.a), ("b", case.ends.b)):
