@@ -225,7 +225,9 @@ def test_8_progress_notes_are_never_negative_nor_collapsed_in_a_healthy_run(monk
     case = load_case({"ends": {"a": {"kind": "fixed", "position": [0.0, 0.0]},
                                "b": {"kind": "fixed", "position": [0.5, 0.0]}},
                       "string": {"compression": "slack", "stiffness": 200.0}, "mesh": {"segments": 100},
-                      "initial": {"shape": "parabola"}, "run": {"t_end": 2.0, "output_interval": 0.5}})
+                      "initial": {"shape": "parabola"},
+                      # IDA's retried trial steps are what the notes must not show (IMEX would take the snaps)
+                      "run": {"t_end": 2.0, "output_interval": 0.5, "method": "ida"}})
     assert cat.simulate(case, None, progress=True).status == "complete"
     step_notes = [n for n in _Bar.notes if "step" in n and not n.startswith("steps=")]
     assert step_notes  # the notes were made
