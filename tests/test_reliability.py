@@ -403,3 +403,18 @@ def test_11_huge_grid_is_refused_before_any_point_is_built(sweep_dir, monkeypatc
     message = str(info.value)
     assert "3000 of 3000 points are invalid" in message and "... and 2995 more invalid point(s)" in message
     assert len(message) < 3000
+
+
+# ---------------------------------------------------------------------- found by the fuzz of this issue
+def test_coincident_supports_start_from_a_hanging_loop():
+    """Supports at one point, odd N: the default parabola folded back with two coincident nodes and IDA failed at t = 0."""
+    case = load_case({"ends": {"a": {"kind": "fixed", "position": [4.9, 4.9]},
+                               "b": {"kind": "fixed", "position": [4.9, 4.9]}},
+                      "mesh": {"segments": 5}, "run": {"t_end": 0.3, "output_interval": 0.1}})
+    from catenaria.discretisation.mesh import Mesh
+
+    r, _, _ = initial_positions(case, Mesh.from_case(case))
+    np.testing.assert_allclose(np.linalg.norm(np.diff(r, axis=0), axis=1), 0.2, rtol=1e-12)  # l / N each
+    assert cat.simulate(case, None).status == "complete"
+    with pytest.raises(CaseError, match="initial.shape = 'straight': segment 0 of the start has length 0"):
+        cat.simulate(case.updated({"initial.shape": "straight"}), None)

@@ -110,7 +110,21 @@ def initial_positions(case: Case, mesh: Mesh, t0: float = 0.0) -> tuple[np.ndarr
                 r = straight(a, a + l * d, fractions)
             else:
                 r = straight(b - l * d, b, fractions)
-    return _perturbed(case, mesh, r, both, sa.anchored, notes), v, notes
+    r = _perturbed(case, mesh, r, both, sa.anchored, notes)
+    _check_segments(case, r)
+    return r, v, notes
+
+
+def _check_segments(case: Case, r: np.ndarray) -> None:
+    """A start with a segment of (near) zero length has no direction there: the chain cannot start from it."""
+    lengths = np.linalg.norm(np.diff(r, axis=0), axis=1)
+    floor = 1e-12 * case.string.length / case.mesh.segments
+    if not np.all(lengths > floor):
+        j = int(np.argmin(np.where(np.isfinite(lengths), lengths, -1.0)))
+        raise CaseError(
+            f"initial.shape = {case.initial.shape!r}: segment {j} of the start has length {lengths[j]:.3g} "
+            "(its nodes coincide, e.g. a straight shape between supports at the same point); give another "
+            "initial.shape or move the supports apart")
 
 
 def _direction(direction: list[float]) -> np.ndarray:

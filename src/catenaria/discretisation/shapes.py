@@ -50,7 +50,8 @@ def parabola(a: np.ndarray, b: np.ndarray, length: float, fractions: np.ndarray)
     ``fractions`` are the nodes' ``s / l``. The nodes sit at those fractions of
     the arc length along the parabola (on a uniform mesh every
     segment has the same length), and the sag is solved so that the
-    polygon, not the smooth curve, has the requested length.
+    polygon, not the smooth curve, has the requested length. Between
+    coincident points the parabola degenerates: a hanging circle is returned.
     """
     chord = np.linalg.norm(b - a)
     if chord >= length:
@@ -58,9 +59,20 @@ def parabola(a: np.ndarray, b: np.ndarray, length: float, fractions: np.ndarray)
             f"initial.shape = 'parabola': the chord {chord:.6g} is not shorter than the string "
             f"length {length:.6g}; use shape = 'straight'"
         )
+    perp = _sag_direction(a, b)
+    if chord <= 1e-12 * length:
+        # coincident supports: the parabola folds back on itself, and with an odd number of segments
+        # the two nodes either side of the fold coincide (a zero-length segment, no direction); hang a
+        # loop instead, a circle through the support whose polygon has the length
+        side = np.zeros(a.size)
+        side[0] = 1.0
+        theta = 2 * np.pi * np.asarray(fractions)
+        loop = np.outer(np.sin(theta), side) + np.outer(1 - np.cos(theta), perp)
+        r = a + loop * (length / polyline_length(loop))
+        r[0], r[-1] = a, b
+        return r
     n_dense = max(64 * len(fractions), 4096)
     xi = np.linspace(0.0, 1.0, n_dense)
-    perp = _sag_direction(a, b)
 
     def nodes_for(sag: float) -> np.ndarray:
         curve = a + np.outer(xi, b - a) + np.outer(4 * sag * xi * (1 - xi), perp)
