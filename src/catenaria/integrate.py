@@ -631,8 +631,9 @@ class _Run:
 
         IDA runs in normal mode from one output time to the next (``tstop`` at
         the output, so no step passes it and the output is exact, not
-        interpolated); events stop it through its root finding; the step limit
-        per output is IDA's own ``max_num_steps`` per call; settling is
+        interpolated); events stop it through its root finding; IDA's own
+        ``max_num_steps`` per call is a checkpoint of the step limit's rule
+        (:func:`step_limit`: the run fails only if stuck); settling is
         checked at the outputs.
         """
         run, st = self.case.run, self.stats
