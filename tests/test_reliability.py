@@ -418,3 +418,66 @@ def test_coincident_supports_start_from_a_hanging_loop():
     assert cat.simulate(case, None).status == "complete"
     with pytest.raises(CaseError, match="initial.shape = 'straight': segment 0 of the start has length 0"):
         cat.simulate(case.updated({"initial.shape": "straight"}), None)
+
+
+def test_modes_are_numbered_by_frequency_on_a_stiff_3d_chain():
+    """The degenerate-pair rule used a tolerance relative to the largest omega^2: on a stiff chain it put all
+    in-plane modes first (6395, 12354, 6395, 12354 Hz ...)."""
+    case = load_case({"string": {"length": 1.0, "stiffness": 1.1e18}, "gravity": {"g": 1.27e9},
+                      "ends": {"a": {"kind": "free"}, "b": {"kind": "fixed", "position": [6.0, 0.0, 0.0]}},
+                      "mesh": {"segments": 2}})
+    f = cat.modes(case, count=6).frequency.values
+    assert np.all(np.diff(f) >= -1e-9 * f[1:])
+
+
+def test_out_of_plane_family_keeps_all_its_modes_with_the_length_constraint():
+    """A redistribution wire on a spring end in 3-D: round-off in the out-of-plane constraint column cost a
+    mode (ValueError: cannot reshape) when every mode was asked for."""
+    from catenaria.modal import degrees_of_freedom
+
+    case = load_case({"string": {"model": "redistribution", "density": 0.447, "stiffness": 44.7},
+                      "ends": {"a": {"kind": "fixed", "position": [-1.0, 1.0, 0.0]},
+                               "b": {"kind": "spring", "position": [-2.0, 0.0, -1.0], "stiffness": 0.447,
+                                     "damping": 0.447}},
+                      "mesh": {"segments": 5}})
+    count = degrees_of_freedom(case)
+    ds = cat.modes(case, count=count)
+    assert ds.sizes["mode"] == count == 14
+    assert list(ds.polarisation.values).count("out-of-plane") == 5  # one per free node
+
+
+def test_modes_file_damaged_in_its_attributes_is_bad_input(small_run, tmp_path, capsys):
+    """Bytes flipped inside the HDF5 attribute heap: netCDF4 raised AttributeError from `info`."""
+    folder, _ = small_run
+    data = bytearray((folder / "modes.nc").read_bytes())
+    hits = 0
+    for fraction in np.linspace(0.05, 0.95, 19):
+        at = int(fraction * (len(data) - 1))
+        bad = bytearray(data)
+        bad[at:at + 8] = bytes(b ^ 0xA5 for b in bad[at:at + 8])
+        path = tmp_path / f"flip{at}.nc"
+        path.write_bytes(bytes(bad))
+        rc = main(["info", str(path)])
+        err = capsys.readouterr().err
+        assert rc in (0, 2) and "Traceback" not in err, err
+        hits += rc == 2
+    assert hits  # some of the flips hit what the reader needs
+
+
+@pytest.mark.parametrize("damage, fragment", [
+    (lambda ds: ds.rename_dims({"string_stiffness": "other"}), "its attributes say"),
+    (lambda ds: ds.drop_vars("frequency"), "missing frequency"),
+])
+def test_damaged_modes_sweep_is_bad_input_in_report(tmp_path, capsys, damage, fragment):
+    from catenaria.sweeps import build_spec
+    from catenaria.sweeps.assemble import combine, write_dataset
+    from catenaria.sweeps.task import run_point
+
+    case = load_case(DEFAULT, ["mesh.segments=8"])
+    spec = build_spec(case, {"string.stiffness": [1.0, 2.0]}, kind="modes", count=2)
+    records = [run_point(p.case.to_toml(), str(tmp_path / f"{p.id}.nc"), "modes", True, 2) for p in spec.points]
+    ds = combine(spec, records)
+    write_dataset(damage(ds), tmp_path / "sweep.nc")
+    assert main(["report", str(tmp_path / "sweep.nc"), "-o", str(tmp_path / "rep")]) == 2
+    _one_line_error(capsys, fragment)
+    assert not (tmp_path / "rep").exists()
