@@ -53,8 +53,8 @@ except NoClosedForm as err:
     print("solve_static:", err)
 
 # %%
-# The limit |centre| -> inf
-# -------------------------
+# The limit D -> inf
+# ------------------
 # The same chain (same mesh), so the node distance measures the field alone.
 depths = [3.0, 10.0, 1e2, 1e3, 1e4]
 distances = []
