@@ -65,17 +65,22 @@ assert result.status == "settled" and float(distance[-1]) < 1e-6 * case.string.l
 # %%
 # The shapes
 # ----------
-# The clump pulls a kink into the line; the current pushes the line
-# downstream, the clump with it.
+# The clump pulls a kink into the line. The current moves it only by
+# centimetres: the chain's submerged weight, 510 N per metre, dwarfs the drag
+# of a 0.5 m/s current, a few N per metre on its normal part (printed below).
 import matplotlib.pyplot as plt
 
 fig, ax = plt.subplots(figsize=(9, 4), layout="constrained")
 ax.plot(*water.position.T, "k--", label="still water, no clump")
 clumped = cat.discrete_static(cat.load_case(CASE, {"fluid.current": None}))
 ax.plot(*clumped.position.T, label="still water, clump")
-ax.plot(ds.x.isel(time=-1), ds.z.isel(time=-1), label="current 0.5 m/s, clump (settled run)")
+ax.plot(ds.x.isel(time=-1), ds.z.isel(time=-1), ":", lw=2, label="current 0.5 m/s, clump (settled run)")
 k = int(np.argmin(np.abs(ds.s.values - case.masses[0].s)))
 ax.plot(ds.x.isel(time=-1)[k], ds.z.isel(time=-1)[k], "ko", label="clump")
+settled = np.stack([ds.x.isel(time=-1), ds.z.isel(time=-1)], axis=1)
+print(f"the current moves the clump {settled[k, 0] - clumped.position[k, 0]:+.3f} m downstream and "
+      f"{settled[k, 1] - clumped.position[k, 1]:+.3f} m up; fairlead tension {np.linalg.norm(clumped.force_b):.6g} N "
+      f"in still water, {float(np.hypot(ds.force_b_x[-1], ds.force_b_z[-1])):.6g} N in the current")
 ax.set_aspect("equal")
 ax.set_xlabel("x (m)")
 ax.set_ylabel("z (m)")

@@ -33,7 +33,7 @@ case = cat.load_case("../cases/fields/rotating_chain.toml", {
     "mesh.segments": 12,
     "damping.drag": 0.0, "damping.internal": 0.0, "damping.transverse": 0.0,
     "initial.perturbation": {"amplitude": [0.0, 0.0, 1e-5], "mode": 2},
-    "run.t_end": 10.0, "run.output_interval": 0.02, "run.stop_when_settled": False,
+    "run.t_end": 20.0, "run.output_interval": 0.02, "run.stop_when_settled": False,
     "run.rtol": 1e-10, "run.atol": 1e-14,
 })
 static = cat.discrete_static(case)
@@ -87,15 +87,17 @@ assert with_coriolis < 1e-3 and without > 0.1
 import matplotlib.pyplot as plt
 
 window = np.hanning(len(t))[:, None]
-spectrum = np.abs(np.fft.rfft((signal - signal.mean(axis=0)) * window, axis=0)) ** 2
-f = np.fft.rfftfreq(len(t), t[1] - t[0])
+pad = 8 * len(t)  # zero padding: a smooth spectrum (the resolution stays 1 / t_end)
+spectrum = np.abs(np.fft.rfft((signal - signal.mean(axis=0)) * window, n=pad, axis=0)) ** 2
+f = np.fft.rfftfreq(pad, t[1] - t[0])
 fig, ax = plt.subplots(figsize=(9, 4), layout="constrained")
 ax.semilogy(f, spectrum.sum(axis=1), "k", lw=1)
-for w in modes.angular_frequency.values[1:8]:
+for w in modes.angular_frequency.values[1:7]:
     ax.axvline(w / (2 * np.pi), color="C0", lw=0.8)
-for w in plain[1:8]:
+for w in plain[1:7]:
     ax.axvline(w / (2 * np.pi), color="C3", ls=":", lw=0.8)
-ax.set_xlim(0, 2.0)
+ax.set_xlim(0, 1.5)
+ax.set_ylim(spectrum.sum(axis=1).max() * 1e-8, None)
 ax.set_xlabel("frequency (Hz)")
 ax.set_ylabel("spectral energy of the displacements")
 ax.set_title("plucked rotating chain: peaks at the gyroscopic frequencies (blue), not at K, M's (red)")
