@@ -92,9 +92,9 @@ spectrum = np.abs(np.fft.rfft((signal - signal.mean(axis=0)) * window, n=pad, ax
 f = np.fft.rfftfreq(pad, t[1] - t[0])
 fig, ax = plt.subplots(figsize=(9, 4), layout="constrained")
 ax.semilogy(f, spectrum.sum(axis=1), "k", lw=1)
-for w in modes.angular_frequency.values[1:7]:
+for w in modes.angular_frequency.values[1:9]:
     ax.axvline(w / (2 * np.pi), color="C0", lw=0.8)
-for w in plain[1:7]:
+for w in plain[1:9]:
     ax.axvline(w / (2 * np.pi), color="C3", ls=":", lw=0.8)
 ax.set_xlim(0, 1.5)
 ax.set_ylim(spectrum.sum(axis=1).max() * 1e-8, None)
