@@ -16,7 +16,7 @@ The independent truth checked here is the limit: with the centre at depth
 tends to uniform gravity ``g`` as ``D -> inf`` (its gradient over the chain
 falls like ``1 / D``), so the shapes must converge to the catenary under
 ``g``, the distance falling tenfold per decade of ``D``. Then a damped run
-in the nearest field (``D = 3``, the case ``cases/fields/central.toml``)
+in the nearest field (``D = 3``: the case ``cases/fields/central.toml``, here on 30 segments)
 settles onto its discrete statics.
 """
 
