@@ -186,3 +186,17 @@ def test_in_water_the_line_on_the_seabed_is_the_closed_form_with_its_submerged_w
     discrete = discrete_static(cat.load_case(data))
     kappa = w_sub / line.H
     assert float(np.max(np.linalg.norm(discrete.position - wet.position, axis=1))) <= 0.5 * kappa * 2.5**2
+
+
+def test_a_stiff_tension_only_line_on_a_coarse_mesh_has_its_discrete_statics():
+    """The closed form sampled at coarse nodes has chords shorter than the arcs: tension-only segments without
+    stiffness, a singular Newton matrix. Started from the compression-spring chain's equilibrium instead, the
+    tension-only solve lands on the same state (taut everywhere, the two laws agree there)."""
+    case = _mooring(50).updated({"string.compression": "slack"})
+    slack = discrete_static(case)
+    spring = discrete_static(case.updated({"string.compression": "spring"}))
+    assert np.all(slack.segment_stretch > 1.0)
+    assert float(np.max(np.abs(slack.position - spring.position))) < 1e-9
+    closed = cat.solve_static(case)
+    kappa = 500.0 / closed.extra["seabed"].H
+    assert float(np.max(np.linalg.norm(slack.position - closed.position, axis=1))) <= 0.5 * kappa * 2.0**2

@@ -189,6 +189,17 @@ def discrete_static(case: Case, t: float = 0.0, tol: float = 1e-11, max_iter: in
     chain = Chain.from_case(case, mesh)
     lay, dim, N = chain.layout, chain.dim, chain.N
     r, theta = _initial_guess(case, mesh)
+    if case.string.compression == "slack":
+        # A tension-only segment shorter than its rest length has no stiffness at all, and the closed
+        # form sampled at coarse nodes has chords shorter than its arcs (a stiff line: many of them):
+        # Newton's matrix is singular there. The same chain with compression springs has no such hole,
+        # and where its equilibrium is taut everywhere it is the tension-only one too: start from it.
+        try:
+            springs = discrete_static(case.updated({"string.compression": "spring"}), tol=tol,
+                                      max_iter=max_iter, mesh=mesh)
+            r, theta = springs.position.copy(), springs.theta
+        except CatenariaError:
+            pass  # the closed-form start, as before
     for term in chain.terms:  # e.g. a seabed puts the nodes on it at their resting depth (a kink at contact)
         r = term.static_guess(r)
     for node, end in zip(chain.end_nodes, chain.ends):
