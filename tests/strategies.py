@@ -145,6 +145,36 @@ def case_dicts(draw, decades: int = DECADES, max_segments: int = 10, dynamic: bo
         "ends": ends,
         "mesh": {"segments": draw(st.integers(2, max_segments))},
     }
+    # the physics of issues 17-18 (fields, a fluid, point masses, a seabed), each now and then
+    lowest = min((e["position"][-1] for e in ends.values() if "position" in e), default=origin[-1])
+    if draw(st.integers(0, 5)) == 0:
+        fields = []
+        for _ in range(draw(st.integers(1, 2))):
+            kind = draw(st.sampled_from(["uniform", "central"] + (["rotation"] if dim == 3 else [])))
+            if kind == "uniform":
+                fields.append({"kind": "uniform", "force": draw(vectors(dim, weight / length if weight > 0 else 1.0, 1))})
+            elif kind == "central":
+                far = draw(magnitudes(1)) * 10.0 * length
+                centre = [o for o in origin[:-1]] + [origin[-1] - far]
+                fields.append({"kind": "central", "centre": centre, "mu": draw(magnitudes(decades)) * (g or 1.0) * far**2})
+            else:
+                fields.append({"kind": "rotation", "axis": draw(vectors(3, 1.0, 0)), "omega": draw(signed(1)) / t_scale})
+        case["fields"] = fields
+    if draw(st.integers(0, 5)) == 0:
+        case["string"]["diameter"] = draw(magnitudes(1)) * 0.01 * length
+        case["fluid"] = {"density": draw(magnitudes(1)) * density / (0.785e-4 * length**2)}
+        if draw(st.booleans()):
+            case["fluid"]["current"] = draw(vectors(dim, 0.1 * length / t_scale, 1))
+    if draw(st.integers(0, 7)) == 0:
+        case["masses"] = [{"s": draw(st.floats(-0.1, 1.1)) * length, "mass": draw(magnitudes(1)) * density * length}]
+    for end in ends.values():
+        if end["kind"] != "fixed" and draw(st.integers(0, 7)) == 0:
+            end["mass"] = draw(magnitudes(1)) * density * length
+    if draw(st.integers(0, 5)) == 0:  # sometimes above a support (refused), mostly below the line's ends
+        seabed = {"depth": -(lowest - draw(st.floats(-0.1, 1.0)) * length), "friction": draw(st.floats(0.0, 1.0))}
+        if draw(st.integers(0, 3)) == 0:
+            seabed["stiffness"] = draw(magnitudes(decades)) * (weight / length if weight > 0 else 1.0) / (1e-3 * length)
+        case["seabed"] = seabed
     if dynamic:
         shape = draw(st.sampled_from([None, None, "straight", "parabola", "static"]))
         initial: dict[str, Any] = {} if shape is None else {"shape": shape}

@@ -128,28 +128,46 @@ def _scale(case) -> float:
 
 
 def _check_static(case, sol) -> None:
-    """A static solution satisfies its boundary conditions and the global force balance."""
+    """A static solution satisfies its boundary conditions and the global force balance.
+
+    The loads it balances are worked out here from the case alone: the line's
+    submerged weight, uniform fields, point masses with their buoyancy, and
+    a body at an end, which is in that end's force (the force on the string).
+    The balance is not checked where a load depends on the shape (a central
+    or rotating field, a current's drag, a seabed's reaction).
+    """
     r = np.asarray(sol.position, float)
     if not np.all(np.isfinite(r)):
         raise Defect("non-finite static positions")
     tol = 1e-8 * _scale(case)
+    dim = case.dimension
+    g = case.gravity.g
+    rho = case.fluid.density if case.fluid is not None else 0.0
+    current = case.fluid is not None and case.fluid.current is not None \
+        and bool(np.any(case.fluid.current_function.value(0.0)))
+    up = np.eye(dim)[-1]
     for name, node, force in (("a", 0, sol.force_a), ("b", -1, sol.force_b)):
         end = getattr(case.ends, name)
+        body = -((end.mass or 0.0) - rho * (end.volume or 0.0)) * g * up  # the body's weight less its buoyancy
+        dragged = current and bool(end.drag_area)
         if end.kind == "fixed" and np.max(np.abs(r[node] - np.asarray(end.position))) > tol:
             raise Defect(f"end {name} at {r[node].tolist()}, its support at {end.position} (tolerance {tol:.3g})")
-        if end.kind == "free" and np.max(np.abs(force)) > 0:
-            raise Defect(f"free end {name} carries the force {list(force)}")
-        if end.kind == "force":
-            applied = end.force_function.value(0.0)
+        if end.kind in ("free", "force") and not dragged:
+            applied = body + (end.force_function.value(0.0) if end.kind == "force" else 0.0)
             if np.max(np.abs(np.asarray(force) - applied)) > 1e-8 * max(1.0, np.max(np.abs(applied))):
-                raise Defect(f"forced end {name}: force {list(force)}, applied {applied.tolist()}")
-    # the forces on the string and its weight balance: F_a + F_b - w l e_z = 0
-    w_l = case.weight_per_length * case.string.length
-    net = np.asarray(sol.force_a, float) + np.asarray(sol.force_b, float)
-    net[-1] -= w_l
-    size = w_l + np.max(np.abs(sol.force_a)) + np.max(np.abs(sol.force_b))
+                raise Defect(f"{end.kind} end {name}: force {list(force)}, applied {applied.tolist()}")
+    if current or case.seabed is not None or any(f.kind != "uniform" for f in case.fields):
+        return
+    # the forces on the string and its loads balance: F_a + F_b + q l + sum of the point masses' weights = 0
+    load = -(case.string.density - rho * case.string.area) * g * case.string.length * up
+    for field in case.fields:
+        load = load + np.asarray(field.force_function.value(0.0), float) * case.string.length
+    for mass in case.masses:
+        load = load - (mass.mass - rho * mass.volume) * g * up
+    net = np.asarray(sol.force_a, float) + np.asarray(sol.force_b, float) + load
+    size = np.max(np.abs(load)) + np.max(np.abs(sol.force_a)) + np.max(np.abs(sol.force_b))
     if np.max(np.abs(net)) > 1e-7 * size:
-        raise Defect(f"end forces and weight do not balance: net {net.tolist()} against {size:.3g}")
+        raise Defect(f"end forces and loads do not balance: net {net.tolist()} against {size:.3g}")
 
 
 def _check_run(case, result) -> None:
