@@ -249,3 +249,16 @@ def test_a_mid_line_mass_joins_two_arcs_of_the_end_force_family():
     orders = np.log2(np.array(errs[:-1]) / errs[1:])
     assert np.all(np.abs(orders - 2.0) < 0.15), (errs, orders)
     assert errs[-1] < 1e-4
+
+
+def test_a_heavy_clump_on_a_coarse_stiff_line_is_added_in_steps():
+    """Newton from a start without the clump stalls at N = 40 and 50 (it did before the steps); added in steps it converges, onto the
+    state the fine mesh agrees with (the clump's depth within the O(h^2) of the coarse mesh)."""
+    from catenaria.discretisation.static_solve import discrete_static
+
+    fine = discrete_static(load_case("cases/fields/mooring_current.toml", {"mesh.segments": 120}))
+    z_fine = float(np.interp(40.0, fine.s, fine.position[:, -1]))
+    for N in (40, 50):
+        coarse = discrete_static(load_case("cases/fields/mooring_current.toml", {"mesh.segments": N}))
+        z = float(np.interp(40.0, coarse.s, coarse.position[:, -1]))
+        assert abs(z - z_fine) < 0.01 * (120.0 / N) ** 2

@@ -143,7 +143,7 @@ def _verify(chain: Chain, t: float, y: np.ndarray, r: np.ndarray, diag: dict, to
 
 
 def discrete_static(case: Case, t: float = 0.0, tol: float = 1e-11, max_iter: int = 200,
-                    mesh: Mesh | None = None) -> StaticSolution:
+                    mesh: Mesh | None = None, _start: tuple[np.ndarray, float] | None = None) -> StaticSolution:
     """Equilibrium of the discrete chain of ``case`` (loads and supports at time ``t``).
 
     Parameters
@@ -188,8 +188,8 @@ def discrete_static(case: Case, t: float = 0.0, tol: float = 1e-11, max_iter: in
     t = 0.0
     chain = Chain.from_case(case, mesh)
     lay, dim, N = chain.layout, chain.dim, chain.N
-    r, theta = _initial_guess(case, mesh)
-    if case.string.compression == "slack":
+    r, theta = _initial_guess(case, mesh) if _start is None else (_start[0].copy(), _start[1])
+    if case.string.compression == "slack" and _start is None:
         # A tension-only segment shorter than its rest length has no stiffness at all, and the closed
         # form sampled at coarse nodes has chords shorter than its arcs (a stiff line: many of them):
         # Newton's matrix is singular there. The same chain with compression springs has no such hole,
@@ -205,6 +205,7 @@ def discrete_static(case: Case, t: float = 0.0, tol: float = 1e-11, max_iter: in
     for node, end in zip(chain.end_nodes, chain.ends):
         if end.held:
             r[node] = end.point(t)[0]
+    start = (r.copy(), theta)
     free = [i for i in range(N + 1) if not (i in chain.end_nodes and chain.held[chain.end_nodes.index(i)])]
     free = np.array(free)
     p = lay.per_node
@@ -261,6 +262,19 @@ def discrete_static(case: Case, t: float = 0.0, tol: float = 1e-11, max_iter: in
             break
     # At large N the floating-point imbalance of the exact equilibrium is itself above tol
     # (~1e-10 at N = 1600): a Newton that can no longer reduce a tiny imbalance has converged.
+    if not (err < tol or (stalled and err < ROUNDOFF_LIMIT)) and _start is None and case.masses:
+        # Newton from a start without the point masses can stall far from the answer (a heavy clump on a
+        # stiff line): add them in steps, each solve starting from the last
+        r, theta = start
+        try:
+            for fraction in np.linspace(0.1, 1.0, 10):
+                step = case.updated(masses=[dict(m.model_dump(), mass=fraction * m.mass, volume=fraction * m.volume)
+                                            for m in case.masses])
+                sol = discrete_static(step, tol=tol, max_iter=max_iter, mesh=mesh, _start=(r, theta))
+                r, theta = sol.position, sol.theta
+            return sol
+        except NoEquilibrium:
+            pass
     if not (err < tol or (stalled and err < ROUNDOFF_LIMIT)):
         raise NoEquilibrium(
             f"discrete static solve did not converge (force imbalance {err:.3g} > {tol:.1g}); "
