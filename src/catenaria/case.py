@@ -1016,6 +1016,8 @@ def _format_validation_error(err: ValidationError, model: type[BaseModel]) -> st
         msg = e["msg"]
         if msg.startswith("Value error, "):
             msg = msg[len("Value error, "):]
+        if len(msg) > 4 * ECHO_LIMIT:  # pydantic echoes some inputs inside its message (a union's tag)
+            msg = msg[: 4 * ECHO_LIMIT - 3] + "..."
         if e["type"] == "extra_forbidden":  # grouped per table below
             unknown.setdefault(tuple(loc[:-1]), []).append(field)
         elif e["type"] == "missing":

@@ -91,8 +91,12 @@ def nodes_at(s: np.ndarray, targets: list[float]) -> np.ndarray:
     """
     s = np.array(s, dtype=float)
     claimed: dict[int, float] = {}
+    last = s.size - 1
     for target in targets:
         k = int(np.argmin(np.abs(s - target)))
+        if k in (0, last) and target != s[k]:
+            # the end nodes stay at s = 0 and l: a mass near an end goes to the nearest interior node
+            k = 1 if k == 0 else last - 1
         if k in claimed and claimed[k] != target:
             raise CaseError(
                 f"masses: s = {claimed[k]:g} and s = {target:g} are closer than the mesh spacing; "

@@ -270,8 +270,13 @@ def seabed_from_case(case, length: np.ndarray, s: np.ndarray | None = None) -> l
     size = case.string.diameter or case.string.length / case.mesh.segments
     rho = case.fluid.density if case.fluid is not None else 0.0
     submerged = (lam - rho * case.string.area) * case.gravity.g
-    # the scale of the penalty: the line's weight where it rests (its dry weight if it floats)
+    # the scale of the penalty: the line's weight where it rests (its dry weight if it floats; without
+    # gravity its axial stiffness per length, the force scale the line has left)
     weight = submerged if submerged > 0 else lam * case.gravity.g
+    if not weight > 0:
+        weight = float(case.string.axial_stiffness) / case.string.length
+    if not (math.isfinite(weight) and weight > 0):
+        weight = lam
     d = seabed_defaults(weight, lam, size, case.gravity.g, case.string.length,
                         bed.stiffness, bed.damping, bed.stick_speed)
     return [SeabedContact(length, normal, offset, d.stiffness, d.damping, bed.friction, d.stick_speed,
