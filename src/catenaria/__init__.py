@@ -55,8 +55,16 @@ _LAZY = {
 }
 
 
+#: the modules whose functions return datasets: the first use of one registers ``ds.catenaria``
+#: (:mod:`catenaria.accessor`), the package's front over analysis and figures, without the I/O
+#: layer importing back up to it
+_DATASETS = {".integrate", ".output", ".modal", ".sweeps", ".report"}
+
+
 def __getattr__(name: str) -> Any:
     if name in _LAZY:
+        if _LAZY[name] in _DATASETS:
+            import_module(".accessor", __name__)
         value = getattr(import_module(_LAZY[name], __name__), name)
         globals()[name] = value
         return value

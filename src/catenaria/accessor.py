@@ -1,10 +1,11 @@
 """``ds.catenaria``: an xarray accessor for catenaria's run and static datasets.
 
 In the manner of cf_xarray, importing this module registers the accessor
-(:func:`xarray.register_dataset_accessor`); :func:`catenaria.open_output`,
-:func:`catenaria.simulate` and :mod:`catenaria.analysis` import it, so a
-dataset they return has it. For a file opened with :func:`xarray.open_dataset`
-directly, ``import catenaria.accessor`` first.
+(:func:`xarray.register_dataset_accessor`); the package imports it the first
+time one of its dataset functions is used (``catenaria.open_output``,
+``catenaria.simulate``, ``catenaria.modes``, ...), so a dataset they return
+has it. Through the submodules (``catenaria.output.open_output``) or for a
+file opened with :func:`xarray.open_dataset`, ``import catenaria.accessor`` first.
 
 The accessor is a thin front: every method calls the function of
 :mod:`catenaria.analysis` or :mod:`catenaria.figures` of the same meaning,

@@ -64,7 +64,6 @@ from .errors import CaseError, OutputError
 from .paths import PARTIAL_SUFFIX, check_writable, input_file, partial_path
 from .schema import CONVENTIONS, STATUSES
 from .statics.solution import StaticSolution
-from . import accessor as _accessor  # noqa: F401  (registers ds.catenaria on every dataset catenaria opens)
 
 _command_line: contextvars.ContextVar[str | None] = contextvars.ContextVar(
     "catenaria_command_line", default=None

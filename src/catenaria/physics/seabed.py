@@ -153,6 +153,9 @@ class SeabedContact(NodeTerm):
         self.offset, self.k, self.c = float(offset), float(stiffness), float(damping)
         self.mu, self.vs = float(friction), float(stick_speed)
         self.rest_depth = float(rest_depth)
+        n = np.zeros(MAXDIM)
+        n[:self.normal.size] = self.normal
+        self._prm = np.array([*n, self.offset, self.k, self.c, self.mu, self.vs])
 
     def outputs(self, t, r):
         # in contact, or on the plane to round-off (a support on the seabed)
@@ -183,9 +186,7 @@ class SeabedContact(NodeTerm):
         return self._contact(r, v)[4:]
 
     def parameters(self, t):
-        n = np.zeros(MAXDIM)
-        n[:self.normal.size] = self.normal
-        return np.array([*n, self.offset, self.k, self.c, self.mu, self.vs])
+        return self._prm  # constant in time: built once (the kernel reads it at every residual)
 
 
 @_jit

@@ -81,7 +81,26 @@ class NodeLoads(_Loads):
     _SHAPES = "vssmmvvvv"
 
 
-class NodeTerm:
+class Term:
+    """What every physics term has besides its loads: the times it is not smooth, its outputs, its static start."""
+
+    #: short name (diagnostics, test ids)
+    name: str = ""
+
+    def breakpoints(self) -> list[float]:
+        """Times where the term's data are not smooth (the integrator starts a phase there)."""
+        return []
+
+    def outputs(self, t: float, r: np.ndarray) -> dict[str, float]:
+        """Output values the term produces (keys of :mod:`catenaria.schema` variables; none by default)."""
+        return {}
+
+    def static_guess(self, r: np.ndarray) -> np.ndarray:
+        """A start for the discrete static solve, improved from ``r`` where the term knows better (its part of statics)."""
+        return r
+
+
+class NodeTerm(Term):
     """``F_i = w_i a(t, r_i, v_i)`` (see the module docstring).
 
     Subclasses set :attr:`name` and :attr:`kernel` and define
@@ -89,8 +108,6 @@ class NodeTerm:
     not zero, :meth:`work_rate` and :meth:`dissipation`.
     """
 
-    #: short name (diagnostics, test ids)
-    name: str = ""
     #: the compiled kernel: ``kernel(y, idx, weight, parameters, jac, F, P, Q, Fr, Fv, Pr, Pv, Qr, Qv)``
     #: adds the term's loads (and with ``jac`` their blocks) into the :class:`NodeLoads` arrays
     kernel = None
@@ -148,18 +165,6 @@ class NodeTerm:
         """Potential energy ``sum_i w_i phi(t, r_i)`` (0 without a potential)."""
         phi = self.potential(t, r)
         return 0.0 if phi is None else float(np.sum(self.weight * phi))
-
-    def breakpoints(self) -> list[float]:
-        """Times where the term's data are not smooth (the integrator starts a phase there)."""
-        return []
-
-    def outputs(self, t: float, r: np.ndarray) -> dict[str, float]:
-        """Output values the term produces (keys of :mod:`catenaria.schema` variables; none by default)."""
-        return {}
-
-    def static_guess(self, r: np.ndarray) -> np.ndarray:
-        """A start for the discrete static solve, improved from ``r`` where the term knows better (its part of statics)."""
-        return r
 
 
 def load_time_functions(case) -> list:
@@ -325,10 +330,14 @@ def apply_jacobian(J, idx, Fr, Fv, Pr, Pv, Qr, Qv):
 
 
 def compiled_loads(terms, t: float, y: np.ndarray, idx: np.ndarray, acc: NodeLoads, jac: bool) -> NodeLoads:
-    """The terms' loads from their compiled kernels, summed into ``acc`` (zeroed first)."""
-    for a in acc.arrays():
-        a.fill(0.0)
+    """The terms' loads from their compiled kernels, summed into ``acc`` (zeroed first).
+
+    Without ``jac`` only the force, power and dissipation are zeroed: the kernels leave the blocks
+    alone then, and a Jacobian call zeroes everything before it sums them (the residual is hot).
+    """
     arrays = acc.arrays()
+    for a in arrays if jac else arrays[:3]:
+        a.fill(0.0)
     for term in terms:
         term.kernel(y, idx, term.weight, np.asarray(term.parameters(t), dtype=float), jac, *arrays)
     return acc
@@ -382,7 +391,7 @@ class SegmentLoads(_Loads):
         return Br, Bv
 
 
-class SegmentTerm:
+class SegmentTerm(Term):
     """A load on every segment that depends on its chord ``d`` and midpoint velocity (drag on a line).
 
     Subclasses define :meth:`segment_loads` (numpy reference), :meth:`parameters`
@@ -391,7 +400,6 @@ class SegmentTerm:
     potential (its energy is in the dissipation and the work).
     """
 
-    name: str = ""
     kernel = None
 
     def segment_loads(self, t: float, d: np.ndarray, ubar: np.ndarray) -> tuple[np.ndarray, ...]:
@@ -406,17 +414,6 @@ class SegmentTerm:
 
     def energy(self, t: float, r: np.ndarray) -> float:
         return 0.0
-
-    def outputs(self, t: float, r: np.ndarray) -> dict[str, float]:
-        """Output values the term produces (none: see :meth:`NodeTerm.outputs`)."""
-        return {}
-
-    def static_guess(self, r: np.ndarray) -> np.ndarray:
-        """A start for the discrete static solve (unchanged: see :meth:`NodeTerm.static_guess`)."""
-        return r
-
-    def breakpoints(self) -> list[float]:
-        return []
 
 
 def add_segment_loads(terms, t: float, r: np.ndarray, v: np.ndarray) -> SegmentLoads:
