@@ -328,6 +328,84 @@ class SeabedSpec(_Section):
         return n, float(n @ np.asarray(self.point, dtype=float))
 
 
+#: the keys each surface kind takes (besides 'kind', 'side', 'friction', 'stick_speed'); all are required
+_SURFACE_KEYS = {
+    "plane": {"point", "normal"},
+    "sphere": {"centre", "radius"},
+    "cylinder": {"point", "axis", "radius"},
+    "quadric": {"matrix", "vector", "constant"},
+}
+
+
+class SurfaceSpec(_Section):
+    """``[[surfaces]]``: a surface the string is constrained to (an algebraic equation per node).
+
+    Every kind is a quadric ``r.A r + b.r + c = 0`` (:mod:`catenaria.physics.surfaces`);
+    ``g > 0`` is outside (the side a plane's normal points to, outside a sphere or a cylinder).
+    """
+
+    kind: Literal["plane", "sphere", "cylinder", "quadric"] = Field(
+        description=(
+            "'plane' (point, normal), 'sphere' (centre, radius; a circle in 2-D), 'cylinder' (point on "
+            "the axis, axis, radius; in 2-D the axis is y), or 'quadric': r.A r + b.r + c = 0 "
+            "(matrix, vector, constant)"
+        ),
+    )
+    point: Vector | None = Field(None, description="plane: a point of the plane; cylinder: a point of its axis (m)")
+    normal: Vector | None = Field(None, description="plane: its normal, pointing to the outside (normalised)")
+    centre: Vector | None = Field(None, description="sphere: its centre (m)")
+    radius: PositiveFloat | None = Field(None, description="sphere, cylinder: the radius (m)")
+    axis: Vector | None = Field(None, description="cylinder: direction of its axis (normalised); in 2-D [0, 1, 0]")
+    matrix: list[Vector] | None = Field(
+        None, description="quadric: the matrix A of r.A r + b.r + c (d x d; its symmetric part is used; m-1)"
+    )
+    vector: Vector | None = Field(None, description="quadric: the vector b of r.A r + b.r + c (1)")
+    constant: FiniteFloat | None = Field(None, description="quadric: the constant c of r.A r + b.r + c (m)")
+    side: Literal["both", "outside"] = Field(
+        "both", description="'both': the string stays on the surface; 'outside': it may lift off (g >= 0)"
+    )
+    friction: NonNegativeFloat = Field(
+        0.0, description="Coulomb friction coefficient of the surface (capstan friction); 0: frictionless"
+    )
+    stick_speed: PositiveFloat | None = Field(
+        None, description="width of the friction's regularised stick band (m s-1); default 1e-3 sqrt(g l)"
+    )
+
+    @model_validator(mode="after")
+    def _kind_keys(self) -> "SurfaceSpec":
+        required = _SURFACE_KEYS[self.kind]
+        for key in sorted(required):
+            if getattr(self, key) is None:
+                raise ValueError(f"kind = '{self.kind}' needs '{key}'")
+        for key in ("point", "normal", "centre", "radius", "axis", "matrix", "vector", "constant"):
+            if key not in required and getattr(self, key) is not None:
+                takes = sorted(k for k, keys in _SURFACE_KEYS.items() if key in keys)
+                raise ValueError(
+                    f"'{key}' is only allowed with kind = {' or '.join(repr(k) for k in takes)}, not '{self.kind}'"
+                )
+        for key in ("normal", "axis"):
+            value = getattr(self, key)
+            if value is not None and not any(value):
+                raise ValueError(f"'{key}' must not be the zero vector")
+        if self.kind == "quadric":
+            d = len(self.vector)  # type: ignore[arg-type]
+            if len(self.matrix) != d or any(len(row) != d for row in self.matrix):  # type: ignore[union-attr]
+                raise ValueError(f"'matrix' must be {d} x {d} (the size of 'vector'), got "
+                                 f"{[len(row) for row in self.matrix]} rows")  # type: ignore[union-attr]
+            if not any(any(row) for row in self.matrix) and not any(self.vector):  # type: ignore[union-attr]
+                raise ValueError("a degenerate quadric: 'matrix' and 'vector' are both zero (r.A r + b.r + c "
+                                 "is the constant c, not a surface)")
+        return self
+
+    def vectors(self) -> dict[str, int]:
+        """Component counts of this surface's vectors, by key (the cylinder's axis is checked apart)."""
+        out = {key: len(getattr(self, key)) for key in ("point", "normal", "centre", "vector")
+               if getattr(self, key) is not None}
+        if self.matrix is not None:
+            out["matrix"] = len(self.matrix)
+        return out
+
+
 #: a point mass at an end that is not held: its keys
 _MASS_KEYS = {"mass", "volume", "drag_area"}
 
@@ -663,6 +741,9 @@ class Case(BaseModel):
         default_factory=list, description="point masses along the line ([[masses]] tables)"
     )
     seabed: SeabedSpec | None = Field(None, description="a seabed plane the line rests on (none by default)")
+    surfaces: list[SurfaceSpec] = Field(
+        default_factory=list, description="surfaces the string is constrained to ([[surfaces]] tables)"
+    )
     ends: EndsSpec = Field(default_factory=EndsSpec, description="the end conditions at s = 0 (a) and s = l (b)")
     mesh: MeshSpec = Field(default_factory=MeshSpec, description="the discretisation in s")
     damping: DampingSpec = Field(default_factory=DampingSpec, description="viscous, internal and transverse damping")
@@ -692,6 +773,9 @@ class Case(BaseModel):
             vectors["initial.perturbation.amplitude"] = len(self.initial.perturbation.amplitude)
         if self.seabed is not None and self.seabed.point is not None:
             vectors["seabed.point"] = len(self.seabed.point)
+        for k, spec in enumerate(self.surfaces):
+            for key, n in spec.vectors().items():
+                vectors[f"surfaces[{k}].{key}"] = n
         for name, n in vectors.items():
             if n not in (2, 3):
                 raise ValueError(f"{name} has {n} components; vectors have 2 (x, z) or 3 (x, y, z)")
@@ -732,6 +816,8 @@ class Case(BaseModel):
             )
         if self.seabed is not None:
             self._above_seabed()
+        if self.surfaces:
+            self._on_surfaces()
         if self.initial.shape is None:
             self._default_shape()
         if self.string.compression != "spring" and not model.tension_only:
@@ -764,6 +850,40 @@ class Case(BaseModel):
                     f"({'depth = ' + repr(self.seabed.depth) if self.seabed.depth is not None else 'its plane'}); "
                     "a support must be on or above it"
                 )
+
+    def _on_surfaces(self) -> None:
+        """Held ends lie on every bilateral surface and outside every unilateral one; the surface is one."""
+        from .physics.surfaces import ON_SURFACE, surface_from_spec
+
+        dim = self.dimension
+        for k, spec in enumerate(self.surfaces):
+            where = f"surfaces[{k}]"
+            if spec.kind == "cylinder":
+                if len(spec.axis) != 3:  # type: ignore[arg-type]
+                    raise ValueError(f"{where}.axis has {len(spec.axis)} components; a cylinder's axis has 3 "  # type: ignore[arg-type]
+                                     "(in a 2-D case [0, 1, 0]: the circle it cuts in the x-z plane)")
+                if dim == 2:
+                    a = np.asarray(spec.axis, dtype=float)
+                    if abs(a[0]) + abs(a[2]) > 1e-12 * abs(a[1]):
+                        raise ValueError(f"{where}.axis = {spec.axis}: in a 2-D case (x, z) a cylinder's axis is "
+                                         "y, [0, 1, 0] (the motion stays in the x-z plane)")
+            surface = surface_from_spec(spec, dim, where)
+            scale = self.string.length
+            for name, end in (("a", self.ends.a), ("b", self.ends.b)):
+                if end.kind != "fixed" or end.position is None:
+                    continue
+                r = np.asarray(end.position, dtype=float)
+                g = float(surface.value(r))
+                if spec.side == "both" and abs(g) > ON_SURFACE * scale:
+                    raise ValueError(f"ends.{name}.position = {end.position} is not on {where} (kind = "
+                                     f"'{spec.kind}', side = 'both'): g = {g:.6g}; a held end of a string on a "
+                                     "surface must lie on it")
+                if spec.side == "outside" and g < -ON_SURFACE * scale:
+                    raise ValueError(f"ends.{name}.position = {end.position} is inside {where} (kind = "
+                                     f"'{spec.kind}', side = 'outside'): g = {g:.6g}; it must be on or outside it")
+                if not float(np.linalg.norm(surface.gradient(r))) > 0:
+                    raise ValueError(f"ends.{name}.position = {end.position} is a singular point of {where} "
+                                     "(its gradient vanishes there): the surface has no normal at that end")
 
     def _default_shape(self) -> None:
         """Resolve an unset ``initial.shape`` to the shape that fits the ends (written to the output)."""

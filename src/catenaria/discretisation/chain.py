@@ -47,6 +47,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..case import Case, GravitySpec
+from ..errors import CaseError
 from ..physics.damping import resolve_damping
 from ..physics.ends import EndCondition, ends_from_case
 from ..physics.fields import fields_from_case
@@ -198,6 +199,8 @@ class Chain:
     @classmethod
     def from_case(cls, case: Case, mesh: Mesh | None = None, t: float = 0.0) -> "Chain":
         """The chain of a case in the phase that contains ``t`` (ends released by ``t`` are free)."""
+        if case.surfaces:  # until the surface rows exist, a run must not silently drop them
+            raise CaseError("surfaces: strings on surfaces cannot run yet (the constraint rows are being built)")
         mesh = Mesh.from_case(case) if mesh is None else mesh
         constraint = LengthConstraint(case.string.length) if model_of(case).holds_length else UNCONSTRAINED
         d = resolve_damping(case)  # absolute keys as given, relative ones scaled to the case
