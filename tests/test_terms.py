@@ -15,8 +15,8 @@ from catenaria.discretisation import kernels
 from catenaria.discretisation.chain import Chain
 from catenaria.physics.fields import CentralField, Rotation, UniformField
 from catenaria.physics.fluid import MorisonDrag, PointDrag
-from catenaria.physics.seabed import SeabedContact
-from catenaria.physics.terms import Gravity, LinearDrag, NodeLoads, SegmentLoads
+from catenaria.physics.seabed import SeabedContact, SeabedFriction
+from catenaria.physics.terms import Gravity, LinearDrag, NeighbourLoads, NeighbourTerm, NodeLoads, SegmentLoads
 from catenaria.timefunctions import constant
 
 from test_chain import _random_state
@@ -56,7 +56,12 @@ def _terms(dim, n):
             kind="rotation", axis=[0.0, 0.0, 1.0], omega={"type": "sine", "amplitude": [1.2], "frequency": 0.4}
         ).scalar_function("omega"))
     normal = np.array([0.3, -0.2, 1.0][-dim:])
-    terms["seabed"] = SeabedContact(w, normal / np.linalg.norm(normal), 0.2, 5.0, 0.7, 0.4, 0.3)
+    normal = normal / np.linalg.norm(normal)
+    terms["seabed"] = SeabedContact(w, normal, 0.2, 5.0, 0.7)
+    h = rng.uniform(0.5, 2.0, n - 1)  # segment lengths: the friction sees the line's axis
+    terms["seabed-friction"] = SeabedFriction(h, normal, 0.2, 5.0, 0.7, 0.4, 0.15, 0.3)
+    terms["seabed-friction-isotropic"] = SeabedFriction(h, normal, 0.2, 5.0, 0.7, 0.4, 0.4, 0.3)
+    terms["seabed-friction-axial-only"] = SeabedFriction(h, normal, 0.2, 5.0, 0.7, 0.0, 0.6, 0.3)
     return terms
 
 
@@ -89,8 +94,41 @@ def test_term_consistency(dim, name):
             for c in range(dim):
                 grad = fd(lambda x: term.energy(t, x), r, k, c)
                 assert abs(grad + at_rest[k, c]) <= 1e-7 * max(1.0, abs(grad))
-    # blocks and gradients vs central differences (node i's loads depend on node i only)
-    for k in range(n):
+    # blocks and gradients vs central differences (node i's loads depend on node i only, or also on its
+    # neighbours' positions and, for its power and dissipation, on node i + 1: a NeighbourTerm)
+    neighbours = isinstance(term, NeighbourTerm)
+    if neighbours:
+        NB = term.neighbour_loads(t, r, v)
+        own_F = np.array([fd(lambda x: term.loads(t, x, v).force, r, k, c)[k] for k in range(n) for c in range(dim)])
+        assert np.any(np.abs(own_F) > 1e-3)
+        if dim == 3 and term.mu_a != term.mu_t:  # they see the axis (in 2D it is the plane's one direction)
+            assert np.any(np.abs(NB.force_rm) > 1e-3) and np.any(np.abs(NB.force_rp) > 1e-3)
+        for k in range(n):
+            for c in range(dim):
+                for wrt in (0, 1):
+                    def loads(x, wrt=wrt):
+                        return term.loads(t, x, v) if wrt == 0 else term.loads(t, r, x)
+                    x = r if wrt == 0 else v
+                    dF = fd(lambda x: loads(x).force, x, k, c)
+                    dQ = fd(lambda x: loads(x).dissipation, x, k, c)
+                    dP = fd(lambda x: loads(x).power, x, k, c)
+                    want_F = np.zeros((n, dim))
+                    want_F[k] = (L.force_dr if wrt == 0 else L.force_dv)[k, :, c]
+                    if wrt == 0:  # node k's position moves its neighbours' forces (the chord)
+                        if k + 1 < n:
+                            want_F[k + 1] = NB.force_rm[k + 1, :, c]
+                        if k > 0:
+                            want_F[k - 1] = NB.force_rp[k - 1, :, c]
+                    assert np.allclose(dF, want_F, rtol=1e-6, atol=1e-8)
+                    want_Q, want_P = np.zeros(n), np.zeros(n)
+                    want_Q[k] = (L.dissipation_dr if wrt == 0 else L.dissipation_dv)[k, c]
+                    want_P[k] = (L.power_dr if wrt == 0 else L.power_dv)[k, c]
+                    if k > 0:
+                        want_Q[k - 1] = (NB.dissipation_rp if wrt == 0 else NB.dissipation_vp)[k - 1, c]
+                        want_P[k - 1] = (NB.power_rp if wrt == 0 else NB.power_vp)[k - 1, c]
+                    assert np.allclose(dQ, want_Q, rtol=1e-6, atol=1e-8)
+                    assert np.allclose(dP, want_P, rtol=1e-6, atol=1e-8)
+    for k in range(n) if not neighbours else ():
         for c in range(dim):
             for part, wrt in (("r", 0), ("v", 1)):
                 def loads(x, wrt=wrt):
@@ -122,6 +160,11 @@ def test_term_consistency(dim, name):
         term.kernel(y, idx, w, np.asarray(term.parameters(t), float), True, *acc.arrays())
         for got, ref in zip(acc.arrays(), L.arrays()):
             assert np.allclose(got, ref, rtol=1e-13, atol=1e-13 * max(1.0, np.max(np.abs(ref))))
+        if neighbours:
+            nb = NeighbourLoads.zeros(n, dim)
+            term.neighbour_kernel(y, idx, w, np.asarray(term.parameters(t), float), *nb.arrays())
+            for got, ref in zip(nb.arrays(), NB.arrays()):
+                assert np.allclose(got, ref, rtol=1e-13, atol=1e-13 * max(1.0, np.max(np.abs(ref))))
 
 
 def _field_case(dim, kind_b="fixed", model="elastic", N=6, fields=None):

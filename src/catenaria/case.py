@@ -290,15 +290,29 @@ class SeabedSpec(_Section):
         None, description="normal damping c (N s/m per metre of line); default 2 sqrt(k lam): critical"
     )
     friction: NonNegativeFloat = Field(
-        0.0, description="Coulomb friction coefficient mu of the seabed (friction force <= mu x normal force)"
+        0.0, description=(
+            "Coulomb friction coefficient mu_T of the seabed across the line (transverse; friction force <= "
+            "mu x normal force); without 'axial_friction' it holds along the line too (isotropic)"
+        )
+    )
+    axial_friction: NonNegativeFloat | None = Field(
+        None, description=(
+            "Coulomb friction coefficient mu_A of the seabed along the line's axis; default: 'friction' "
+            "(isotropic). The closed-form statics mobilise it toward the anchor (MoorPy's CB)"
+        )
     )
     stick_speed: PositiveFloat | None = Field(
         None,
         description=(
-            "width of the regularised stick band (m s-1): friction -mu f_n v_t / sqrt(|v_t|^2 + v_s^2); "
-            "default 1e-3 sqrt(g l)"
+            "width of the regularised stick band (m s-1): friction -f_n D v_t / sqrt(|v_t|^2 + v_s^2) with D "
+            "mu_A along the line and mu_T across it; default 1e-3 sqrt(g l)"
         ),
     )
+
+    @property
+    def axial(self) -> float:
+        """The axial friction coefficient ``mu_A`` (``friction`` unless ``axial_friction`` is given)."""
+        return float(self.friction if self.axial_friction is None else self.axial_friction)
 
     @model_validator(mode="after")
     def _plane(self) -> "SeabedSpec":

@@ -58,7 +58,7 @@ from ..physics.models import model_of
 from ..physics.seabed import seabed_from_case
 from ..physics.terms import Gravity, LinearDrag, NodeLoads, NodeTerm, SegmentLoads, SegmentTerm, add_loads, \
     add_segment_loads, apply_jacobian, apply_loads, apply_segment_jacobian, apply_segment_loads, compiled_loads, \
-    compiled_segment_loads
+    compiled_segment_loads, add_neighbour_loads, apply_neighbour_jacobian, compiled_neighbour_loads
 from . import kernels as _kernels
 from .constraint import UNCONSTRAINED, LengthConstraint, Unconstrained, length_gradient
 from .layout import StateLayout
@@ -416,11 +416,14 @@ class Chain:
             J, K, C, net, g_theta = _kernels.jacobian(
                 y, self._kidx, self._kmass, self._kh, *self._kdamp, *(self._kcore or self._core_scalars(t)), float(cj),
                 *self._ktable)
-            acc = sl = None
+            acc = sl = nb = None
             if self._extra:
                 acc = compiled_loads(self._extra, t, y, self._kidx, self._kloads, True)
                 apply_jacobian(J, self._kidx, *acc.arrays()[3:])
                 net += acc.force
+                nb = compiled_neighbour_loads(self._extra, t, y, self._kidx, self.N + 1, self.dim)
+                if nb is not None:  # terms that see a node's neighbours (the seabed's friction)
+                    apply_neighbour_jacobian(J, self._kidx, *nb.arrays())
             if self._segment_terms:
                 sl = compiled_segment_loads(self._segment_terms, t, y, self._kidx, self._ksegments, self._kscratch,
                                             True)
@@ -433,7 +436,7 @@ class Chain:
                 if any(self.held) and yp is not None:
                     net -= self.inertia.compiled(y, yp, self._kidx, False)[0]
             r, v, _, _ = self.unpack(y)
-            self._end_jacobian(J, t, r, v, K, C, net, g_theta if self.redistribution else None, acc, sl, inertia)
+            self._end_jacobian(J, t, r, v, K, C, net, g_theta if self.redistribution else None, acc, sl, inertia, nb)
             return J
         lay, dim, N = self.layout, self.dim, self.N
         p = lay.per_node
@@ -497,6 +500,9 @@ class Chain:
         J[:, 1, lay.W, lay.W] = cj
         J[:, 1, lay.W, rs] -= nodes.power_dr
         J[:, 1, lay.W, vs] -= nodes.power_dv
+        nb = add_neighbour_loads(self._node_terms, t, r, v)
+        if nb is not None:
+            apply_neighbour_jacobian(J, _kernels.layout_index(lay), *nb.arrays())
         segments = self.segment_loads(t, r, v)
         if segments is not None:
             apply_segment_jacobian(J, _kernels.layout_index(lay), segments.force_d, segments.force_u,
@@ -512,10 +518,11 @@ class Chain:
             if net is not None:
                 acc = np.zeros_like(v) if yp is None else lay.blocks(yp)[:, lay.v]
                 net = net - self.inertia.inertia(r, v, acc)[0]
-        self._end_jacobian(J, t, r, v, K, C, net, g_theta, nodes, segments, inertia)
+        self._end_jacobian(J, t, r, v, K, C, net, g_theta, nodes, segments, inertia, nb)
         return J
 
-    def _held_blocks(self, node: int, nodes: NodeLoads | None, segments: SegmentLoads | None, inertia=None):
+    def _held_blocks(self, node: int, nodes: NodeLoads | None, segments: SegmentLoads | None, inertia=None,
+                     neighbours=None):
         """``dF/dr``, ``dF/dv`` of a node's term forces in its neighbours ``k = 0, 1, 2`` (``(3, dim, dim)`` each).
 
         ``inertia`` (``cj M``, ``XL``, ``XR`` of :meth:`_inertia_jacobian`): the added mass enters the
@@ -534,6 +541,9 @@ class Chain:
         if nodes is not None:
             Br[1] += nodes.force_dr[node]
             Bv[1] += nodes.force_dv[node]
+        if neighbours is not None:  # a NeighbourTerm's force also moves with the neighbours' positions
+            Br[0] += neighbours.force_rm[node]
+            Br[2] += neighbours.force_rp[node]
         if segments is not None:
             sr, sv = segments.node_blocks(node)
             Br += sr
@@ -541,7 +551,7 @@ class Chain:
         return Br, Bv
 
     def _end_jacobian(self, J, t, r, v, K, C, net, g_theta, nodes: NodeLoads | None = None,
-                      segments: SegmentLoads | None = None, inertia=None) -> None:
+                      segments: SegmentLoads | None = None, inertia=None, neighbours=None) -> None:
         """Blocks of the end conditions: the loads' derivatives, the held nodes' rows.
 
         ``nodes``, ``segments`` the terms' loads with their blocks (the compiled path passes only
@@ -560,14 +570,14 @@ class Chain:
                 continue
             if self.kernels == "compiled":
                 ext_r, ext_v = (self._no_block, self._no_block) if nodes is None and segments is None \
-                    and inertia is None else self._held_blocks(node, nodes, segments, inertia)
+                    and inertia is None else self._held_blocks(node, nodes, segments, inertia, neighbours)
                 _kernels.held_node_jacobian(J, node, np.ascontiguousarray(v[node]),
                                             np.asarray(end.point(t)[2], float), self._kidx, self._kmass,
                                             self._kdamp[0], K, C, net,
                                             g_theta if g_theta is not None else self._no_theta, ext_r, ext_v)
             else:
                 self._held_node_jacobian(J, t, node, end, v, K, C, net[node], g_theta,
-                                         self._held_blocks(node, nodes, segments, inertia))
+                                         self._held_blocks(node, nodes, segments, inertia, neighbours))
 
     def theta_gradient(self, seg: SegmentState) -> np.ndarray:
         """``-df_j / dTheta_j`` for every segment (redistribution model).

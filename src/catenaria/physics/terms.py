@@ -488,3 +488,100 @@ def apply_segment_jacobian(J, idx, Fd, Fu, Pd, Pu, Qd, Qu):
             J[j, 2, iW, r0 + k] -= Pd[j, k]
             J[j, 1, iW, v0 + k] -= 0.5 * Pu[j, k]
             J[j, 2, iW, v0 + k] -= 0.5 * Pu[j, k]
+
+
+# ------------------------------------------------------------------ neighbour terms
+@dataclass
+class NeighbourLoads(_Loads):
+    """A :class:`NeighbourTerm`'s blocks in a node's neighbours (arrays over the ``n`` nodes), in the kernels' order
+    ``Frm, Frp, Prp, Pvp, Qrp, Qvp``.
+
+    ``force_rm, force_rp (n, dim, dim)``: ``dF_i/dr_{i-1}`` and ``dF_i/dr_{i+1}`` (zero where there is
+    no such neighbour); ``power_rp, power_vp, dissipation_rp, dissipation_vp (n, dim)``: the gradients
+    of node ``i``'s power and dissipation in the position and velocity of node ``i + 1`` (the band's
+    D and W rows look right only, so a term books them where they depend on nodes ``i, i+1``).
+    """
+
+    force_rm: np.ndarray
+    force_rp: np.ndarray
+    power_rp: np.ndarray
+    power_vp: np.ndarray
+    dissipation_rp: np.ndarray
+    dissipation_vp: np.ndarray
+
+    _SHAPES = "mmvvvv"
+
+
+class NeighbourTerm(NodeTerm):
+    """A node term whose force also depends on the positions of the node's two neighbours (the line's local axis).
+
+    ``F_i = F(t, r_{i-1}, r_i, r_{i+1}, v_i)``; its power and dissipation on node ``i`` depend on
+    nodes ``i`` and ``i + 1`` only. As a :class:`NodeTerm` it gives, through :meth:`loads` and
+    :attr:`kernel`, the force, power, dissipation and their blocks in the node's *own* position and
+    velocity; :meth:`neighbour_loads` (numpy) and :attr:`neighbour_kernel` ``(y, idx, weight,
+    parameters, Frm, Frp, Prp, Pvp, Qrp, Qvp)`` (adds into a :class:`NeighbourLoads`) give the blocks
+    in the neighbours, which fit the chain's band (``J[i, 0]`` and ``J[i, 2]``,
+    :func:`apply_neighbour_jacobian`). Subclasses define :meth:`loads` and :meth:`neighbour_loads`
+    (the loads themselves, not per unit weight: the weight is only the kernels' argument).
+    """
+
+    neighbour_kernel = None
+
+    def acceleration(self, t, r, v):
+        L = self.loads(t, r, v)
+        w = self.weight
+        return L.force / w[:, None], L.force_dr / w[:, None, None], L.force_dv / w[:, None, None]
+
+    def force(self, t, r, v):
+        return self.loads(t, r, v).force
+
+    def neighbour_loads(self, t: float, r: np.ndarray, v: np.ndarray) -> NeighbourLoads:
+        """The blocks in the neighbours (numpy reference)."""
+        raise NotImplementedError
+
+
+def add_neighbour_loads(terms, t: float, r: np.ndarray, v: np.ndarray) -> NeighbourLoads | None:
+    """The sum of the neighbour terms' :meth:`NeighbourTerm.neighbour_loads` (numpy), None without such terms."""
+    terms = [term for term in terms if isinstance(term, NeighbourTerm)]
+    if not terms:
+        return None
+    total = NeighbourLoads.zeros(r.shape[0], r.shape[1])
+    for term in terms:
+        for acc, part in zip(total.arrays(), term.neighbour_loads(t, r, v).arrays()):
+            acc += part
+    return total
+
+
+def compiled_neighbour_loads(terms, t: float, y: np.ndarray, idx: np.ndarray, n: int,
+                             dim: int) -> NeighbourLoads | None:
+    """The neighbour terms' blocks in the neighbours from their kernels, None without such terms."""
+    terms = [term for term in terms if isinstance(term, NeighbourTerm)]
+    if not terms:
+        return None
+    total = NeighbourLoads.zeros(n, dim)
+    for term in terms:
+        term.neighbour_kernel(y, idx, term.weight, np.asarray(term.parameters(t), dtype=float), *total.arrays())
+    return total
+
+
+@_jit
+def apply_neighbour_jacobian(J, idx, Frm, Frp, Prp, Pvp, Qrp, Qvp):
+    """Add the neighbour blocks: the velocity rows' ``J[i, 0]`` and ``J[i, 2]``, the D and W rows' ``J[i, 2]``."""
+    p, dim, r0, v0, iD, iW = idx[0], idx[1], idx[2], idx[3], idx[4], idx[5]
+    n = Frm.shape[0]
+    for i in range(n):
+        for k in range(MAXDIM):
+            if k == dim:
+                break
+            for q in range(MAXDIM):
+                if q == dim:
+                    break
+                if i > 0:
+                    J[i, 0, v0 + k, r0 + q] -= Frm[i, k, q]
+                if i < n - 1:
+                    J[i, 2, v0 + k, r0 + q] -= Frp[i, k, q]
+            if i < n - 1:
+                J[i, 2, iD, r0 + k] -= Qrp[i, k]
+                J[i, 2, iD, v0 + k] -= Qvp[i, k]
+                J[i, 2, iW, r0 + k] -= Prp[i, k]
+                J[i, 2, iW, v0 + k] -= Pvp[i, k]
