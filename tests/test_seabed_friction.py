@@ -126,7 +126,9 @@ def test_bad_axial_friction_is_a_one_line_error_naming_the_field():
 def _flat(mu_t, mu_a, pull, axial, t_end=1.0, N=16):
     """A 1 m line (1 kg/m) lying straight along x on the seabed z = 0, pulled by ``pull``: along x by a force at
     end b (N), or across (along y) by a uniform load per mass (m s-2), which keeps it straight."""
-    ends = {"a": {"kind": "free"}, "b": {"kind": "force", "force": [pull, 0.0, 0.0]} if axial else {"kind": "free"}}
+    # end a holds the line's start for the initial shape and lets go at once
+    ends = {"a": {"kind": "fixed", "position": [0.0, 0.0, 0.0], "release_time": 1e-6},
+            "b": {"kind": "force", "force": [pull, 0.0, 0.0]} if axial else {"kind": "free"}}
     data = {
         "string": {"length": 1.0, "density": 1.0, "stiffness": 1e3},
         "gravity": {"g": G},
@@ -134,7 +136,7 @@ def _flat(mu_t, mu_a, pull, axial, t_end=1.0, N=16):
         "ends": ends,
         "mesh": {"segments": N},
         "damping": {"drag": 0.0},
-        "initial": {"shape": "straight", "start": [0.0, 0.0, 0.0], "direction": [1.0, 0.0, 0.0]},
+        "initial": {"shape": "straight", "direction": [1.0, 0.0, 0.0]},
         "run": {"t_end": t_end, "output_interval": 0.05},
     }
     if not axial:
@@ -160,24 +162,24 @@ def test_a_line_on_a_flat_seabed_slides_with_its_own_coefficient(axial):
     else:  # A = 7 m s-2 per mass: above mu_T g = 5.9
         pull, expected = 7.0, 7.0 - mu_t * G
     (c2, _, _), ds = _motion(_flat(mu_t, mu_a, pull, axial), [1.0, 0.0, 0.0] if axial else [0.0, 1.0, 0.0])
-    assert 2 * c2 == pytest.approx(expected, rel=1e-2)
+    assert 2 * c2 == pytest.approx(expected, rel=1e-3)  # the issue asks 1 %; observed < 1e-4
     # the line slides straight: no motion across its pull
     other = ds.y if axial else ds.x
-    assert float(np.abs(other - other.isel(time=0)).max()) < 1e-6
+    assert float(np.abs(other - other.isel(time=0)).max()) < 1e-5
     assert float(analysis.energy_budget(ds).attrs["max_relative_balance_error"]) < 1e-6
 
 
 @pytest.mark.slow
 @pytest.mark.parametrize("axial", [True, False], ids=["axial", "transverse"])
 def test_below_its_threshold_a_line_holds_creeping_within_the_stick_band(axial):
-    mu_t, mu_a = 0.6, 0.2
-    # 80 % of each direction's limit, which the other direction's coefficient would not hold
-    pull = 0.8 * (mu_a * G if axial else mu_t * G)
+    # the held direction has the larger coefficient: 80 % of its limit would slide on the other one
+    mu_t, mu_a = (0.2, 0.6) if axial else (0.6, 0.2)
+    pull = 0.8 * (mu_a if axial else mu_t) * G  # N at the end (W = G) or m s-2 per mass
     (c2, c1, _), _ = _motion(_flat(mu_t, mu_a, pull, axial, t_end=1.5), [1.0, 0.0, 0.0] if axial else [0.0, 1.0, 0.0])
     vs = STICK * math.sqrt(G * 1.0)
     creep = vs * 0.8 / math.sqrt(1.0 - 0.8**2)  # mu f_n v / sqrt(v^2 + v_s^2) = 0.8 mu f_n
     assert abs(2 * c2) < 1e-5  # no acceleration: it holds
-    assert c1 + 2 * c2 * 1.0 == pytest.approx(creep, rel=1e-2)
+    assert c1 + 2 * c2 * 1.0 == pytest.approx(creep, rel=1e-4)
     assert creep < 2 * vs
 
 
@@ -189,10 +191,10 @@ def _slope(mu_t, mu_a, along, t_end=1.0, N=16):
         "gravity": {"g": G},
         "seabed": {"point": [0.0, 0.0, 0.0], "normal": [math.sin(a), 0.0, math.cos(a)], "friction": mu_t,
                    "axial_friction": mu_a},
-        "ends": {"a": {"kind": "free"}, "b": {"kind": "free"}},
+        "ends": {"a": {"kind": "fixed", "position": [0.0, 0.0, 0.0], "release_time": 1e-6}, "b": {"kind": "free"}},
         "mesh": {"segments": N},
         "damping": {"drag": 0.0},
-        "initial": {"shape": "straight", "start": [0.0, 0.0, 0.0], "direction": down if along else [0.0, 1.0, 0.0]},
+        "initial": {"shape": "straight", "direction": down if along else [0.0, 1.0, 0.0]},
         "run": {"t_end": t_end, "output_interval": 0.05},
     })
     return a, _motion(case, down)
@@ -204,5 +206,5 @@ def test_on_a_slope_a_line_slides_at_g_sin_minus_its_coefficient_cos(along):
     mu_t, mu_a = 0.45, 0.15  # tan 30 deg = 0.577: both slide, each at its own rate
     a, ((c2, _, _), ds) = _slope(mu_t, mu_a, along)
     mu = mu_a if along else mu_t
-    assert 2 * c2 == pytest.approx(G * (math.sin(a) - mu * math.cos(a)), rel=1e-2)
+    assert 2 * c2 == pytest.approx(G * (math.sin(a) - mu * math.cos(a)), rel=1e-3)  # observed < 1e-4
     assert float(analysis.energy_budget(ds).attrs["max_relative_balance_error"]) < 1e-6
