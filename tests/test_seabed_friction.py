@@ -208,3 +208,23 @@ def test_on_a_slope_a_line_slides_at_g_sin_minus_its_coefficient_cos(along):
     mu = mu_a if along else mu_t
     assert 2 * c2 == pytest.approx(G * (math.sin(a) - mu * math.cos(a)), rel=1e-3)  # observed < 1e-4
     assert float(analysis.energy_budget(ds).attrs["max_relative_balance_error"]) < 1e-6
+
+
+def test_the_closed_form_statics_mobilise_the_axial_friction_as_moorpy_cb():
+    """Friction mobilised toward the anchor acts along the grounded line: MoorPy's CB is the axial coefficient."""
+    catenary = pytest.importorskip("moorpy.Catenary").catenary
+    g = 500.0 / 51.0
+    case = cat.load_case({
+        "string": {"length": 100.0, "density": 51.0, "stiffness": 5e7},
+        "gravity": {"g": g},
+        "seabed": {"depth": 30.0, "friction": 0.5, "axial_friction": 0.05},
+        "ends": {"a": {"kind": "fixed", "position": [0.0, -30.0]}, "b": {"kind": "fixed", "position": [80.0, 0.0]}},
+        "mesh": {"segments": 40},
+    })
+    sol = cat.solve_static(case)
+    fAH, _, fBH, fBV, info = catenary(80.0, 30.0, 100.0, 5e7, 500.0, CB=0.05, Tol=1e-13, MaxIter=500)
+    assert sol.extra["touchdown_s"] == pytest.approx(info["LBot"], rel=1e-8)
+    assert -sol.force_a[0] == pytest.approx(fAH, rel=1e-8)  # the anchor's pull, friction 0.05 w per metre lost
+    assert sol.force_b == pytest.approx([-fBH, -fBV], rel=1e-8)
+    transverse = catenary(80.0, 30.0, 100.0, 5e7, 500.0, CB=0.5, Tol=1e-13, MaxIter=500)[0]
+    assert abs(-sol.force_a[0] - transverse) > 1e3  # not the transverse coefficient's anchor tension

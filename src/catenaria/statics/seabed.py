@@ -16,7 +16,10 @@ along the grounded part; with Coulomb friction mobilised toward the anchor
 the fairlead, so friction opposes that motion everywhere) it decreases by
 ``friction * w`` per metre from the touchdown point toward the anchor,
 ``T(s) = max(H - friction w (l_b - s), 0)``, and the part near the anchor
-is slack where that bound reaches zero.
+is slack where that bound reaches zero. That motion is along the grounded
+line, so the coefficient is the seabed's *axial* one: a case's
+``seabed.axial_friction`` (``seabed.friction`` when it is not given),
+:func:`solve_on_seabed`.
 
 The two unknowns ``(H, l_s)`` solve the fairlead's two coordinates:
 
@@ -154,7 +157,7 @@ def seabed_catenary(l: float, w: float, SE: float, span: float, height: float,
     span, height : float
         Fairlead position relative to the anchor: ``span > 0`` horizontally, ``height > 0`` above the seabed.
     friction : float
-        Coulomb friction coefficient of the seabed, mobilised toward the anchor (``>= 0``).
+        Axial Coulomb friction coefficient of the seabed (along the line), mobilised toward the anchor (``>= 0``).
 
     Returns
     -------
@@ -261,7 +264,8 @@ def solve_on_seabed(case, s: np.ndarray):
     span, height = float(np.linalg.norm(horizontal)), float(chord[-1])
     if span == 0.0 or w <= 0.0:
         return None
-    line = seabed_catenary(l, w, SE, span, height, case.seabed.friction)
+    # friction mobilised toward the anchor acts along the grounded line: the axial coefficient
+    line = seabed_catenary(l, w, SE, span, height, case.seabed.axial)
     if line is None:
         return None
     e_h = horizontal / span
