@@ -174,6 +174,8 @@ def case_dicts(draw, decades: int = DECADES, max_segments: int = 10, dynamic: bo
         seabed = {"depth": -(lowest - draw(st.floats(-0.1, 1.0)) * length), "friction": draw(st.floats(0.0, 1.0))}
         if draw(st.integers(0, 3)) == 0:
             seabed["stiffness"] = draw(magnitudes(decades)) * (weight / length if weight > 0 else 1.0) / (1e-3 * length)
+        if draw(st.integers(0, 2)) == 0:  # anisotropic: along the line, sometimes the only friction
+            seabed["axial_friction"] = draw(st.floats(0.0, 1.0))
         case["seabed"] = seabed
     if dynamic:
         shape = draw(st.sampled_from([None, None, "straight", "parabola", "static"]))
