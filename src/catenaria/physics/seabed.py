@@ -148,7 +148,7 @@ def _normal_contact(r: np.ndarray, v: np.ndarray, normal: np.ndarray, offset: fl
 
 def friction_law(v: np.ndarray, fn: np.ndarray, dfn_dr: np.ndarray, dfn_dv: np.ndarray, normal: np.ndarray,
                  transverse: float, axial: float, vs: float, chord: np.ndarray | None = None,
-                 tau: np.ndarray | float = 0.0):
+                 tau: np.ndarray | float = 0.0, blocks: bool = True):
     """The regularised anisotropic Coulomb friction per unit length ``phi = -f_n D v_t / sqrt(|v_t|^2 + v_s^2)``.
 
     See the module docstring for ``D`` and the proof that it dissipates.
@@ -169,6 +169,8 @@ def friction_law(v: np.ndarray, fn: np.ndarray, dfn_dr: np.ndarray, dfn_dv: np.n
         The segment chord ``d`` that gives the axis (None: isotropic, ``mu_T``).
     tau : float or ndarray (m,)
         The axis' regularisation ``tau``.
+    blocks : bool
+        False: ``phi`` alone (the force of a diagnostic), the rest ``None``.
 
     Returns
     -------
@@ -195,6 +197,8 @@ def friction_law(v: np.ndarray, fn: np.ndarray, dfn_dr: np.ndarray, dfn_dv: np.n
         beta = np.einsum("ij,ij->i", p, v) / m
         delta = axial - transverse
         Dv = Dv + (delta * beta)[:, None] * p
+        if not blocks:
+            return -(fn / s)[:, None] * Dv, None, None, None, None, None, None, None
         D += delta * p[:, :, None] * p[:, None, :] / m[:, None, None]
         # d(D v)/dd = delta (beta P + p (v_t - 2 beta p)^T / m)
         phi_d = -(fn * delta / s)[:, None, None] * (
@@ -383,14 +387,21 @@ class SeabedFriction(NeighbourTerm):
     def parameters(self, t):
         return self._prm
 
-    def _ends(self, r, v):
+    def _ends(self, r, v, blocks=True):
         """The friction law at the left and right node of every segment, with the segment's chord."""
         fn, dfn_dr, dfn_dv = _normal_contact(r, v, self.normal, self.offset, self.k, self.c)[:3]
         d = np.diff(r, axis=0)
-        law = (self.normal, self.mu_t, self.mu_a, self.vs, d, self.tau)
+        law = (self.normal, self.mu_t, self.mu_a, self.vs, d, self.tau, blocks)
         left = friction_law(v[:-1], fn[:-1], dfn_dr[:-1], dfn_dv[:-1], *law)
         right = friction_law(v[1:], fn[1:], dfn_dr[1:], dfn_dv[1:], *law)
         return left, right
+
+    def force(self, t, r, v):
+        left, right = self._ends(r, v, blocks=False)
+        F = np.zeros_like(r)
+        F[:-1] += 0.5 * self.h[:, None] * left[0]
+        F[1:] += 0.5 * self.h[:, None] * right[0]
+        return F
 
     def loads(self, t, r, v):
         (phL, phL_r, phL_v, phL_d, qL, qL_r, qL_v, qL_d), (phR, phR_r, phR_v, phR_d, qR, qR_r, _, qR_d) = \

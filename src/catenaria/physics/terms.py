@@ -35,11 +35,23 @@ numpy methods, ``parameters`` and a kernel.
 from __future__ import annotations
 
 from dataclasses import dataclass, fields
+from operator import attrgetter
 
 import numpy as np
 
 from ..jit import MAXDIM
 from ..jit import jit as _jit
+
+
+_GETTERS: dict[type, attrgetter] = {}
+
+
+def _getter(cls) -> attrgetter:
+    # the dataclass fields' getter once per class (arrays() runs at every residual and Jacobian call)
+    get = _GETTERS.get(cls)
+    if get is None:
+        get = _GETTERS[cls] = attrgetter(*(f.name for f in fields(cls)))
+    return get
 
 
 class _Loads:
@@ -55,7 +67,7 @@ class _Loads:
 
     def arrays(self) -> tuple[np.ndarray, ...]:
         """The arrays in the kernels' order."""
-        return tuple(getattr(self, f.name) for f in fields(self))
+        return _getter(type(self))(self)
 
 
 @dataclass
@@ -554,13 +566,23 @@ def add_neighbour_loads(terms, t: float, r: np.ndarray, v: np.ndarray) -> Neighb
 
 def compiled_neighbour_loads(terms, t: float, y: np.ndarray, idx: np.ndarray, n: int,
                              dim: int) -> NeighbourLoads | None:
-    """The neighbour terms' blocks in the neighbours from their kernels, None without such terms."""
-    terms = [term for term in terms if isinstance(term, NeighbourTerm)]
-    if not terms:
-        return None
-    total = NeighbourLoads.zeros(n, dim)
+    """The neighbour terms' blocks in the neighbours from their kernels, None without such terms.
+
+    The sum is kept with the first such term (a buffer reused at every Jacobian call: the caller
+    reads it before the next one).
+    """
+    total = None
     for term in terms:
-        term.neighbour_kernel(y, idx, term.weight, np.asarray(term.parameters(t), dtype=float), *total.arrays())
+        if not isinstance(term, NeighbourTerm):
+            continue
+        if total is None:
+            total = term.__dict__.get("_neighbour_buffer")
+            if total is None or total.force_rm.shape != (n, dim, dim):
+                total = term._neighbour_buffer = NeighbourLoads.zeros(n, dim)
+            arrays = total.arrays()
+            for a in arrays:
+                a.fill(0.0)
+        term.neighbour_kernel(y, idx, term.weight, np.asarray(term.parameters(t), dtype=float), *arrays)
     return total
 
 
