@@ -19,6 +19,7 @@ from catenaria.discretisation.chain import Chain
 from catenaria.physics.seabed import STICK, SeabedFriction
 
 from test_chain import _random_state
+from test_terms import _assert_compiled_equals_numpy, _jacobian_error
 
 G = 9.81
 
@@ -44,36 +45,16 @@ def _chain_case(dim, model, kind_b="free", mu=(0.5, 0.2)):
 CHAIN = [(3, "elastic", "free"), (3, "redistribution", "spring"), (2, "elastic", "spring"), (3, "elastic", "spring")]
 
 
-def _state(chain, seed):
+def _pressed(chain, rng):
     """A random state with the held end a's node pressed into the seabed (its reaction then carries friction)."""
-    rng = np.random.default_rng(seed)
     y = _random_state(chain, rng)
     chain.layout.blocks(y)[0, chain.layout.r.start + chain.dim - 1] -= 0.1
-    return y, rng.normal(size=y.size)
-
-
-def _jacobian_error(chain, seed):
-    """Largest relative difference of the analytic Jacobian and central differences of the residual."""
-    y, yp = _state(chain, seed)
     r, v = chain.unpack(y)[:2]
     term = next(t for t in chain.terms if isinstance(t, SeabedFriction))
     assert np.abs(term.loads(1.3, r, v).force[0]).max() > 1e-3  # the moving held end slides on the seabed
     if chain.dim == 3:  # and its force moves with its neighbour (the axis)
         assert np.abs(term.neighbour_loads(1.3, r, v).force_rp[0]).max() > 1e-3
-    t, cj, eps = 1.3, 3.7, 1e-6
-    J = chain.jacobian_dense(t, y, cj, yp)
-
-    def F(yy, yyp):
-        out = np.zeros(y.size)
-        chain.residual(t, yy, yyp, out)
-        return out
-
-    Jfd = np.zeros_like(J)
-    for k in range(y.size):
-        dy = np.zeros(y.size)
-        dy[k] = eps
-        Jfd[:, k] = (F(y + dy, yp) - F(y - dy, yp) + cj * (F(y, yp + dy) - F(y, yp - dy))) / (2 * eps)
-    return np.max(np.abs(J - Jfd) / np.maximum(1.0, np.abs(Jfd)))
+    return y
 
 
 @pytest.mark.parametrize("dim,model,kind_b", CHAIN)
@@ -81,23 +62,13 @@ def test_chain_with_anisotropic_friction_jacobian_matches_finite_differences(dim
     case = _chain_case(dim, model, kind_b)
     for kernels_ in ("numpy", "compiled"):
         chain = Chain.from_case(case.updated({"run.kernels": kernels_}))
-        assert _jacobian_error(chain, 11) < 1e-6
+        assert _jacobian_error(chain, 11, _pressed) < 1e-6
 
 
 @pytest.mark.skipif(not kernels.AVAILABLE, reason="numba is not installed")
 @pytest.mark.parametrize("dim,model,kind_b", CHAIN)
 def test_chain_with_anisotropic_friction_compiled_matches_numpy(dim, model, kind_b):
-    case = _chain_case(dim, model, kind_b)
-    ref = Chain.from_case(case.updated({"run.kernels": "numpy"}))
-    fast = Chain.from_case(case)
-    for seed in (11, 12):
-        y, yp = _state(ref, seed)
-        a, b = np.full(y.size, np.nan), np.full(y.size, np.nan)
-        ref.residual(1.3, y, yp, a)
-        fast.residual(1.3, y, yp, b)
-        assert np.all(np.isfinite(b)) and np.max(np.abs(a - b)) <= 1e-12 * np.max(np.abs(a))
-        Ja, Jb = ref.jacobian_blocks(1.3, y, 2.5, yp), fast.jacobian_blocks(1.3, y, 2.5, yp)
-        assert np.max(np.abs(Ja - Jb)) <= 1e-12 * np.max(np.abs(Ja))
+    _assert_compiled_equals_numpy(_chain_case(dim, model, kind_b), 11, _pressed)
 
 
 def test_frictionless_seabed_has_no_friction_term_and_axial_defaults_to_friction():

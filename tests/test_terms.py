@@ -195,10 +195,11 @@ CHAIN_CASES = [(2, "fixed", "elastic"), (3, "free", "elastic"), (3, "fixed", "re
                (3, "spring", "elastic"), (2, "free", "redistribution")]
 
 
-def _jacobian_error(chain, seed):
-    """Largest relative difference of the analytic Jacobian and central differences of the residual."""
+def _jacobian_error(chain, seed, state=_random_state):
+    """Largest relative difference of the analytic Jacobian and central differences of the residual
+    (at ``state(chain, rng)``)."""
     rng = np.random.default_rng(seed)
-    y = _random_state(chain, rng)
+    y = state(chain, rng)
     yp = rng.normal(size=y.size)
     t, cj, eps = 1.3, 3.7, 1e-6
     J = chain.jacobian_dense(t, y, cj, yp)  # yp: the added mass's d(M(r) v')/dr
@@ -216,12 +217,12 @@ def _jacobian_error(chain, seed):
     return np.max(np.abs(J - Jfd) / np.maximum(1.0, np.abs(Jfd)))
 
 
-def _assert_compiled_equals_numpy(case, seed):
+def _assert_compiled_equals_numpy(case, seed, state=_random_state):
     ref = Chain.from_case(case.updated({"run.kernels": "numpy"}))
     fast = Chain.from_case(case)
     rng = np.random.default_rng(seed)
     for t in (1.3, 6.0):
-        y = _random_state(ref, rng)
+        y = state(ref, rng)
         yp = rng.normal(size=y.size)
         a, b = np.full(y.size, np.nan), np.full(y.size, np.nan)
         ref.residual(t, y, yp, a)

@@ -307,17 +307,22 @@ class SeabedContact(NodeTerm):
 
 
 @_jit
+def _penetration(y, a, r0, v0, dim, prm):
+    """``(delta, v_n)`` of the node whose state starts at ``y[a]`` (the plane's normal and offset lead ``prm``)."""
+    rn = 0.0
+    vn = 0.0
+    for q in range(dim):
+        rn += prm[q] * y[a + r0 + q]
+        vn += prm[q] * y[a + v0 + q]
+    return prm[MAXDIM] - rn, vn
+
+
+@_jit
 def _seabed_kernel(y, idx, w, prm, jac, F, P, Q, Fr, Fv, Pr, Pv, Qr, Qv):
     p, dim, r0, v0 = idx[0], idx[1], idx[2], idx[3]
-    off, k, c = prm[MAXDIM], prm[MAXDIM + 1], prm[MAXDIM + 2]
+    k, c = prm[MAXDIM + 1], prm[MAXDIM + 2]
     for i in range(w.size):
-        a = i * p
-        rn = 0.0
-        vn = 0.0
-        for q in range(dim):
-            rn += prm[q] * y[a + r0 + q]
-            vn += prm[q] * y[a + v0 + q]
-        delta = off - rn
+        delta, vn = _penetration(y, i * p, r0, v0, dim, prm)
         if delta <= 0.0:
             continue
         fn = k * delta - c * vn
@@ -437,7 +442,7 @@ def _friction_segments(y, idx, prm, jac, F, Q, Fr, Fv, Qr, Qv, Frm, Frp, Qrp, Qv
     :meth:`~SeabedFriction.neighbour_loads`): ``own`` adds the force, dissipation and (with ``jac``) the
     node's own blocks, ``nb`` the blocks in the neighbours."""
     p, dim, r0, v0 = idx[0], idx[1], idx[2], idx[3]
-    off, k, c = prm[MAXDIM], prm[MAXDIM + 1], prm[MAXDIM + 2]
+    k, c = prm[MAXDIM + 1], prm[MAXDIM + 2]
     mut, mua, vs = prm[MAXDIM + 3], prm[MAXDIM + 4], prm[MAXDIM + 5]
     N = (prm.size - MAXDIM - 6) // 2
     t0, h0 = MAXDIM + 6, MAXDIM + 6 + N
@@ -465,12 +470,7 @@ def _friction_segments(y, idx, prm, jac, F, Q, Fr, Fv, Qr, Qv, Frm, Frp, Qrp, Qv
         for end in range(2):
             e = j + end
             base = e * p
-            rn = 0.0
-            vn = 0.0
-            for x in range(dim):
-                rn += prm[x] * y[base + r0 + x]
-                vn += prm[x] * y[base + v0 + x]
-            delta = off - rn
+            delta, vn = _penetration(y, base, r0, v0, dim, prm)
             if delta <= 0.0:
                 continue
             fn = k * delta - c * vn
