@@ -298,7 +298,8 @@ class SeabedSpec(_Section):
     axial_friction: NonNegativeFloat | None = Field(
         None, description=(
             "Coulomb friction coefficient mu_A of the seabed along the line's axis; default: 'friction' "
-            "(isotropic). The closed-form statics mobilise it toward the anchor (MoorPy's CB)"
+            "(isotropic). The closed-form statics mobilise it toward the anchor (MoorPy's CB); in 2D, where "
+            "a line on the seabed can only slide along itself, it is the friction that acts"
         )
     )
     stick_speed: PositiveFloat | None = Field(

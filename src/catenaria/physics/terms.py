@@ -30,6 +30,13 @@ core (:func:`node_loads`, :func:`node_jacobian`).
 
 A new term (a field, a load per unit length) is one subclass: the four
 numpy methods, ``parameters`` and a kernel.
+
+Two kinds see more than a node: a :class:`SegmentTerm` (a load on every
+segment from its chord and midpoint velocity, shared by its two nodes:
+line drag) and a :class:`NeighbourTerm` (a node term whose force also
+depends on its neighbours' positions, e.g. through the line's local axis:
+the seabed's axial and transverse friction), whose extra blocks fill the
+band's neighbour blocks (:func:`apply_neighbour_jacobian`).
 """
 
 from __future__ import annotations
