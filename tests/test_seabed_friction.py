@@ -199,3 +199,16 @@ def test_the_closed_form_statics_mobilise_the_axial_friction_as_moorpy_cb():
     assert sol.force_b == pytest.approx([-fBH, -fBV], rel=1e-8)
     transverse = catenary(80.0, 30.0, 100.0, 5e7, 500.0, CB=0.5, Tol=1e-13, MaxIter=500)[0]
     assert abs(-sol.force_a[0] - transverse) > 1e3  # not the transverse coefficient's anchor tension
+
+
+@pytest.mark.slow
+def test_one_line_holds_lying_across_a_slope_and_slides_lying_down_it():
+    """mu_A < tan 30 deg < mu_T: the orientation alone decides (the isotropic law cannot do both)."""
+    mu_t, mu_a = 0.8, 0.3
+    a, ((c2, c1, _), _) = _slope(mu_t, mu_a, along=False, t_end=1.5)
+    r = math.tan(a) / mu_t
+    vs = STICK * math.sqrt(G * 1.0)
+    assert abs(2 * c2) < 1e-5  # across: it holds, creeping within the band
+    assert c1 + 2 * c2 * 1.0 == pytest.approx(vs * r / math.sqrt(1.0 - r * r), rel=1e-4)
+    a, ((c2, _, _), _) = _slope(mu_t, mu_a, along=True)
+    assert 2 * c2 == pytest.approx(G * (math.sin(a) - mu_a * math.cos(a)), rel=1e-3)
