@@ -7,6 +7,22 @@ for the redistribution model, ``sum L_j = l``. The Jacobian is taken from
 :meth:`Chain.jacobian_values` (the same analytic blocks the integrator
 uses), so a settled run and this solve are equilibria of one discrete
 system and agree to solver tolerance.
+
+On surfaces (``[[surfaces]]``, :mod:`catenaria.physics.surfaces`) every free
+node ``i`` in contact with surface ``k`` adds a multiplier ``nu_ik`` (the
+normal reaction ``nu_ik grad g_k(r_i)``, a force: the named kinds have
+``|grad g| = 1``) and the equation ``g_k(r_i) = 0``; the force rows become
+``F_i + ext_i + sum_k nu_ik grad g_k(r_i) = 0`` and Newton runs on the
+bordered system ``[[K - sum nu H_k, -G], [G^T, 0]]`` (with the length row
+and the ``Theta`` column of the redistribution model). The chain is the
+case's chain without its surfaces (:func:`without_surfaces`), so a settled
+run with the surface rows and this solve are equilibria of one discrete
+system. ``side = "outside"`` is an active-set loop: nodes that penetrate
+join the contact, nodes whose ``nu`` pulls (``nu < 0``) leave it, until the
+solution is complementary (``g >= 0``, ``nu >= 0``, ``nu g = 0``). Friction
+is not in the statics: at rest the friction force is statically
+indeterminate (any tangential reaction within the cone balances), and the
+frictionless equilibrium computed here is one of the admissible ones.
 """
 
 from __future__ import annotations
@@ -16,11 +32,12 @@ import scipy.sparse as sp
 from scipy.sparse.linalg import spsolve
 
 from ..case import Case, case_from_dict
-from ..errors import CatenariaError, NoClosedForm, NoEquilibrium, UnverifiedSolution
+from ..errors import CaseError, CatenariaError, NoClosedForm, NoEquilibrium, UnverifiedSolution
 from ..physics.ends import configuration, ends_from_case
 from ..physics.fields import fields_from_case
 from ..physics.laws import law_from_case
 from ..physics.models import model_of
+from ..physics.surfaces import Surface, surfaces_from_case
 from ..statics import solve_static
 from ..statics.solution import StaticSolution
 from .chain import Chain
@@ -31,6 +48,57 @@ from .shapes import parabola, straight
 
 #: imbalance accepted when Newton stalls at round-off
 ROUNDOFF_LIMIT = 1e-8
+
+#: most rounds of the contact (active-set) loop of unilateral surfaces
+MAX_CONTACT_ROUNDS = 50
+
+
+def without_surfaces(case: Case) -> Case:
+    """The case without its ``[[surfaces]]``: the chain the static solve and the modes add the surface rows to."""
+    return case.model_copy(update={"surfaces": []}) if case.surfaces else case
+
+
+def _check_surfaces(case: Case, surfaces: tuple[Surface, ...]) -> None:
+    """One-line errors for surface sets a node cannot satisfy (more bilateral surfaces than it has freedom)."""
+    both = [s.name for s in surfaces if s.side == "both"]
+    if len(both) >= case.dimension:
+        raise CaseError(f"surfaces: {', '.join(both)} are {len(both)} bilateral surfaces (side = 'both'); a node of "
+                        f"a {case.dimension}-D string on them has no freedom left (at most {case.dimension - 1})")
+
+
+def _onto_surfaces(r: np.ndarray, surfaces: tuple[Surface, ...], free: np.ndarray) -> np.ndarray:
+    """The free nodes of ``r`` put on every bilateral surface and out of every unilateral one.
+
+    Alternating projections (exact in one sweep for a single surface; a few
+    sweeps for the intersection of two).
+    """
+    r = r.copy()
+    for _ in range(20 if len(surfaces) > 1 else 1):
+        for S in surfaces:
+            g = S.value(r) / np.maximum(np.linalg.norm(S.gradient(r), axis=-1), 1e-300)
+            move = free & ((np.abs(g) > 0) if S.side == "both" else (g < 0))
+            if np.any(move):
+                try:
+                    r[move] = S.project(r[move])
+                except ValueError as err:
+                    raise CaseError(f"surfaces: {err} (a node of the static start is there); "
+                                    "move the supports or the surface") from None
+    return r
+
+
+def _surface_start(case: Case, mesh: Mesh, surfaces: tuple[Surface, ...], r: np.ndarray) -> np.ndarray:
+    """The start on the surfaces: the usual guess, or where it enters a unilateral surface, the chord.
+
+    A string draped over a drum and one hanging under it are both
+    equilibria; the one wanted is on the side the string's chord passes:
+    the guess (a catenary sagging *through* the drum) is replaced by the
+    straight chord, which is then pushed out of the surface onto it.
+    """
+    ends = ends_from_case(case)
+    inside = any(S.side == "outside" and np.any(S.value(r) < -1e-12 * case.string.length) for S in surfaces)
+    if inside and all(end.anchored for end in ends):
+        r = straight(ends[0].point(0.0)[0], ends[1].point(0.0)[0], mesh.fractions)
+    return r
 
 
 def _initial_guess(case: Case, mesh: Mesh) -> tuple[np.ndarray, float]:
@@ -77,8 +145,9 @@ def _uniform_approximation(case: Case) -> Case:
     start is the elastic line's closed form on it where there is one (a
     redistribution wire anchored on it), else the line without the seabed,
     which the seabed's :meth:`~catenaria.physics.terms.NodeTerm.static_guess`
-    lifts onto it.
+    lifts onto it. Surfaces are left out (the start is projected onto them).
     """
+    case = without_surfaces(case)
     if case.seabed is not None:
         data = case.to_dict()
         data.pop("initial", None)  # a start is not part of statics
@@ -112,17 +181,23 @@ def _uniform_approximation(case: Case) -> Case:
     return case_from_dict(data)
 
 
-def _verify(chain: Chain, t: float, y: np.ndarray, r: np.ndarray, diag: dict, tol: float, scale: float) -> None:
+def _verify(chain: Chain, t: float, y: np.ndarray, r: np.ndarray, diag: dict, tol: float, scale: float,
+            surfaces: tuple[Surface, ...] = (), nu: np.ndarray | None = None,
+            contact: np.ndarray | None = None) -> None:
     """Post-solve check, independent of the Newton iteration that found ``r``.
 
     Every value finite; the held ends at their supports; zero net force on
     every free node (the equilibrium equations, spring and applied end loads
-    included) to ``tol`` per unit weight of a node; the length ``sum L = l``
-    of the redistribution wire. Raises :class:`UnverifiedSolution` naming
-    the check that failed.
+    and the surfaces' reactions ``nu grad g`` included) to ``tol`` per unit
+    weight of a node; the length ``sum L = l`` of the redistribution wire;
+    on surfaces, the nodes in contact on them, no node inside a unilateral
+    one and no unilateral reaction pulling. Raises :class:`UnverifiedSolution`
+    naming the check that failed.
     """
     l = chain.mesh.length
     values = [r, diag["segment_tension"], diag["force_a"], diag["force_b"], [diag["theta"]]]
+    if nu is not None:
+        values.append(nu)
     if not all(np.all(np.isfinite(v)) for v in values):
         raise UnverifiedSolution("discrete static solve: the solution has non-finite values")
     for node, end in zip(chain.end_nodes, chain.ends):
@@ -132,6 +207,15 @@ def _verify(chain: Chain, t: float, y: np.ndarray, r: np.ndarray, diag: dict, to
                 raise UnverifiedSolution(f"discrete static solve: the end node {node} is {off:.3g} from its support")
     rest = np.zeros_like(r)
     net = chain.internal_forces(chain.segments(r, rest, diag["theta"])) + chain.external_forces(t, r, rest)
+    for k, S in enumerate(surfaces):
+        net += nu[:, k, None] * S.gradient(r)
+        distance = S.value(r) / np.linalg.norm(S.gradient(r), axis=-1)
+        off = float(np.max(np.abs(distance[contact[:, k]]), initial=0.0))
+        if not off <= tol * l:
+            raise UnverifiedSolution(f"discrete static solve: a node in contact is {off:.3g} off {S.name}")
+        if S.side == "outside" and not (np.min(distance) >= -tol * l and np.min(nu[:, k]) >= -tol * scale):
+            raise UnverifiedSolution(f"discrete static solve: {S.name} (side = 'outside') is penetrated "
+                                     f"({np.min(distance):.3g}) or pulls ({np.min(nu[:, k]):.3g})")
     imbalance = float(np.max(np.abs(net * chain.free_nodes[:, None]))) / scale
     if not imbalance <= tol:
         raise UnverifiedSolution(
@@ -186,7 +270,9 @@ def discrete_static(case: Case, t: float = 0.0, tol: float = 1e-11, max_iter: in
     mesh = Mesh.from_case(case) if mesh is None else mesh
     case = case.at_time(t)
     t = 0.0
-    chain = Chain.from_case(case, mesh)
+    surfaces = surfaces_from_case(case)
+    _check_surfaces(case, surfaces)
+    chain = Chain.from_case(without_surfaces(case), mesh)  # the surfaces' rows are added here
     lay, dim, N = chain.layout, chain.dim, chain.N
     r, theta = _initial_guess(case, mesh) if _start is None else (_start[0].copy(), _start[1])
     if case.string.compression == "slack" and _start is None:
@@ -202,64 +288,158 @@ def discrete_static(case: Case, t: float = 0.0, tol: float = 1e-11, max_iter: in
             pass  # the closed-form start, as before
     for term in chain.terms:  # e.g. a seabed puts the nodes on it at their resting depth (a kink at contact)
         r = term.static_guess(r)
+    free = [i for i in range(N + 1) if not (i in chain.end_nodes and chain.held[chain.end_nodes.index(i)])]
+    free = np.array(free)
+    free_mask = np.zeros(N + 1, bool)
+    free_mask[free] = True
+    if surfaces:
+        r = _onto_surfaces(_surface_start(case, mesh, surfaces, r), surfaces, free_mask)
     for node, end in zip(chain.end_nodes, chain.ends):
         if end.held:
             r[node] = end.point(t)[0]
     start = (r.copy(), theta)
-    free = [i for i in range(N + 1) if not (i in chain.end_nodes and chain.held[chain.end_nodes.index(i)])]
-    free = np.array(free)
     p = lay.per_node
     r_idx = (free[:, None] * p + lay.r.start + np.arange(dim)[None, :]).ravel()
     v_idx = r_idx + dim
     free_flat = (free[:, None] * dim + np.arange(dim)[None, :]).ravel()  # into r.reshape(-1)
     theta_cols = np.arange(N + 1) * p + lay.theta if chain.redistribution else None
     scale = float(np.max(chain.mass)) * (case.gravity.g + chain.stiffness / case.string.length / case.string.density + 1e-300)
+    l = case.string.length
+    ns = len(surfaces)
+    pos = np.full(N + 1, -1)
+    pos[free] = np.arange(free.size)
+    hessians = np.array([S.hessian for S in surfaces]).reshape(ns, dim, dim)
+    unilateral = np.array([S.side == "outside" for S in surfaces], bool)
 
-    def assemble(r: np.ndarray, theta: float):
-        y, _ = chain.consistent_state(t, r, np.zeros_like(r))
-        if chain.redistribution:
-            lay.blocks(y)[:, lay.theta] = theta
-        res = np.zeros(lay.size)
-        chain.residual(t, y, np.zeros(lay.size), res)
-        J = sp.csr_matrix((chain.jacobian_values(t, y, 0.0), (chain._rows, chain._cols)),
-                          shape=(lay.size, lay.size))
-        F = res[v_idx]
-        A = J[v_idx][:, r_idx]
-        if chain.redistribution:
-            seg = chain.segments(r, np.zeros_like(r), theta)
-            G = length_gradient(seg.e)[free].ravel()
-            dtheta = np.asarray(J[v_idx][:, theta_cols].sum(axis=1)).ravel()
-            A = sp.bmat([[A, dtheta[:, None]], [G[None, :], None]], format="csc")
-            F = np.concatenate([F, [np.sum(seg.length) - chain.length]])
-        return F, A.tocsc()
+    def distances(r: np.ndarray) -> np.ndarray:
+        """``g_k(r_i) / |grad g_k(r_i)|`` (the distance to first order), ``(N+1, ns)``."""
+        return np.stack([S.value(r) / np.linalg.norm(S.gradient(r), axis=-1) for S in surfaces], axis=1) \
+            if ns else np.zeros((N + 1, 0))
 
-    def measure(F: np.ndarray) -> float:
-        m = np.max(np.abs(F[: v_idx.size])) / scale if v_idx.size else 0.0
-        if chain.redistribution:
-            m = max(m, abs(F[-1]) / chain.length)
-        return m
+    def newton(r: np.ndarray, theta: float, contact: np.ndarray):
+        """Newton on the bordered system with the contact pairs ``contact`` (N+1, ns)."""
+        nodes_p, surf_p = np.nonzero(contact)
+        npairs = nodes_p.size
+        base = pos[nodes_p] * dim
+        g_rows = (base[:, None] + np.arange(dim)[None, :]).ravel()
+        g_cols = np.repeat(np.arange(npairs), dim)
+        h_rows = np.broadcast_to(base[:, None, None] + np.arange(dim)[None, :, None], (npairs, dim, dim)).ravel()
+        h_cols = np.broadcast_to(base[:, None, None] + np.arange(dim)[None, None, :], (npairs, dim, dim)).ravel()
 
-    F, A = assemble(r, theta)
-    err = measure(F)
-    stalled = False
-    for _ in range(max_iter):
-        if err < tol:
-            break
-        step = spsolve(A, -F)
-        lam = 1.0
-        while lam > 1e-6:
-            r_try = r.copy()
-            r_try.reshape(-1)[free_flat] += lam * step[: r_idx.size]
-            th_try = theta + lam * step[-1] if chain.redistribution else 0.0
-            F_try, A_try = assemble(r_try, th_try)
-            e_try = measure(F_try)
-            if np.isfinite(e_try) and e_try < err * (1 - 1e-4 * lam) or e_try < tol:
-                r, theta, F, A, err = r_try, th_try, F_try, A_try, e_try
+        def gradients(r: np.ndarray) -> np.ndarray:
+            G = np.zeros((npairs, dim))
+            for k, S in enumerate(surfaces):
+                on = surf_p == k
+                G[on] = S.gradient(r[nodes_p[on]])
+            return G
+
+        def assemble(r: np.ndarray, theta: float, nu: np.ndarray):
+            y, _ = chain.consistent_state(t, r, np.zeros_like(r))
+            if chain.redistribution:
+                lay.blocks(y)[:, lay.theta] = theta
+            res = np.zeros(lay.size)
+            chain.residual(t, y, np.zeros(lay.size), res)
+            J = sp.csr_matrix((chain.jacobian_values(t, y, 0.0), (chain._rows, chain._cols)),
+                              shape=(lay.size, lay.size))
+            F = res[v_idx]
+            A = J[v_idx][:, r_idx]
+            top, rows = [A], []
+            if npairs:  # -(F + ext) - sum nu grad g = 0 and g = 0: the reaction's stiffness -nu H
+                G = gradients(r)
+                B = sp.csr_matrix((G.ravel(), (g_rows, g_cols)), shape=(A.shape[0], npairs))
+                H = sp.csr_matrix(((-nu[:, None, None] * hessians[surf_p]).ravel(), (h_rows, h_cols)),
+                                  shape=A.shape)
+                top = [A + H, -B]
+                rows.append([B.T] + [None] * len(top[1:]))
+                g = np.array([surfaces[k].value(r[i]) for i, k in zip(nodes_p, surf_p)])
+                F = np.concatenate([F - B @ nu, g])
+            if chain.redistribution:
+                seg = chain.segments(r, np.zeros_like(r), theta)
+                Gl = length_gradient(seg.e)[free].ravel()
+                dtheta = np.asarray(J[v_idx][:, theta_cols].sum(axis=1)).ravel()
+                top.append(sp.csr_matrix(dtheta[:, None]))
+                for row in rows:
+                    row.append(None)
+                rows.append([sp.csr_matrix(Gl[None, :])] + [None] * (len(top) - 1))
+                F = np.concatenate([F, [np.sum(seg.length) - chain.length]])
+            A = sp.bmat([top] + rows, format="csc") if len(top) > 1 else A
+            return F, A.tocsc()
+
+        def measure(F: np.ndarray, r: np.ndarray) -> float:
+            m = np.max(np.abs(F[: v_idx.size])) / scale if v_idx.size else 0.0
+            if npairs:  # a distance: |grad g| is 1 on the named kinds (and scales a quadric's g)
+                G = np.linalg.norm(gradients(r), axis=1)
+                m = max(m, float(np.max(np.abs(F[v_idx.size: v_idx.size + npairs]) / G)) / l)
+            if chain.redistribution:
+                m = max(m, abs(F[-1]) / chain.length)
+            return m
+
+        nu = np.zeros(npairs)
+        if npairs:  # the reactions that balance the start's net force (least squares per node)
+            res = np.zeros(lay.size)
+            y, _ = chain.consistent_state(t, r, np.zeros_like(r))
+            if chain.redistribution:
+                lay.blocks(y)[:, lay.theta] = theta
+            chain.residual(t, y, np.zeros(lay.size), res)
+            net = res[v_idx].reshape(-1, dim)  # -(F + ext) of the free nodes
+            G = gradients(r)
+            for i in np.unique(nodes_p):
+                at = np.flatnonzero(nodes_p == i)
+                nu[at] = np.linalg.lstsq(G[at].T, net[pos[i]], rcond=None)[0]
+        F, A = assemble(r, theta, nu)
+        err = measure(F, r)
+        stalled = False
+        nr = r_idx.size
+        for _ in range(max_iter):
+            if err < tol:
                 break
-            lam *= 0.5
-        else:
-            stalled = True
+            try:
+                step = spsolve(A, -F)
+            except RuntimeError:  # an exactly singular bordered matrix
+                stalled = True
+                break
+            lam = 1.0
+            while lam > 1e-6:
+                r_try = r.copy()
+                r_try.reshape(-1)[free_flat] += lam * step[:nr]
+                nu_try = nu + lam * step[nr: nr + npairs]
+                th_try = theta + lam * step[-1] if chain.redistribution else 0.0
+                F_try, A_try = assemble(r_try, th_try, nu_try)
+                e_try = measure(F_try, r_try)
+                if np.isfinite(e_try) and e_try < err * (1 - 1e-4 * lam) or e_try < tol:
+                    r, theta, nu, F, A, err = r_try, th_try, nu_try, F_try, A_try, e_try
+                    break
+                lam *= 0.5
+            else:
+                stalled = True
+                break
+        out = np.zeros((N + 1, ns))
+        out[nodes_p, surf_p] = nu
+        return r, theta, out, err, stalled
+
+    contact = free_mask[:, None] & ((~unilateral)[None, :] | (distances(r) <= 1e-9 * l))
+    seen = set()
+    for _ in range(MAX_CONTACT_ROUNDS):
+        r, theta, nu, err, stalled = newton(r, theta, contact)
+        converged = err < tol or (stalled and err < ROUNDOFF_LIMIT)
+        if not converged or not unilateral.any():
             break
+        # the active set of the unilateral surfaces: pulling nodes leave, penetrating ones join
+        seen.add(contact.tobytes())
+        leave = contact & unilateral[None, :] & (nu < -10 * tol * scale)
+        join = ~contact & free_mask[:, None] & unilateral[None, :] & (distances(r) < -10 * tol * l)
+        if not (leave.any() or join.any()):
+            break
+        contact = (contact & ~leave) | join
+        for k, S in enumerate(surfaces):
+            if join[:, k].any():
+                r[join[:, k]] = S.project(r[join[:, k]])
+        if contact.tobytes() in seen:
+            raise NoEquilibrium("discrete static solve: the contact set of the unilateral surfaces (side = "
+                                "'outside') cycles; no complementary equilibrium was found")
+    else:
+        raise NoEquilibrium(f"discrete static solve: the contact set of the unilateral surfaces (side = 'outside') "
+                            f"did not settle in {MAX_CONTACT_ROUNDS} rounds")
     # At large N the floating-point imbalance of the exact equilibrium is itself above tol
     # (~1e-10 at N = 1600): a Newton that can no longer reduce a tiny imbalance has converged.
     if not (err < tol or (stalled and err < ROUNDOFF_LIMIT)) and _start is None and case.masses:
@@ -276,9 +456,10 @@ def discrete_static(case: Case, t: float = 0.0, tol: float = 1e-11, max_iter: in
         except NoEquilibrium:
             pass
     if not (err < tol or (stalled and err < ROUNDOFF_LIMIT)):
+        where = " on its surfaces" if surfaces else ""
         raise NoEquilibrium(
             f"discrete static solve did not converge (force imbalance {err:.3g} > {tol:.1g}); "
-            "no smooth equilibrium of the discrete chain was found from the closed-form start"
+            f"no smooth equilibrium of the discrete chain{where} was found from the closed-form start"
         )
     y, _ = chain.consistent_state(t, r, np.zeros_like(r))
     if chain.redistribution:
@@ -288,7 +469,10 @@ def discrete_static(case: Case, t: float = 0.0, tol: float = 1e-11, max_iter: in
     if np.any(seg_stretch <= 0):
         raise NoEquilibrium("discrete static solve: a segment has non-positive stretch")
     # the check guards against wrong answers, not the last digit of the Newton test: a margin of 10
-    _verify(chain, t, y, r, diag, 10 * (max(tol, ROUNDOFF_LIMIT) if stalled else tol), scale)
+    _verify(chain, t, y, r, diag, 10 * (max(tol, ROUNDOFF_LIMIT) if stalled else tol), scale, surfaces, nu, contact)
+    extra = {key: value for term in chain.terms for key, value in term.outputs(t, r).items()}
+    if surfaces:
+        extra["surface_contact"] = contact
     return StaticSolution(
         s=chain.s.copy(),
         position=r,
@@ -302,7 +486,6 @@ def discrete_static(case: Case, t: float = 0.0, tol: float = 1e-11, max_iter: in
         force_b=np.asarray(diag["force_b"]),
         configuration=configuration(*chain.ends),
         method="discrete",
-        extra={key: value for term in chain.terms for key, value in term.outputs(t, r).items()},
+        extra=extra,
+        surface_reaction=nu if surfaces else None,
     )
-
-

@@ -38,6 +38,12 @@ class StaticSolution:
         ``"hanging"``, ``"both_fixed"`` or ``"end_force"``.
     method : str
         ``"closed_form"`` or ``"discrete"``.
+    surface_reaction : ndarray, shape (N+1, n_surfaces), optional
+        On surfaces (``[[surfaces]]``): the multiplier ``nu_ik`` of node ``i``
+        on surface ``k``, the normal reaction ``nu_ik grad g_k(r_i)`` on the
+        node (N; ``|grad g| = 1`` on the named kinds, so ``nu`` is its signed
+        magnitude, positive pushing outward); 0 off contact and at held nodes.
+        None without surfaces.
 
     Examples
     --------
@@ -61,6 +67,7 @@ class StaticSolution:
     configuration: str
     method: str = "closed_form"
     extra: dict = field(default_factory=dict)
+    surface_reaction: np.ndarray | None = None
 
     @property
     def s_mid(self) -> np.ndarray:

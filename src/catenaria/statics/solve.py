@@ -87,6 +87,7 @@ from . import closed_forms as cf
 from . import general
 from .sampling import node_coordinates
 from .seabed import solve_on_seabed
+from .surfaces import plane_case, solve_on_surfaces
 from .solution import StaticSolution
 from .verify import verify
 
@@ -866,6 +867,8 @@ def solve_static(case: Case, s: np.ndarray | None = None) -> StaticSolution:
     >>> bool(np.isclose(sol.stretch[0], 1 + w * l / 2.0))
     True
     """
+    if case.surfaces:  # a frictionless plane: the catenary of the plane; other surfaces: NoClosedForm
+        return solve_on_surfaces(case, _nodes(case, s), solve_static)
     if _needs_tilt(case):
         if case.seabed is not None and not np.array_equal(_tilted(case)[1], np.eye(case.dimension)):
             # the seabed stays where it is: only a weight that still points down (a submerged weight) keeps
@@ -983,6 +986,8 @@ def threshold(case: Case) -> float:
     >>> round(float(cat.threshold(cat.load_case("cases/paper/fig7.toml"))), 6)  # both ends fixed, d = 0.5
     0.136127
     """
+    if case.surfaces:  # on a plane: the threshold of the catenary in the plane; other surfaces have none
+        return threshold(plane_case(case)[0])
     if case.seabed is not None:
         raise NoClosedForm("seabed: the existence threshold of a wire resting on a seabed has no closed form; "
                            "the discrete static solve decides (initial.shape = 'static', catenaria statics)")
