@@ -49,8 +49,11 @@ from .shapes import parabola, straight
 #: imbalance accepted when Newton stalls at round-off
 ROUNDOFF_LIMIT = 1e-8
 
+#: largest node displacement of one Newton step on surfaces, relative to the length
+STEP_LIMIT = 0.05
+
 #: most rounds of the contact (active-set) loop of unilateral surfaces
-MAX_CONTACT_ROUNDS = 50
+MAX_CONTACT_ROUNDS = 200
 
 
 def without_surfaces(case: Case) -> Case:
@@ -86,19 +89,58 @@ def _onto_surfaces(r: np.ndarray, surfaces: tuple[Surface, ...], free: np.ndarra
     return r
 
 
-def _surface_start(case: Case, mesh: Mesh, surfaces: tuple[Surface, ...], r: np.ndarray) -> np.ndarray:
-    """The start on the surfaces: the usual guess, or where it enters a unilateral surface, the chord.
+def _lift_out(S: Surface, r: np.ndarray, up: np.ndarray) -> np.ndarray:
+    """Points inside or under ``S`` (along ``up``) moved along ``up`` to where they leave it for the last time.
 
-    A string draped over a drum and one hanging under it are both
-    equilibria; the one wanted is on the side the string's chord passes:
-    the guess (a catenary sagging *through* the drum) is replaced by the
-    straight chord, which is then pushed out of the surface onto it.
+    The largest root of ``g(r + t up) = 0``: a point inside a drum goes to
+    its top, a point below the drum too; a point whose ray misses it stays.
     """
-    ends = ends_from_case(case)
-    inside = any(S.side == "outside" and np.any(S.value(r) < -1e-12 * case.string.length) for S in surfaces)
-    if inside and all(end.anchored for end in ends):
-        r = straight(ends[0].point(0.0)[0], ends[1].point(0.0)[0], mesh.fractions)
-    return r
+    a = float(up @ S.A @ up)
+    b = S.gradient(r) @ up
+    c = S.value(r)
+    if a == 0.0:  # a plane: below it (c < 0) the ray leaves it once
+        t = np.where((c < 0) & (b > 0), -c / np.where(b > 0, b, 1.0), 0.0)
+    else:
+        disc = b * b - 4 * a * c
+        root = np.sqrt(np.maximum(disc, 0.0))
+        t = np.maximum((-b - root) / (2 * a), (-b + root) / (2 * a))
+        t = np.where((disc > 0) & (t > 0) & ((c < 0) | (a < 0) | (-b / (2 * a) > 0)), t, 0.0)
+    out = r + t[:, None] * up
+    moved = t > 0
+    if moved.any():
+        out[moved] = S.project(out[moved])  # the last ulps
+    return out
+
+
+def _surface_start(case: Case, mesh: Mesh, surfaces: tuple[Surface, ...], r: np.ndarray,
+                   free: np.ndarray) -> np.ndarray:
+    """The start on the surfaces: the usual guess put on the bilateral ones and laid onto the unilateral ones.
+
+    Where the guess passes inside or under a unilateral surface
+    (``side = "outside"``), the chord between the supports (the guess of a
+    line with a free end) is lifted against the load (upward
+    under gravity) onto the surface and the line is resampled at its
+    nodes' fractions of length: the string is lowered onto the surface from
+    above, as a rope onto a drum. Of several equilibria (a chain draped
+    over a drum, one hanging clear below it) this picks the one a string
+    lowered onto the surface reaches: the draped one.
+    """
+    from ..statics.surfaces import uniform_load
+
+    q = uniform_load(case)
+    up = -q / np.linalg.norm(q) if np.any(q) else None
+    if up is not None and any(S.side == "outside" and np.any(_lift_out(S, r[free], up) != r[free]) for S in surfaces):
+        ends = ends_from_case(case)
+        if all(end.anchored for end in ends):  # the chord, not a sag that would fold under the surface
+            r = straight(ends[0].point(0.0)[0], ends[1].point(0.0)[0], mesh.fractions)
+        for _ in range(3):
+            for S in surfaces:
+                if S.side == "outside":
+                    r[free] = _lift_out(S, r[free], up)
+            arc = np.r_[0.0, np.cumsum(np.linalg.norm(np.diff(r, axis=0), axis=1))]
+            r = np.column_stack([np.interp(mesh.fractions * arc[-1], arc, r[:, k]) for k in range(r.shape[1])])
+    return _onto_surfaces(r, surfaces, free)
+
 
 
 def _initial_guess(case: Case, mesh: Mesh) -> tuple[np.ndarray, float]:
@@ -293,7 +335,7 @@ def discrete_static(case: Case, t: float = 0.0, tol: float = 1e-11, max_iter: in
     free_mask = np.zeros(N + 1, bool)
     free_mask[free] = True
     if surfaces:
-        r = _onto_surfaces(_surface_start(case, mesh, surfaces, r), surfaces, free_mask)
+        r = _surface_start(case, mesh, surfaces, r, free_mask)
     for node, end in zip(chain.end_nodes, chain.ends):
         if end.held:
             r[node] = end.point(t)[0]
@@ -399,6 +441,8 @@ def discrete_static(case: Case, t: float = 0.0, tol: float = 1e-11, max_iter: in
                 stalled = True
                 break
             lam = 1.0
+            if ns:  # on a surface a full step can slide nodes around it into another basin: a trust radius
+                lam = min(1.0, STEP_LIMIT * l / max(float(np.max(np.abs(step[:nr]))), 1e-300))
             while lam > 1e-6:
                 r_try = r.copy()
                 r_try.reshape(-1)[free_flat] += lam * step[:nr]
@@ -430,13 +474,21 @@ def discrete_static(case: Case, t: float = 0.0, tol: float = 1e-11, max_iter: in
         join = ~contact & free_mask[:, None] & unilateral[None, :] & (distances(r) < -10 * tol * l)
         if not (leave.any() or join.any()):
             break
-        contact = (contact & ~leave) | join
+        update = (contact & ~leave) | join
+        if update.tobytes() in seen:  # batches cycle: one node at a time, the most pulling or the deepest first
+            update = contact.copy()
+            if leave.any():
+                update[np.unravel_index(np.argmin(np.where(leave, nu, np.inf)), nu.shape)] = False
+            else:
+                update[np.unravel_index(np.argmin(np.where(join, distances(r), np.inf)), nu.shape)] = True
+            if update.tobytes() in seen:
+                raise NoEquilibrium("discrete static solve: the contact set of the unilateral surfaces (side = "
+                                    "'outside') cycles; no complementary equilibrium was found")
+        join = update & ~contact
+        contact = update
         for k, S in enumerate(surfaces):
             if join[:, k].any():
                 r[join[:, k]] = S.project(r[join[:, k]])
-        if contact.tobytes() in seen:
-            raise NoEquilibrium("discrete static solve: the contact set of the unilateral surfaces (side = "
-                                "'outside') cycles; no complementary equilibrium was found")
     else:
         raise NoEquilibrium(f"discrete static solve: the contact set of the unilateral surfaces (side = 'outside') "
                             f"did not settle in {MAX_CONTACT_ROUNDS} rounds")
