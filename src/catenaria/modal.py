@@ -36,6 +36,17 @@ symmetric about mid-span each mode is labelled symmetric or antisymmetric
 (Irvine's convention: in-plane symmetric modes have a symmetric vertical
 displacement).
 
+On surfaces (``[[surfaces]]``) every free node in contact with surface
+``k`` adds the linearised constraint ``grad g_k(r_i)^T q_i = 0`` (a column of
+``B`` beside ``b``; a unilateral contact with the surface counts as
+bilateral for small oscillations) and the stiffness gains the reaction's
+geometric stiffness ``-nu_ik H_k`` (``H_k`` the surface's Hessian, ``nu_ik``
+the static multiplier): the bordered problem is the null-space one
+``Z^T (K - nu H) Z q = omega^2 Z^T M Z q``, ``Z`` a basis of the
+displacements the constraints allow (the dense path forms it; the sparse
+one keeps the border). Friction on a surface is not in the modes (at rest
+it is statically indeterminate, see the statics).
+
 Families too small for a Krylov solve (nearly every mode asked for) are
 solved densely by LAPACK. The sparse path costs O(N) per iteration: N = 3200
 with damping takes about 1.5 s, undamped under 1 s.
@@ -83,11 +94,16 @@ _NO_RESTORING = 10 * np.finfo(float).eps
 
 
 def degrees_of_freedom(case: Case) -> int:
-    """The most modes the chain of ``case`` has: ``dim`` per node not held, less one for the length constraint."""
+    """The most modes the chain of ``case`` has: ``dim`` per node not held, less one for the length constraint.
+
+    Each bilateral surface takes one per node; a unilateral one (``side = "outside"``) only where the
+    static state touches it (the count :func:`modes` checks), so it is not subtracted here.
+    """
     from .physics.ends import ends_from_case
 
     free = case.mesh.segments + 1 - sum(bool(e.held) for e in ends_from_case(case))
-    return case.dimension * free - (1 if model_of(case).holds_length else 0)
+    bilateral = sum(spec.side == "both" for spec in case.surfaces)  # a unilateral one may be off contact
+    return (case.dimension - bilateral) * free - (1 if model_of(case).holds_length else 0)
 
 
 @dataclass
@@ -128,6 +144,8 @@ class LinearisedChain:
     gyroscopic: sp.csr_matrix | None = None
     #: the added mass of a line in a fluid (in the frame's components), on top of ``mass``; None without
     added: sp.csr_matrix | None = None
+    #: ``B``: one column ``grad g_k(r_i)`` (frame components) per free node in contact with a surface; None without
+    surface_constraints: sp.csr_matrix | None = None
 
     @property
     def dim(self) -> int:
@@ -141,8 +159,9 @@ def _chain_at_rest(case: Case, mesh, static: StaticSolution):
     but ``layout``, ``mass``, ``held``, ``consistent_state`` and the Jacobian.
     """
     from .discretisation.chain import Chain
+    from .discretisation.static_solve import without_surfaces
 
-    chain = Chain.from_case(case, mesh)
+    chain = Chain.from_case(without_surfaces(case), mesh)  # the surfaces' rows are added by linearise
     r = np.asarray(static.position, float)
     y, _ = chain.consistent_state(0.0, r, np.zeros_like(r))
     if chain.redistribution:  # the static multiplier, not the consistent-start estimate
@@ -212,6 +231,9 @@ def linearise(case: Case, time: float | None = None) -> LinearisedChain:
     b = None
     if chain.redistribution:
         b = np.asarray(Jv[:, np.arange(nodes) * p + lay.theta].sum(axis=1)).ravel()
+    S = None
+    if frozen.surfaces:
+        K, S = _surface_terms(frozen, static, free, K)
     # at rest the springs' stiffness and the viscous terms are symmetric; check, then symmetrise round-off;
     # the velocity columns' skew part is gyroscopic (Coriolis forces of a rotating frame: no power)
     asym = abs(K - K.T).max() if K.nnz else 0.0
@@ -238,11 +260,41 @@ def linearise(case: Case, time: float | None = None) -> LinearisedChain:
         added = (T.T @ sp.block_diag(list(blocks), format="csr") @ T).tocsr()
     if b is not None:
         b = T.T @ b
+    if S is not None:
+        S = (T.T @ S).tocsc()
     return LinearisedChain(
         static=static, free=free, mass=np.repeat(chain.mass[free], dim), stiffness=K, damping=C,
         constraint=b, frame=frame, nodes=nodes, node_mass=chain.mass.copy(), gyroscopic=gyroscopic,
-        added=added,
+        added=added, surface_constraints=S,
     )
+
+
+def _surface_terms(case: Case, static: StaticSolution, free: np.ndarray, K: sp.csr_matrix):
+    """``K - sum nu_ik H_k`` and the constraint columns ``grad g_k(r_i)`` of the contacts (world components)."""
+    from .physics.surfaces import surfaces_from_case
+
+    dim = case.dimension
+    r = np.asarray(static.position, float)
+    nu = static.surface_reaction
+    contact = static.extra["surface_contact"]
+    pos = np.full(r.shape[0], -1)
+    pos[free] = np.arange(free.size)
+    H = sp.csr_matrix(K.shape)
+    cols = []
+    for k, surface in enumerate(surfaces_from_case(case)):
+        nodes = np.flatnonzero(contact[:, k] & (pos >= 0))
+        blocks = [-nu[i, k] * surface.hessian for i in nodes]
+        rows = pos[nodes]
+        if nodes.size:
+            H = H + sp.csr_matrix((np.ravel(blocks), (
+                np.repeat(rows * dim, dim * dim) + np.tile(np.repeat(np.arange(dim), dim), nodes.size),
+                np.repeat(rows * dim, dim * dim) + np.tile(np.tile(np.arange(dim), dim), nodes.size))), shape=K.shape)
+            G = surface.gradient(r[nodes])
+            cols.append(sp.csr_matrix((G.ravel(), ((rows[:, None] * dim + np.arange(dim)).ravel(),
+                                                    np.repeat(np.arange(nodes.size), dim))),
+                                      shape=(K.shape[0], nodes.size)))
+    S = sp.hstack(cols, format="csc") if cols else None
+    return (K + H).tocsr(), S
 
 
 # ---------------------------------------------------------------------- eigen-solves
@@ -257,16 +309,28 @@ def _times(m, Q: np.ndarray) -> np.ndarray:
     return m[:, None] * Q if not sp.issparse(m) else m @ Q
 
 
-def _undamped(K: sp.csr_matrix, m: np.ndarray, b: np.ndarray | None, k: int, sigma: float):
-    """The ``k`` lowest ``omega^2`` and mass-normalised shapes of ``K x = omega^2 M x`` (with ``b^T x = 0``)."""
+def _columns(b) -> sp.csc_matrix | None:
+    """The constraint columns as a sparse ``(n, c)`` matrix: ``b`` a vector (one column), a matrix, or None."""
+    if b is None:
+        return None
+    return sp.csc_matrix(b[:, None]) if not sp.issparse(b) and np.ndim(b) == 1 else sp.csc_matrix(b)
+
+
+def _undamped(K: sp.csr_matrix, m: np.ndarray, b, k: int, sigma: float):
+    """The ``k`` lowest ``omega^2`` and mass-normalised shapes of ``K x = omega^2 M x`` (with ``B^T x = 0``).
+
+    ``b``: the constraint column(s), a vector or an ``(n, c)`` matrix (:func:`_columns`), or None.
+    """
     n = K.shape[0]
-    k = min(k, n - (1 if b is not None else 0))
-    dense = n <= DENSE_LIMIT or k >= n - 1 - (1 if b is not None else 0)
+    B = _columns(b)
+    nc = 0 if B is None else B.shape[1]
+    k = min(k, n - nc)
+    dense = n <= DENSE_LIMIT or k >= n - 1 - nc
     if not dense:
-        if b is not None:
-            A = sp.bmat([[K, sp.csr_matrix(b[:, None])], [sp.csr_matrix(b[None, :]), None]], format="csc")
-            Mb = sp.block_diag((m, sp.csr_matrix((1, 1))), format="csc") if sp.issparse(m) \
-                else sp.diags(np.r_[m, 0.0], format="csc")
+        if B is not None:
+            A = sp.bmat([[K, B], [B.T, None]], format="csc")
+            Mb = sp.block_diag((m, sp.csr_matrix((nc, nc))), format="csc") if sp.issparse(m) \
+                else sp.diags(np.r_[m, np.zeros(nc)], format="csc")
         else:
             A, Mb = K.tocsc(), (m.tocsc() if sp.issparse(m) else sp.diags(m, format="csc"))
         v0 = np.random.default_rng(0).standard_normal(A.shape[0])  # fixed start: reproducible to the last bit
@@ -280,8 +344,8 @@ def _undamped(K: sp.csr_matrix, m: np.ndarray, b: np.ndarray | None, k: int, sig
             dense = True
     if dense:
         Kd, Md = K.toarray(), (m.toarray() if sp.issparse(m) else np.diag(m))
-        if b is not None:
-            Z = la.null_space(b[None, :])
+        if B is not None:
+            Z = la.null_space(B.toarray().T)
             w, V = la.eigh(Z.T @ Kd @ Z, Z.T @ Md @ Z)
             V = Z @ V
         else:
@@ -310,11 +374,11 @@ def _damped(K, C, m, b, shapes: np.ndarray, omega2: np.ndarray, dense: bool = Fa
     """
     n = K.shape[0]
     k = shapes.shape[1]
-    nc = 0 if b is None else 1
+    bc = _columns(b)
+    nc = 0 if bc is None else bc.shape[1]
     I = sp.identity(n, format="csr")
     blocks = [[None, I], [-K, -C]]
-    if b is not None:
-        bc = sp.csr_matrix(b[:, None])
+    if bc is not None:
         blocks = [[None, I, None], [-K, -C, -bc], [bc.T, None, None]]
     A = sp.bmat(blocks, format="csc")
     if sp.issparse(m):
@@ -387,6 +451,11 @@ def _solve_family(lin: LinearisedChain, idx: np.ndarray, count: int, sigma: floa
     # constraint (kept, it would remove a mode from the family that has none to lose)
     if b is not None and not np.abs(b).max() > _DECOUPLED * np.abs(lin.constraint).max():
         b = None
+    if lin.surface_constraints is not None:  # the contacts' columns that reach this family
+        S = lin.surface_constraints[idx]
+        S = S[:, np.flatnonzero(abs(S).max(axis=0).toarray().ravel() > _DECOUPLED)]
+        if S.shape[1]:
+            b = S if b is None else sp.hstack([sp.csc_matrix(b[:, None]), S], format="csc")
     w, V = _undamped(K, m, b, count, sigma)
     diag_m = m.diagonal() if sp.issparse(m) else m
     scale = float(np.max(K.diagonal() / diag_m)) if diag_m.size else 0.0
@@ -445,6 +514,10 @@ def _families(lin: LinearisedChain) -> list[tuple[str, np.ndarray]]:
         C.nnz and abs(C[ip][:, op]).max() > _DECOUPLED * max(abs(C).max(), 1e-300))
     if lin.constraint is not None:
         coupled = coupled or np.abs(lin.constraint[op]).max() > _DECOUPLED * np.abs(lin.constraint).max()
+    if lin.surface_constraints is not None:  # a contact normal with components in both families couples them
+        S = abs(lin.surface_constraints)
+        coupled = coupled or bool(np.any((S[ip].max(axis=0).toarray() > _DECOUPLED)
+                                         & (S[op].max(axis=0).toarray() > _DECOUPLED)))
     if coupled:  # not expected for a static state (they are planar); solved together, labelled by energy
         return [("mixed", np.arange(dim * nf))]
     return [("in-plane", ip), ("out-of-plane", op)]
@@ -525,7 +598,8 @@ def modes(case: Case, count: int = 6, *, time: float | None = None) -> xr.Datase
         raise CaseError(f"modes: count must be a positive integer, got {count!r}")
     lin = linearise(case, time)
     dim, nf, N1 = lin.dim, lin.free.size, lin.nodes
-    limit = dim * nf - (1 if lin.constraint is not None else 0)
+    limit = dim * nf - (1 if lin.constraint is not None else 0) - (
+        0 if lin.surface_constraints is None else lin.surface_constraints.shape[1])
     if count > limit:
         raise CaseError(f"modes: count = {count} exceeds the {limit} degrees of freedom of this chain "
                         f"(mesh.segments = {N1 - 1}); allowed 1..{limit}")

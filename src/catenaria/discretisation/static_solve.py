@@ -137,9 +137,20 @@ def _surface_start(case: Case, mesh: Mesh, surfaces: tuple[Surface, ...], r: np.
             for S in surfaces:
                 if S.side == "outside":
                     r[free] = _lift_out(S, r[free], up)
-            arc = np.r_[0.0, np.cumsum(np.linalg.norm(np.diff(r, axis=0), axis=1))]
-            r = np.column_stack([np.interp(mesh.fractions * arc[-1], arc, r[:, k]) for k in range(r.shape[1])])
-    return _onto_surfaces(r, surfaces, free)
+            r = _resampled(r, mesh)
+    on = _onto_surfaces(r, surfaces, free)
+    if np.max(np.abs(on - r)) > 1e-9 * case.string.length:
+        # a guess far from the surface lands on it unevenly (a sag through a sphere: bunched near the
+        # supports, stretched between): even it out along the line, and back onto the surfaces
+        for _ in range(3):
+            on = _onto_surfaces(_resampled(on, mesh), surfaces, free)
+    return on
+
+
+def _resampled(r: np.ndarray, mesh: Mesh) -> np.ndarray:
+    """The polyline ``r`` resampled at the nodes' fractions of its length."""
+    arc = np.r_[0.0, np.cumsum(np.linalg.norm(np.diff(r, axis=0), axis=1))]
+    return np.column_stack([np.interp(mesh.fractions * arc[-1], arc, r[:, k]) for k in range(r.shape[1])])
 
 
 
