@@ -299,3 +299,23 @@ def test_cli_statics_and_modes_on_a_surface(tmp_path):
         r = np.stack([ds[c].values for c in "xyz"], axis=1)
     assert np.max(np.abs(surfaces_from_case(case)[0].value(r))) < 1e-10
     assert main(["modes", str(path), "--count", "3", "-o", str(tmp_path / "m.nc")]) == 0
+
+
+@pytest.mark.parametrize("spec", [PLANE, SURFACES3[1]], ids=["plane", "sphere"])
+def test_the_static_limit_of_a_run_on_a_surface(spec, tmp_path):
+    """What `compare` and `report` compare a run with: the closed form on a plane, else the discrete statics."""
+    import xarray as xr
+
+    from catenaria.analysis import static_limit
+
+    case = cat.load_case({"string": {"stiffness": 50.0}, "ends": ENDS3, "mesh": {"segments": 12}, "surfaces": [spec]})
+    ds = xr.Dataset(coords={"s": np.linspace(0.0, 1.0, 13), "time": [0.0]}, attrs={"case": case.to_toml()})
+    closed, discrete = static_limit(ds, "closed_form"), static_limit(ds, "discrete")
+    assert closed.method == ("closed_form" if spec["kind"] == "plane" else "discrete")
+    assert discrete.method == "discrete"
+    S = surfaces_from_case(case)[0]
+    for sol in (closed, discrete):
+        assert np.max(np.abs(S.value(sol.position))) < 1e-10
+    path = tmp_path / "c.toml"
+    path.write_text(case.to_toml())
+    assert main(["statics", str(path), "-o", str(tmp_path / "s.nc")]) == 0

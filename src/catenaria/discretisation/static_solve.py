@@ -104,7 +104,7 @@ def _lift_out(S: Surface, r: np.ndarray, up: np.ndarray) -> np.ndarray:
         disc = b * b - 4 * a * c
         root = np.sqrt(np.maximum(disc, 0.0))
         t = np.maximum((-b - root) / (2 * a), (-b + root) / (2 * a))
-        t = np.where((disc > 0) & (t > 0) & ((c < 0) | (a < 0) | (-b / (2 * a) > 0)), t, 0.0)
+        t = np.where((disc > 0) & (t > 0), t, 0.0)  # the ray meets the surface ahead
     out = r + t[:, None] * up
     moved = t > 0
     if moved.any():
@@ -300,12 +300,18 @@ def discrete_static(case: Case, t: float = 0.0, tol: float = 1e-11, max_iter: in
     Returns
     -------
     StaticSolution
-        With ``method = "discrete"``.
+        With ``method = "discrete"``; on surfaces ``surface_reaction`` holds
+        the multipliers ``nu`` (N, per node and surface) and
+        ``extra["surface_contact"]`` which nodes touch which surface.
 
     Raises
     ------
     NoEquilibrium
-        Newton did not converge (e.g. below the existence threshold).
+        Newton did not converge (e.g. below the existence threshold, or a
+        wire that cannot lie on its surface), or the contact set of a
+        unilateral surface cycles.
+    CaseError
+        More bilateral surfaces than a node has freedom (``surfaces``).
 
     Examples
     --------
