@@ -93,24 +93,29 @@ def test_threshold_on_a_plane_is_the_in_plane_catenary_threshold():
 
 
 # ---------------------------------------------------------------- a drum
-def _drum(N, SE=100.0):
-    R, end = 1.0, np.array([1.2, -1.5])
+def _drum(N, model, SE=100.0):
+    """A slack chain (5 % longer than the taut wrap) between supports beside and below a drum of radius 1."""
+    R, end = 1.0, np.array([1.5, -0.5])
     d = np.linalg.norm(end)
     tangent = np.arctan2(end[1], end[0]) + np.arccos(R / d)  # angle of the tangent points
     path = 2 * np.sqrt(d * d - R * R) + 2 * (np.pi / 2 - tangent) * R  # the taut wrap, end to end
     return cat.load_case({
-        "string": {"stiffness": SE, "length": path / 1.02},
-        "ends": {"a": {"kind": "fixed", "position": [-1.2, -1.5]}, "b": {"kind": "fixed", "position": [1.2, -1.5]}},
+        "string": {"stiffness": SE, "length": 1.05 * path, "model": model},
+        "ends": {"a": {"kind": "fixed", "position": [-1.5, -0.5]}, "b": {"kind": "fixed", "position": [1.5, -0.5]}},
         "mesh": {"segments": N},
         "surfaces": [{"kind": "cylinder", "point": [0.0, 0.0], "axis": [0.0, 1.0, 0.0], "radius": R,
                       "side": "outside"}]})
 
 
-def test_drum_tension_changes_by_the_weight_of_the_height():
-    """On a frictionless drum and along the free spans ``(1 + T/SE) dT = w dz``: ``T + T^2/2SE - w z`` is constant."""
+@pytest.mark.parametrize("model", ["elastic", "redistribution"])
+def test_drum_tension_changes_by_the_weight_of_the_height(model):
+    """On a frictionless drum and along the free spans ``stretch dT = w dz``.
+
+    With ``stretch = 1 + Theta + T / SE``: ``T (1 + Theta) + T^2 / 2 SE - w z`` is constant along the line.
+    """
     hs, spreads = [], []
-    for N in (20, 40, 80):
-        case = _drum(N)
+    for N in (20, 40, 80, 160):
+        case = _drum(N, model)
         with pytest.raises(CaseError, match="surfaces"):
             cat.solve_static(case)  # a cylinder: no closed form
         sol = cat.discrete_static(case)
@@ -120,9 +125,10 @@ def test_drum_tension_changes_by_the_weight_of_the_height():
         assert np.all(nu[~contact] == 0.0)
         off = surfaces_from_case(case)[0].value(sol.position)
         assert np.all(off[~contact][1:-1] > 0) and np.max(np.abs(off[contact])) < 1e-10
+        assert np.all(sol.segment_tension > 0)  # hanging, not a compressed equilibrium of the springs
         T, SE, w = sol.segment_tension, case.string.stiffness, case.weight_per_length
         z = 0.5 * (sol.position[1:, 1] + sol.position[:-1, 1])
-        Q = T + T * T / (2 * SE) - w * z
+        Q = T * (1 + sol.theta) + T * T / (2 * SE) - w * z
         spreads.append(np.ptp(Q))
         hs.append(1.0 / N)
     assert _order(hs, spreads) > 1.8

@@ -113,7 +113,7 @@ def _lift_out(S: Surface, r: np.ndarray, up: np.ndarray) -> np.ndarray:
 
 
 def _surface_start(case: Case, mesh: Mesh, surfaces: tuple[Surface, ...], r: np.ndarray,
-                   free: np.ndarray) -> np.ndarray:
+                   free: np.ndarray) -> tuple[np.ndarray, bool]:
     """The start on the surfaces: the usual guess put on the bilateral ones and laid onto the unilateral ones.
 
     Where the guess passes inside or under a unilateral surface
@@ -123,13 +123,16 @@ def _surface_start(case: Case, mesh: Mesh, surfaces: tuple[Surface, ...], r: np.
     nodes' fractions of length: the string is lowered onto the surface from
     above, as a rope onto a drum. Of several equilibria (a chain draped
     over a drum, one hanging clear below it) this picks the one a string
-    lowered onto the surface reaches: the draped one.
+    lowered onto the surface reaches: the draped one. Returns the start and
+    whether it was laid so.
     """
     from ..statics.surfaces import uniform_load
 
     q = uniform_load(case)
     up = -q / np.linalg.norm(q) if np.any(q) else None
-    if up is not None and any(S.side == "outside" and np.any(_lift_out(S, r[free], up) != r[free]) for S in surfaces):
+    laid = up is not None and any(S.side == "outside" and np.any(_lift_out(S, r[free], up) != r[free])
+                                  for S in surfaces)
+    if laid:
         ends = ends_from_case(case)
         if all(end.anchored for end in ends):  # the chord, not a sag that would fold under the surface
             r = straight(ends[0].point(0.0)[0], ends[1].point(0.0)[0], mesh.fractions)
@@ -144,7 +147,28 @@ def _surface_start(case: Case, mesh: Mesh, surfaces: tuple[Surface, ...], r: np.
         # supports, stretched between): even it out along the line, and back onto the surfaces
         for _ in range(3):
             on = _onto_surfaces(_resampled(on, mesh), surfaces, free)
-    return on
+    return on, laid
+
+
+def _lengthened(case: Case, r: np.ndarray, theta: float, tol: float, max_iter: int, mesh: Mesh) -> StaticSolution:
+    """The statics of a line laid onto a surface shorter than its rest length: the length grown in steps.
+
+    Laid along its chord over a drum, a slack line starts compressed and
+    Newton would find a compressed equilibrium of the spring law (an
+    elastic string) rather than the hanging one. Started taut at the laid
+    polygon's length and lengthened by at most 1 % of ``l`` per step, each
+    solve starting from the last, the free spans sag continuously into the
+    hanging drape.
+    """
+    l = case.string.length
+    laid = float(np.sum(np.linalg.norm(np.diff(r, axis=0), axis=1)))
+    first = laid if model_of(case).holds_length else 0.98 * laid  # taut (the wire: its Theta keeps it so)
+    steps = max(1, int(np.ceil((l - first) / (0.01 * l))))
+    for length in np.linspace(first, l, steps + 1)[:-1]:
+        sol = discrete_static(case.updated({"string.length": float(length)}), tol=tol, max_iter=max_iter,
+                              _start=(r, theta))
+        r, theta = sol.position, sol.theta
+    return discrete_static(case, tol=tol, max_iter=max_iter, mesh=mesh, _start=(r, theta))
 
 
 def _resampled(r: np.ndarray, mesh: Mesh) -> np.ndarray:
@@ -351,11 +375,14 @@ def discrete_static(case: Case, t: float = 0.0, tol: float = 1e-11, max_iter: in
     free = np.array(free)
     free_mask = np.zeros(N + 1, bool)
     free_mask[free] = True
+    laid = False
     if surfaces:
-        r = _surface_start(case, mesh, surfaces, r, free_mask)
+        r, laid = _surface_start(case, mesh, surfaces, r, free_mask)
     for node, end in zip(chain.end_nodes, chain.ends):
         if end.held:
             r[node] = end.point(t)[0]
+    if laid and _start is None and np.sum(np.linalg.norm(np.diff(r, axis=0), axis=1)) < chain.mesh.length:
+        return _lengthened(case, r, theta, tol, max_iter, mesh)
     start = (r.copy(), theta)
     p = lay.per_node
     r_idx = (free[:, None] * p + lay.r.start + np.arange(dim)[None, :]).ravel()
