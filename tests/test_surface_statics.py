@@ -325,3 +325,22 @@ def test_the_static_limit_of_a_run_on_a_surface(spec, tmp_path):
     path = tmp_path / "c.toml"
     path.write_text(case.to_toml())
     assert main(["statics", str(path), "-o", str(tmp_path / "s.nc")]) == 0
+
+
+def test_unilateral_plane_the_string_lifts_off_or_lies_on():
+    """Gravity away from a unilateral plane: the free catenary, no reaction; into a level one: no in-plane load."""
+    ends2 = {"a": {"kind": "fixed", "position": [0.0, 0.0]}, "b": {"kind": "fixed", "position": [0.8, 0.0]}}
+    under = {"kind": "plane", "point": [0.0, 0.0], "normal": [0.0, -1.0], "side": "outside"}  # outside = below
+    for N in (20, 40):
+        case = cat.load_case({"string": {"stiffness": 20.0}, "ends": ends2, "mesh": {"segments": N},
+                              "surfaces": [under]})
+        free = cat.solve_static(case.updated(surfaces=[]))
+        closed, discrete = cat.solve_static(case), cat.discrete_static(case)
+        assert np.array_equal(closed.position, free.position)
+        assert np.all(closed.surface_reaction == 0) and np.all(discrete.surface_reaction == 0)
+        assert not discrete.extra["surface_contact"].any()
+        assert np.max(np.abs(discrete.position - cat.discrete_static(case.updated(surfaces=[])).position)) < 1e-12
+    level = cat.load_case({"ends": ends2, "surfaces": [dict(under, normal=[0.0, 1.0])]})
+    with pytest.raises(CaseError, match=r"^surfaces\[0\]: .*in-plane") as err:
+        cat.solve_static(level)
+    assert "\n" not in str(err.value)

@@ -87,7 +87,7 @@ from . import closed_forms as cf
 from . import general
 from .sampling import node_coordinates
 from .seabed import solve_on_seabed
-from .surfaces import plane_case, solve_on_surfaces
+from .surfaces import plane_case, solve_on_surfaces, uniform_load
 from .solution import StaticSolution
 from .verify import verify
 
@@ -780,10 +780,7 @@ def _tilted(case: Case) -> tuple[Case, np.ndarray]:
                                "no closed form" + _DISCRETE)
     dim = case.dimension
     g = case.gravity.g
-    q = np.zeros(dim)
-    q[-1] = -(spec.density - rho * spec.area) * g
-    for field in case.fields:
-        q = q + np.asarray(field.force_function.value(0.0), float)
+    q = uniform_load(case)  # every field is uniform here
     data = case.to_dict()
     for key in ("fields", "fluid", "masses", "initial"):  # a start is not part of statics (its vectors are in the old frame)
         data.pop(key, None)

@@ -31,7 +31,7 @@ from dataclasses import replace
 import numpy as np
 
 from ..case import Case, case_from_dict
-from ..errors import NoClosedForm
+from ..errors import CaseError, NoClosedForm
 from ..physics.surfaces import ON_SURFACE, surfaces_from_case
 from .solution import StaticSolution
 
@@ -92,7 +92,13 @@ def solve_on_surfaces(case: Case, s: np.ndarray, solve: Callable[[Case, np.ndarr
         No closed form (the discrete solve decides).
     """
     planar, n, qn = plane_case(case)
-    sol = solve(planar, s)
+    try:
+        sol = solve(planar, s)
+    except NoClosedForm:
+        raise
+    except CaseError as err:  # e.g. a slack string on a horizontal plane: no in-plane load, no shape
+        raise CaseError(f"surfaces[0]: the string on the plane is the free string under the in-plane part of its "
+                        f"load, and that one is not solvable: {err}") from None
     (surface,) = surfaces_from_case(case)
     l = case.string.length
     offset = surface.value(sol.position)
