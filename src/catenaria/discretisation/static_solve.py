@@ -412,12 +412,16 @@ def discrete_static(case: Case, t: float = 0.0, tol: float = 1e-11, max_iter: in
         h_rows = np.broadcast_to(base[:, None, None] + np.arange(dim)[None, :, None], (npairs, dim, dim)).ravel()
         h_cols = np.broadcast_to(base[:, None, None] + np.arange(dim)[None, None, :], (npairs, dim, dim)).ravel()
 
-        def gradients(r: np.ndarray) -> np.ndarray:
-            G = np.zeros((npairs, dim))
+        def per_pair(r: np.ndarray, what: str) -> np.ndarray:
+            """``S_k.value`` or ``S_k.gradient`` at the node of every contact pair."""
+            out = np.zeros((npairs, dim) if what == "gradient" else npairs)
             for k, S in enumerate(surfaces):
                 on = surf_p == k
-                G[on] = S.gradient(r[nodes_p[on]])
-            return G
+                out[on] = getattr(S, what)(r[nodes_p[on]])
+            return out
+
+        def gradients(r: np.ndarray) -> np.ndarray:
+            return per_pair(r, "gradient")
 
         def assemble(r: np.ndarray, theta: float, nu: np.ndarray):
             y, _ = chain.consistent_state(t, r, np.zeros_like(r))
@@ -437,8 +441,7 @@ def discrete_static(case: Case, t: float = 0.0, tol: float = 1e-11, max_iter: in
                                   shape=A.shape)
                 top = [A + H, -B]
                 rows.append([B.T] + [None] * len(top[1:]))
-                g = np.array([surfaces[k].value(r[i]) for i, k in zip(nodes_p, surf_p)])
-                F = np.concatenate([F - B @ nu, g])
+                F = np.concatenate([F - B @ nu, per_pair(r, "value")])
             if chain.redistribution:
                 seg = chain.segments(r, np.zeros_like(r), theta)
                 Gl = length_gradient(seg.e)[free].ravel()
@@ -479,11 +482,7 @@ def discrete_static(case: Case, t: float = 0.0, tol: float = 1e-11, max_iter: in
         for _ in range(max_iter):
             if err < tol:
                 break
-            try:
-                step = spsolve(A, -F)
-            except RuntimeError:  # an exactly singular bordered matrix
-                stalled = True
-                break
+            step = spsolve(A, -F)
             lam = 1.0
             if ns:  # on a surface a full step can slide nodes around it into another basin: a trust radius
                 lam = min(1.0, STEP_LIMIT * l / max(float(np.max(np.abs(step[:nr]))), 1e-300))
