@@ -344,3 +344,17 @@ def test_unilateral_plane_the_string_lifts_off_or_lies_on():
     with pytest.raises(CaseError, match=r"^surfaces\[0\]: .*in-plane") as err:
         cat.solve_static(level)
     assert "\n" not in str(err.value)
+
+
+def test_damped_modes_on_a_sphere_decay_at_half_the_drag_rate():
+    """Mass-proportional drag ``c``: every mode's ``lambda = -c/2 +- i sqrt(omega^2 - c^2/4)``, on the surface too."""
+    R, a, c = 1.0, 1.0, 0.4
+    case = cat.load_case({"string": {"stiffness": 10.0, "length": 1.8}, "gravity": {"g": 0.0},
+                          "ends": {"a": {"kind": "fixed", "position": [-np.sin(a), 0.0, np.cos(a)]},
+                                   "b": {"kind": "fixed", "position": [np.sin(a), 0.0, np.cos(a)]}},
+                          "damping": {"drag": c, "internal": 0.0, "transverse": 0.0}, "mesh": {"segments": 20},
+                          "surfaces": [{"kind": "sphere", "centre": [0.0, 0.0, 0.0], "radius": R}]})
+    ds = cat.modes(case, count=4)
+    w = ds.angular_frequency.values
+    assert np.allclose(ds.decay_rate.values, c / 2, rtol=1e-8)
+    assert np.allclose(ds.damped_angular_frequency.values, np.sqrt(w**2 - c**2 / 4), rtol=1e-8)
