@@ -423,25 +423,30 @@ def discrete_static(case: Case, t: float = 0.0, tol: float = 1e-11, max_iter: in
         def gradients(r: np.ndarray) -> np.ndarray:
             return per_pair(r, "gradient")
 
-        def assemble(r: np.ndarray, theta: float, nu: np.ndarray):
+        def assemble(r: np.ndarray, theta: float, nu: np.ndarray, jacobian: bool = True):
+            """The residual and (``jacobian``) its matrix; a line search's trials need only the residual."""
             y, _ = chain.consistent_state(t, r, np.zeros_like(r))
             if chain.redistribution:
                 lay.blocks(y)[:, lay.theta] = theta
             res = np.zeros(lay.size)
             chain.residual(t, y, np.zeros(lay.size), res)
+            F = res[v_idx]
+            if npairs:  # -(F + ext) - sum nu grad g = 0 and g = 0
+                B = sp.csr_matrix((gradients(r).ravel(), (g_rows, g_cols)), shape=(F.size, npairs))
+                F = np.concatenate([F - B @ nu, per_pair(r, "value")])
+            if chain.redistribution:
+                F = np.concatenate([F, [chain.length_defect(y)]])
+            if not jacobian:
+                return F, None
             J = sp.csr_matrix((chain.jacobian_values(t, y, 0.0), (chain._rows, chain._cols)),
                               shape=(lay.size, lay.size))
-            F = res[v_idx]
             A = J[v_idx][:, r_idx]
             top, rows = [A], []
-            if npairs:  # -(F + ext) - sum nu grad g = 0 and g = 0: the reaction's stiffness -nu H
-                G = gradients(r)
-                B = sp.csr_matrix((G.ravel(), (g_rows, g_cols)), shape=(A.shape[0], npairs))
+            if npairs:  # the reaction's stiffness -nu H, bordered by the constraint gradients
                 H = sp.csr_matrix(((-nu[:, None, None] * hessians[surf_p]).ravel(), (h_rows, h_cols)),
                                   shape=A.shape)
                 top = [A + H, -B]
                 rows.append([B.T] + [None] * len(top[1:]))
-                F = np.concatenate([F - B @ nu, per_pair(r, "value")])
             if chain.redistribution:
                 seg = chain.segments(r, np.zeros_like(r), theta)
                 Gl = length_gradient(seg.e)[free].ravel()
@@ -450,7 +455,6 @@ def discrete_static(case: Case, t: float = 0.0, tol: float = 1e-11, max_iter: in
                 for row in rows:
                     row.append(None)
                 rows.append([sp.csr_matrix(Gl[None, :])] + [None] * (len(top) - 1))
-                F = np.concatenate([F, [np.sum(seg.length) - chain.length]])
             A = sp.bmat([top] + rows, format="csc") if len(top) > 1 else A
             return F, A.tocsc()
 
@@ -472,7 +476,10 @@ def discrete_static(case: Case, t: float = 0.0, tol: float = 1e-11, max_iter: in
             chain.residual(t, y, np.zeros(lay.size), res)
             net = res[v_idx].reshape(-1, dim)  # -(F + ext) of the free nodes
             G = gradients(r)
-            for i in np.unique(nodes_p):
+            single = np.bincount(nodes_p, minlength=N + 1)[nodes_p] == 1
+            nu[single] = np.einsum("pi,pi->p", G[single], net[pos[nodes_p[single]]]) / np.einsum(
+                "pi,pi->p", G[single], G[single])
+            for i in np.unique(nodes_p[~single]):  # a node on two surfaces
                 at = np.flatnonzero(nodes_p == i)
                 nu[at] = np.linalg.lstsq(G[at].T, net[pos[i]], rcond=None)[0]
         F, A = assemble(r, theta, nu)
@@ -491,13 +498,19 @@ def discrete_static(case: Case, t: float = 0.0, tol: float = 1e-11, max_iter: in
                 r_try.reshape(-1)[free_flat] += lam * step[:nr]
                 nu_try = nu + lam * step[nr: nr + npairs]
                 th_try = theta + lam * step[-1] if chain.redistribution else 0.0
-                F_try, A_try = assemble(r_try, th_try, nu_try)
+                F_try, _ = assemble(r_try, th_try, nu_try, jacobian=False)
                 e_try = measure(F_try, r_try)
                 if np.isfinite(e_try) and e_try < err * (1 - 1e-4 * lam) or e_try < tol:
-                    r, theta, nu, F, A, err = r_try, th_try, nu_try, F_try, A_try, e_try
+                    # crawling at the round-off floor (no quadratic decrease left): stalled, converged
+                    crawling = ROUNDOFF_LIMIT > err and e_try > 0.5 * err
+                    r, theta, nu, err = r_try, th_try, nu_try, e_try
+                    F, A = assemble(r, theta, nu)
                     break
                 lam *= 0.5
             else:
+                stalled = True
+                break
+            if crawling and err >= tol:
                 stalled = True
                 break
         out = np.zeros((N + 1, ns))
