@@ -358,3 +358,28 @@ def test_damped_modes_on_a_sphere_decay_at_half_the_drag_rate():
     w = ds.angular_frequency.values
     assert np.allclose(ds.decay_rate.values, c / 2, rtol=1e-8)
     assert np.allclose(ds.damped_angular_frequency.values, np.sqrt(w**2 - c**2 / 4), rtol=1e-8)
+
+
+def test_a_string_on_two_surfaces_lies_on_their_intersection():
+    """A sphere cut by a level plane: a circle. The plane carries the weight, the sphere the tension's pull.
+
+    Taut along the circle (shorter than the arc), every node is pulled to the centre by
+    ``2 T sin(delta / 2)``, ``delta`` the angle between neighbours. (Not the redistribution wire: on a
+    curve between fixed ends its length fixes the polygon and leaves its tension undetermined.)
+    """
+    a, N = 1.2, 24
+    ends = {"a": {"kind": "fixed", "position": [np.cos(a), -np.sin(a), 0.0]},
+            "b": {"kind": "fixed", "position": [np.cos(a), np.sin(a), 0.0]}}
+    case = cat.load_case({"string": {"stiffness": 30.0, "length": 2 * a * 0.95}, "ends": ends,
+                          "mesh": {"segments": N},
+                          "surfaces": [{"kind": "plane", "point": [0.0, 0.0, 0.0], "normal": [0.0, 0.0, 1.0]},
+                                       {"kind": "sphere", "centre": [0.0, 0.0, 0.0], "radius": 1.0}]})
+    sol = cat.discrete_static(case)
+    r = sol.position
+    assert np.max(np.abs(r[:, 2])) < 1e-10 and np.max(np.abs(np.linalg.norm(r, axis=1) - 1)) < 1e-10
+    delta = np.diff(np.unwrap(np.arctan2(r[:, 1], r[:, 0])))
+    assert np.allclose(delta, delta[0], rtol=1e-9)  # evenly spaced: uniform tension
+    m = Chain.from_case(without_surfaces(case)).mass
+    nu = sol.surface_reaction
+    assert np.allclose(nu[1:-1, 0], m[1:-1] * case.gravity.g, rtol=1e-9)
+    assert np.allclose(nu[1:-1, 1], 2 * sol.segment_tension[0] * np.sin(delta[0] / 2), rtol=1e-8)
