@@ -49,7 +49,8 @@ from .shapes import parabola, straight
 #: imbalance accepted when Newton stalls at round-off
 ROUNDOFF_LIMIT = 1e-8
 
-#: largest node displacement of one Newton step on surfaces, relative to the length
+#: largest node displacement of one Newton step on surfaces: this share of the length, and of the
+#: smallest radius of curvature of the surfaces (four times this share of it)
 STEP_LIMIT = 0.05
 
 #: most rounds of the contact (active-set) loop of unilateral surfaces
@@ -396,6 +397,10 @@ def discrete_static(case: Case, t: float = 0.0, tol: float = 1e-11, max_iter: in
     pos[free] = np.arange(free.size)
     hessians = np.array([S.hessian for S in surfaces]).reshape(ns, dim, dim)
     unilateral = np.array([S.side == "outside" for S in surfaces], bool)
+    # a radius of curvature is 1 / |H| where |grad g| = 1 (the named kinds): a 100 m line over a 1 m drum
+    # steps by a share of the drum, not of the line
+    curvature = max([float(np.linalg.norm(S.hessian, 2)) for S in surfaces], default=0.0)
+    reach = STEP_LIMIT * min(l, 4.0 / curvature if curvature > 0 else np.inf)
 
     def distances(r: np.ndarray) -> np.ndarray:
         """``g_k(r_i) / |grad g_k(r_i)|`` (the distance to first order), ``(N+1, ns)``."""
@@ -492,7 +497,7 @@ def discrete_static(case: Case, t: float = 0.0, tol: float = 1e-11, max_iter: in
             step = spsolve(A, -F)
             lam = 1.0
             if ns:  # on a surface a full step can slide nodes around it into another basin: a trust radius
-                lam = min(1.0, STEP_LIMIT * l / max(float(np.max(np.abs(step[:nr]))), 1e-300))
+                lam = min(1.0, reach / max(float(np.max(np.abs(step[:nr]))), 1e-300))
             while lam > 1e-6:
                 r_try = r.copy()
                 r_try.reshape(-1)[free_flat] += lam * step[:nr]
