@@ -383,3 +383,19 @@ def test_a_string_on_two_surfaces_lies_on_their_intersection():
     nu = sol.surface_reaction
     assert np.allclose(nu[1:-1, 0], m[1:-1] * case.gravity.g, rtol=1e-9)
     assert np.allclose(nu[1:-1, 1], 2 * sol.segment_tension[0] * np.sin(delta[0] / 2), rtol=1e-8)
+
+
+@pytest.mark.parametrize("model", ["elastic", "redistribution"])
+def test_drum_statics_mean_the_same_from_a_millimetre_to_a_hundred_metres(model):
+    """All lengths times k and SE times k (the same w l / SE): the same shape in units of k."""
+    base = _drum(40, model).to_dict()
+    base.pop("initial", None)
+    shapes = []
+    for k in (1e-3, 1.0, 100.0):
+        data = {**base, "string": dict(base["string"], length=base["string"]["length"] * k,
+                                       stiffness=base["string"]["stiffness"] * k),
+                "ends": {e: dict(base["ends"][e], position=[x * k for x in base["ends"][e]["position"]])
+                         for e in ("a", "b")},
+                "surfaces": [dict(base["surfaces"][0], radius=k)]}
+        shapes.append(cat.discrete_static(cat.load_case(data)).position / k)
+    assert np.max(np.abs(shapes[0] - shapes[1])) < 1e-9 and np.max(np.abs(shapes[2] - shapes[1])) < 1e-9
