@@ -70,6 +70,10 @@ COLLAPSED_STEP = 1e-6
 STUCK_WINDOWS = 1000
 #: atol on the multipliers: keeps them out of IDA's error test (no IDASetSuppressAlg in scikit-sundae)
 MULTIPLIER_ATOL = 1e6
+#: output states on surfaces are projected back when a node is farther than this (relative to l) from its surface
+SURFACE_TOLERANCE = 1e-11
+#: the root functions of the unilateral surfaces (a node joins or leaves): a switch of the active set, no stop
+SURFACE_EVENT = "surface_contact"
 
 
 @dataclass
@@ -153,7 +157,7 @@ def check_runnable(case: Case, t0: float = 0.0) -> None:
         if why:
             raise CaseError(f"run.method = 'imex': {why}; use run.method = 'auto' or 'ida'")
     if run.linsolver == "band":
-        neq = StateLayout(case.mesh.segments, case.dimension, model_of(case).holds_length).size
+        neq = StateLayout(case.mesh.segments, case.dimension, model_of(case).holds_length, len(case.surfaces)).size
         need = 8.0 * neq * neq
         if need > BAND_TEMPLATE_LIMIT:
             raise CaseError(
@@ -173,6 +177,8 @@ def _imex_refusal(case: Case) -> str | None:
     """Why no phase of ``case`` may run on the IMEX scheme (None: every phase can)."""
     if model_of(case).holds_length:
         return "the redistribution model is a DAE and runs on IDA"
+    if case.surfaces:
+        return "a string on surfaces ([[surfaces]]) is a DAE and runs on IDA"
     if case.run.kernels != "compiled":
         return "it needs run.kernels = 'compiled'"
     ends = (case.ends.a, case.ends.b)
@@ -238,6 +244,8 @@ class _Solver:
         if chain.redistribution:
             for k in (lay.sigma, lay.rho, lay.theta, lay.mu):
                 algebraic += list(np.arange(lay.nodes) * lay.per_node + k)
+        for k in lay.surface_slots:  # nu, eta of every surface
+            algebraic += list(np.arange(lay.nodes) * lay.per_node + k)
         for node, held in zip(chain.end_nodes, chain.held):
             if held:
                 algebraic += list(node * lay.per_node + lay.r.start + np.arange(2 * chain.dim))
@@ -300,8 +308,10 @@ class _Solver:
         if events is not None:
             options.update(eventsfn=events, num_events=len(events.names))
             self.event_names = events.names
+            self.contact = events.contact
         else:
             self.event_names = []
+            self.contact = []
         with warnings.catch_warnings():
             # with 'sparse', scikit-sundae warns that its own sparse FD Jacobian is unused: we give jacfn
             warnings.filterwarnings("ignore", message="Custom sparse Jacobian approximation")
@@ -317,18 +327,26 @@ class _Solver:
 
     def _events(self, case: Case):
         chain = self.chain
-        if not chain.redistribution:
+        contact = chain.surfaces.event_nodes() if chain.surfaces is not None else []
+        if not chain.redistribution and not contact:
             return None
         lay = chain.layout
-        both = all(chain.held)
+        both = all(chain.held) and chain.redistribution
         sa, sb = chain.ends
+        first = (1 + both) if chain.redistribution else 0  # the surfaces' root functions follow
 
         def eventsfn(t, y, yp, ev):
-            ev[0] = chain.min_stretch(y) - STRETCH_FLOOR
+            if chain.redistribution:
+                ev[0] = chain.min_stretch(y) - STRETCH_FLOOR
             if both:
                 ev[1] = chain.length * (1 - CHORD_MARGIN) - np.linalg.norm(sb.point(t)[0] - sa.point(t)[0])
+            if contact:
+                chain.surfaces.events(lay, y, ev[first:])
 
-        eventsfn.names = ["stretch_collapse"] + (["chord_exceeds_length"] if both else [])
+        eventsfn.names = (["stretch_collapse"] if chain.redistribution else []) \
+            + (["chord_exceeds_length"] if both else []) + [SURFACE_EVENT] * len(contact)
+        #: (node, surface) of the surfaces' root functions, in the order of the flags
+        eventsfn.contact = contact
         eventsfn.terminal = [True] * len(eventsfn.names)
         eventsfn.direction = [-1] * len(eventsfn.names)
         return eventsfn
@@ -499,6 +517,7 @@ def absolute_tolerances(case: Case, chain: Chain) -> np.ndarray:
         atol[:, [lay.sigma]] = a * case.string.length
         atol[:, [lay.rho]] = a * scale_v
         atol[:, [lay.theta, lay.mu]] = MULTIPLIER_ATOL
+    atol[:, lay.surface_slots] = MULTIPLIER_ATOL  # nu, eta: out of the error test as the length's multipliers
     return atol.ravel()
 
 
@@ -619,7 +638,7 @@ class _Run:
         if self.t0 >= case.run.t_end:
             raise CaseError(f"run.t_end = {case.run.t_end}: must be later than the restart time {self.t0}")
         self.stats = dict(solver_steps=0, solver_residual_calls=0, solver_jacobian_calls=0, solver_phases=0,
-                          solver_projections=0, solver_wall_time=0.0, solver_last_step=0.0)
+                          solver_projections=0, solver_surface_switches=0, solver_wall_time=0.0, solver_last_step=0.0)
         self.settle = SettleTracker(case, self.mesh)
         self.interrupts = _Interrupts()
         self.chains: list[Chain] = []
@@ -679,7 +698,7 @@ class _Run:
     def _phases(self) -> None:
         y = None
         for phase_end in _phase_boundaries(self.case, self.t0, self.case.run.t_end):
-            chain = Chain.from_case(self.case, self.mesh, self.t)
+            chain = Chain.from_case(self.case, self.mesh, self.t, surfaces=True)
             if y is not None:  # carry the state over; the multipliers are recomputed
                 B, lay = chain.layout.blocks(y), chain.layout
                 self.r, self.v = B[:, lay.r].copy(), B[:, lay.v].copy()
@@ -776,17 +795,27 @@ class _Run:
                 )
             self.bar.update(span)
             self.t, y, window_start = float(res.t), res.y, float(res.t)
+            switched = False
             if res.status == 2:  # IDA_ROOT_RETURN
                 # i_events: one row of IDAGetRootInfo flags per occurrence; the last row is this one
                 flags = np.atleast_2d(res.i_events)[-1]
                 hit = [name for name, f in zip(solver.event_names, flags) if f != 0]
+                if hit and all(name == SURFACE_EVENT for name in hit):
+                    y, yp = self._switch_contacts(chain, solver, flags, y)
+                    switched = True
+            if res.status == 2 and not switched:
                 self.status = "event"
                 self.message = _event_message(self.case, chain, self.t, y, hit)
                 self.events.append(self.message)
                 self._emit(chain, y)
                 raise EventStop(self.message)
             if self.t >= self.next_out - 1e-12 * max(1.0, abs(self.next_out)):
-                if chain.redistribution and abs(chain.length_defect(y)) > LENGTH_TOLERANCE * chain.length:
+                if chain.surfaces is not None and chain.surface_defect(y) > SURFACE_TOLERANCE * chain.mesh.length:
+                    # IDA holds g = 0 to its Newton tolerance: back onto the surfaces (and the length)
+                    y, yp = chain.project(self.t, y)
+                    solver.ida.init_step(self.t, y, yp)
+                    st["solver_projections"] += 1
+                elif chain.redistribution and abs(chain.length_defect(y)) > LENGTH_TOLERANCE * chain.length:
                     # IDA holds sum L = l only to its Newton tolerance (~1e-9 l);
                     # put the output state back on the constraint and restart there
                     y, yp = chain.project(self.t, y)
@@ -799,6 +828,26 @@ class _Run:
                 self.message = f"settled at t = {self.settle.start:.6g} (criteria held for {self.settle.dwell:g})"
                 break
         return y
+
+    def _switch_contacts(self, chain: Chain, solver: "_Solver", flags, y: np.ndarray):
+        """A node reached a unilateral surface or would pull on it: switch its rows and restart IDA there.
+
+        A node that reaches the surface joins (its normal velocity is removed:
+        an inelastic contact, the kinetic energy booked as dissipated); a held
+        node whose reaction falls through zero leaves. The consistent start
+        then lets any node that would now pull leave too.
+        """
+        rows = chain.surfaces
+        offset = len(solver.event_names) - len(solver.contact)
+        for (node, k), f in zip(solver.contact, flags[offset:]):
+            if f != 0:
+                rows.active[node, k] = not rows.active[node, k]
+        B, lay = chain.layout.blocks(y), chain.layout
+        y, yp = chain.consistent_state(self.t, B[:, lay.r], B[:, lay.v], float(np.sum(B[:, lay.D])),
+                                       float(np.sum(B[:, lay.W])), join=False)
+        solver.ida.init_step(self.t, y, yp)
+        self.stats["solver_surface_switches"] = self.stats.get("solver_surface_switches", 0) + 1
+        return y, yp
 
 
 def _simulate_in_memory(case: Case, *, progress: bool, restart: str | Path | None) -> RunResult:

@@ -457,7 +457,9 @@ class RunWriter:
     def _check_state(self, t: float, state: Mapping[str, Any]) -> dict[str, Any]:
         dim = self.dimension
         # a variable that may be NaN is NaN where no producer gives it (a seabed's touchdown without a seabed)
-        state = {**{v.key: math.nan for v in self._schema if v.nan_ok and not v.dims}, **state}
+        state = {**{v.key: math.nan for v in self._schema if v.nan_ok and not v.dims},
+                 **{v.key: np.full(tuple(self._sizes[d] for d in v.dims), math.nan)
+                    for v in self._schema if v.nan_ok and v.dims and v.component is None}, **state}
         keys = list(dict.fromkeys(v.key for v in self._schema if not v.coordinate))
         missing = [k for k in keys if k not in state]
         if missing:

@@ -49,7 +49,7 @@ COMPONENTS = ("x", "y", "z")
 #: layout carries the version that introduced it (``Variable.since``): readers require of a
 #: file only the variables of its own version, and ignore variables they do not know, so
 #: old files keep opening and files of a newer writer open too.
-FORMAT_VERSION = 2
+FORMAT_VERSION = 3
 
 
 @dataclass(frozen=True)
@@ -161,6 +161,13 @@ VARIABLES: tuple[Variable, ...] = (
              "arc length of the touchdown point: the end of the grounded part that runs from an end on the "
              "seabed (the farthest node in contact if no end is; NaN without a seabed or contact)",
              key="touchdown_s", nan_ok=True, since=2),
+    Variable("normal_reaction", ("s",), "N",
+             "normal reaction of the surfaces on each node, N per node (not per metre): sum over surfaces of "
+             "nu |grad g|, positive pushing out along grad g (NaN without surfaces)",
+             kinds=("run",), key="normal_reaction", nan_ok=True, since=3),
+    Variable("surface_defect", (), "m",
+             "largest |g| over the nodes the surfaces hold: the constraint defect (NaN without surfaces)",
+             kinds=("run",), key="surface_defect", nan_ok=True, since=3),
     *(v for end, where in _END.items() for v in _vector(
         f"force_{end}_{{c}}", (), "N", f"force on the string at end {end} ({where}), {{c}} component",
         f"force_{end}")),

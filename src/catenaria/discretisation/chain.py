@@ -32,7 +32,9 @@ Pieces it is assembled from (the chain knows none of their details):
 * two :class:`~catenaria.physics.ends.EndCondition` -- held points or end loads;
 * the physics terms (node and segment terms) and an optional added mass;
 * a constraint add-on (:mod:`.constraint`): the redistribution model's
-  length constraint (``sigma, rho, Theta, mu`` rows), or none.
+  length constraint (``sigma, rho, Theta, mu`` rows), or none;
+* the surfaces' node-local rows (:mod:`.surface_rows`: ``nu, eta`` per node
+  and surface, the normal reactions and the capstan friction), or none.
 
 Two implementations of :meth:`Chain.residual` and :meth:`Chain.jacobian_blocks`
 (``kernels``): ``"numpy"``, the vectorised reference below, and
@@ -63,6 +65,7 @@ from . import kernels as _kernels
 from .constraint import UNCONSTRAINED, LengthConstraint, Unconstrained, length_gradient
 from .layout import StateLayout
 from .mesh import Mesh
+from .surface_rows import SurfaceRows, surface_residual, surface_jacobian, surface_rows_from_case
 
 
 @dataclass
@@ -122,13 +125,16 @@ class Chain:
     end_bodies : sequence of NodeTerm
         The loads on bodies carried by the end nodes (already among ``terms``): the end
         forces written by :meth:`diagnostics` include them.
+    surfaces : SurfaceRows, optional
+        The constraint surfaces (``[[surfaces]]``) and the nodes they hold.
     """
 
     def __init__(self, mesh: Mesh, law: StringLaw, ends: tuple[EndCondition, EndCondition],
                  gravity: GravitySpec, *, dim: int, drag: float = 0.0, transverse: float = 0.0,
                  constraint: Unconstrained = UNCONSTRAINED, kernels: str = "compiled",
                  terms: tuple[NodeTerm, ...] = (), mass: np.ndarray | None = None,
-                 inertia: AddedMass | None = None, end_bodies: tuple[NodeTerm, ...] = ()) -> None:
+                 inertia: AddedMass | None = None, end_bodies: tuple[NodeTerm, ...] = (),
+                 surfaces: SurfaceRows | None = None) -> None:
         self.mesh, self.law, self.gravity = mesh, law, gravity
         self.ends = tuple(ends)
         self.held = tuple(bool(e.held) for e in self.ends)
@@ -136,7 +142,8 @@ class Chain:
         self.redistribution = constraint.active
         self.dim = dim
         self.N = mesh.segments
-        self.layout = StateLayout(self.N, dim, constraint.active)
+        self.surfaces = surfaces
+        self.layout = StateLayout(self.N, dim, constraint.active, surfaces.K if surfaces is not None else 0)
         self.s, self.h = mesh.s, mesh.h
         self.mass = mesh.mass if mass is None else np.asarray(mass, float)
         self.inertia = inertia
@@ -197,10 +204,17 @@ class Chain:
                      for k in range(3))
 
     @classmethod
-    def from_case(cls, case: Case, mesh: Mesh | None = None, t: float = 0.0) -> "Chain":
-        """The chain of a case in the phase that contains ``t`` (ends released by ``t`` are free)."""
-        if case.surfaces:  # until the surface rows exist, a run must not silently drop them
-            raise CaseError("surfaces: strings on surfaces cannot run yet (the constraint rows are being built)")
+    def from_case(cls, case: Case, mesh: Mesh | None = None, t: float = 0.0, *,
+                  surfaces: bool = False) -> "Chain":
+        """The chain of a case in the phase that contains ``t`` (ends released by ``t`` are free).
+
+        ``surfaces``: the caller takes the surface rows (dynamics). Statics and
+        modes of a string on a surface are not built on these rows: a case with
+        ``[[surfaces]]`` is refused for them (no run silently drops a surface).
+        """
+        if case.surfaces and not surfaces:
+            raise CaseError("surfaces: the statics, modes and comparisons of a string on a surface are not "
+                            "available (a dynamic run, `catenaria run`, takes [[surfaces]])")
         mesh = Mesh.from_case(case) if mesh is None else mesh
         constraint = LengthConstraint(case.string.length) if model_of(case).holds_length else UNCONSTRAINED
         d = resolve_damping(case)  # absolute keys as given, relative ones scaled to the case
@@ -209,11 +223,14 @@ class Chain:
         length = mesh.mass / mesh.density  # each node's share of the rest length
         terms = (fields_from_case(case, mass, length) + fluid_terms(case, mesh, bodies)
                  + seabed_from_case(case, length, mesh.s))
-        return cls(mesh, law_from_case(case), tuple(e.active(t) for e in ends_from_case(case)),
+        ends = tuple(e.active(t) for e in ends_from_case(case))
+        free = np.ones(mesh.segments + 1, bool)
+        free[[0, -1]] = [not ends[0].held, not ends[1].held]
+        return cls(mesh, law_from_case(case), ends,
                    case.gravity, dim=case.dimension, drag=d.drag, transverse=d.transverse,
                    constraint=constraint, kernels=case.run.kernels, terms=tuple(terms),
                    mass=mass if bodies.any else None, inertia=added_mass_of(case, mesh),
-                   end_bodies=tuple(end_body_terms(case, bodies)))
+                   end_bodies=tuple(end_body_terms(case, bodies)), surfaces=surface_rows_from_case(case, free))
 
     @property
     def length(self) -> float:
@@ -313,6 +330,9 @@ class Chain:
                 apply_segment_loads(res, net, self._kidx, sl.force, sl.power, sl.dissipation)
             if self.inertia is not None:
                 self._inertia_rows(y, yp, res, net)
+            if self.surfaces is not None:
+                sa = self.surfaces.kernel_arrays(self.layout)
+                surface_residual(y, res, self._kidx, sa[0], sa[1], sa[2], sa[3], sa[4], sa[5], sa[6])
             self._end_rows(t, y, res, net)
             return
         lay = self.layout
@@ -356,6 +376,8 @@ class Chain:
         R[:, lay.D] = Bp[:, lay.D] - diss
         R[:, lay.W] = Bp[:, lay.W] - power
         self.constraint.residual(self, B, seg, R)
+        if self.surfaces is not None:
+            self.surfaces.residual(lay, B, R)
 
     def _inertia_rows(self, y: np.ndarray, yp: np.ndarray, res: np.ndarray, net: np.ndarray) -> None:
         """The added mass on top of the compiled residual: ``M(r) v'`` on the v rows, ``P_a`` on W."""
@@ -433,6 +455,9 @@ class Chain:
                 if any(self.held) and yp is not None:
                     net -= self.inertia.compiled(y, yp, self._kidx, False)[0]
             r, v, _, _ = self.unpack(y)
+            if self.surfaces is not None:
+                sa = self.surfaces.kernel_arrays(self.layout)
+                surface_jacobian(J, y, self._kidx, sa[0], sa[1], sa[2], sa[4], sa[5], sa[6])
             self._end_jacobian(J, t, r, v, K, C, net, g_theta if self.redistribution else None, acc, sl, inertia)
             return J
         lay, dim, N = self.layout, self.dim, self.N
@@ -503,6 +528,8 @@ class Chain:
                                    segments.power_d, segments.power_u, segments.dissipation_d, segments.dissipation_u)
         g_theta = self.theta_gradient(seg) if self.redistribution else None
         self.constraint.jacobian(self, J, seg, g_theta, Pm, Pdu, mu)
+        if self.surfaces is not None:
+            self.surfaces.jacobian(lay, lay.blocks(y), J)
         # the reactions of held ends need the net forces once (a held end has no load)
         net = self.internal_forces(seg) + self.external_forces(t, r, v, [], nodes, segments) \
             if any(self.held) else None
@@ -672,6 +699,8 @@ class Chain:
         """Node accelerations for given positions, velocities and ``Theta``."""
         seg = self.segments(r, v, theta)
         force = self.internal_forces(seg) + self.external_forces(t, r, v)
+        if self.surfaces is not None:  # the reactions (and friction) that keep the held nodes on their surfaces
+            force = force + self.surfaces.multipliers(self, t, r, v, force)[1]
         if self.inertia is None:
             a = force / self.mass[:, None]
         else:
@@ -690,13 +719,46 @@ class Chain:
         """``Theta`` from the acceleration-level constraint (0 without a constraint)."""
         return self.constraint.consistent_theta(self, t, r, v)
 
-    def consistent_state(self, t: float, r: np.ndarray, v: np.ndarray, D: float = 0.0, W: float = 0.0):
+    def surface_multipliers(self, t: float, r: np.ndarray, v: np.ndarray, theta=None) -> np.ndarray:
+        """``nu`` (nodes, K) from the acceleration-level surface constraints (``Theta`` consistent if None)."""
+        if theta is None:
+            theta = self.consistent_theta(t, r, v)
+        seg = self.segments(r, v, theta)
+        force = self.internal_forces(seg) + self.external_forces(t, r, v)
+        return self.surfaces.multipliers(self, t, r, v, force)[0]
+
+    def _surface_start(self, t: float, r: np.ndarray, v: np.ndarray, join: bool):
+        """Positions on the surfaces, velocities tangent to them, the active set; returns ``r, v`` and the kinetic energy the projection took (inelastic contact)."""
+        rows = self.surfaces
+        if join:
+            rows.select(self, t, r, v, None, join=True)
+        r = rows.project_positions(self, r)
+        before = self._kinetic(r, v)
+        v = rows.project_velocity(self, r, v)
+        rows.select(self, t, r, v, None, join=False)
+        return r, v, max(before - self._kinetic(r, v), 0.0)
+
+    def _kinetic(self, r: np.ndarray, v: np.ndarray) -> float:
+        kin = float(0.5 * np.sum(self.mass * np.einsum("ij,ij->i", v, v)))
+        if self.inertia is not None:
+            kin += float(0.5 * np.einsum("ij,ikq,iq->", v, self.inertia.matrices(r), v))
+        return kin
+
+    def consistent_state(self, t: float, r: np.ndarray, v: np.ndarray, D: float = 0.0, W: float = 0.0,
+                         join: bool = True):
         """Consistent ``(y, y')`` from positions and velocities.
 
         Held nodes are put on their supports; with a constraint the
         velocities are projected onto the velocity constraint and the
         multipliers come from the acceleration-level constraint; ``y'``
         solves the residual exactly for the differential unknowns.
+
+        With surfaces the positions are projected onto them (jointly with the
+        length), the velocities made tangent (mass-weighted least change; the
+        kinetic energy this takes is added to ``D``: an inelastic contact) and
+        ``nu`` comes from the acceleration-level constraints, jointly with
+        ``Theta``. ``join``: nodes on or inside a unilateral surface join it
+        (a phase start); False keeps the active set the events switched.
         """
         r = np.array(r, float)
         v = np.array(v, float)
@@ -704,6 +766,9 @@ class Chain:
             if end.held:
                 p, pv, _ = end.point(t)
                 r[node], v[node] = p, pv
+        if self.surfaces is not None:
+            r, v, lost = self._surface_start(t, r, v, join)
+            D += lost
         v = self.constraint.project_velocity(self, t, r, v)
         theta = self.constraint.consistent_theta(self, t, r, v)
         Dn = np.zeros(self.N + 1)
@@ -712,6 +777,11 @@ class Chain:
         lay = self.layout
         extras = self.constraint.extras(self.segments(r, v, theta))
         y = lay.pack(r, v, Dn, Wn, theta=theta, mu=0.0, **extras)
+        if self.surfaces is not None:
+            nu = self.surface_multipliers(t, r, v, theta)
+            B = lay.blocks(y)
+            for k in range(self.surfaces.K):
+                B[:, lay.nu(k)] = np.where(self.surfaces.active[:, k], nu[:, k], 0.0)
         yp = np.zeros_like(y)
         Bp = lay.blocks(yp)
         Bp[:, lay.r] = v
@@ -738,8 +808,18 @@ class Chain:
         """
         lay = self.layout
         B = lay.blocks(y)
-        r = self.constraint.project_positions(self, B[:, lay.r])
-        return self.consistent_state(t, r, B[:, lay.v], float(np.sum(B[:, lay.D])), float(np.sum(B[:, lay.W])))
+        if self.surfaces is not None:  # the surfaces and the length together (consistent_state projects)
+            r = B[:, lay.r]
+        else:
+            r = self.constraint.project_positions(self, B[:, lay.r])
+        return self.consistent_state(t, r, B[:, lay.v], float(np.sum(B[:, lay.D])), float(np.sum(B[:, lay.W])),
+                                     join=False)
+
+    def surface_defect(self, y: np.ndarray) -> float:
+        """Largest ``|g|`` of a state over the nodes the surfaces hold (0 without surfaces)."""
+        if self.surfaces is None:
+            return 0.0
+        return self.surfaces.defect(self.layout.blocks(y)[:, self.layout.r])
 
     # ----------------------------------------------------------- diagnostics
     def diagnostics(self, t: float, y: np.ndarray) -> dict:
@@ -789,6 +869,8 @@ class Chain:
             "work": float(np.sum(B[:, lay.W])),
             "force_a": forces[0],
             "force_b": forces[1],
+            **(self.surfaces.outputs(lay, B) if self.surfaces is not None
+               else {"normal_reaction": np.full(self.N + 1, np.nan), "surface_defect": np.nan}),
             **{key: value for term in self.terms for key, value in term.outputs(t, r).items()},
         }
 
@@ -797,7 +879,13 @@ class Chain:
         r, v, theta, _ = self.unpack(y)
         zero = np.zeros_like(v)
         seg = self.segments(r, zero, theta)
-        acc = (self.internal_forces(seg) + self.external_forces(t, r, zero)) / self.mass[:, None]
+        force = self.internal_forces(seg) + self.external_forces(t, r, zero)
+        if self.surfaces is not None:  # the reactions the state holds (friction vanishes at rest)
+            lay, B = self.layout, self.layout.blocks(y)
+            for k, surface in enumerate(self.surfaces.surfaces):
+                nu = np.where(self.surfaces.active[:, k], B[:, lay.nu(k)], 0.0)
+                force += nu[:, None] * surface.gradient(r)
+        acc = force / self.mass[:, None]
         acc *= self.free_nodes[:, None]
         return float(np.max(np.linalg.norm(acc, axis=1)))
 

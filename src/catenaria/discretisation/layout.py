@@ -19,6 +19,13 @@ running sum of segment lengths, ``rho`` of their rates, ``Theta`` and
 ``mu`` per-node copies of the uniform multipliers). See :mod:`.chain` for
 the equations.
 
+A string on ``K`` surfaces (``[[surfaces]]``) appends two slots per
+surface at the end of every node block: ``nu_k`` (the multiplier of the
+velocity-level constraint ``grad g_k . v = 0``: the normal reaction
+``nu_k grad g_k``) and ``eta_k`` (the GGL multiplier that keeps the
+position on ``g_k = 0``); see :mod:`.surface_rows`. Their rows are
+node-local, so they widen the band only by their own ``2 K`` slots.
+
 The order is chosen for a narrow band: the widest couplings are the
 velocity rows to the neighbours' positions and velocities, so ``r, v``
 stay contiguous and everything that couples to one side only sits on that
@@ -47,11 +54,14 @@ class StateLayout:
         2 (x, z) or 3 (x, y, z).
     redistribution : bool
         Whether the four multiplier/auxiliary unknowns are present.
+    surfaces : int
+        Number of constraint surfaces ``K`` (two slots ``nu_k, eta_k`` each).
     """
 
     segments: int
     dim: int
     redistribution: bool = False
+    surfaces: int = 0
 
     @cached_property
     def nodes(self) -> int:
@@ -59,6 +69,10 @@ class StateLayout:
 
     @cached_property
     def per_node(self) -> int:
+        return self._surface_base + 2 * self.surfaces
+
+    @cached_property
+    def _surface_base(self) -> int:
         return 2 * self.dim + 2 + (4 if self.redistribution else 0)
 
     @cached_property
@@ -101,6 +115,19 @@ class StateLayout:
     @cached_property
     def mu(self) -> int:
         return self._base + 2 * self.dim + 3
+
+    def nu(self, k: int) -> int:
+        """Offset of surface ``k``'s reaction multiplier ``nu_k``."""
+        return self._surface_base + 2 * k
+
+    def eta(self, k: int) -> int:
+        """Offset of surface ``k``'s GGL multiplier ``eta_k``."""
+        return self._surface_base + 2 * k + 1
+
+    @cached_property
+    def surface_slots(self) -> np.ndarray:
+        """Offsets of every ``nu_k, eta_k`` (the algebraic unknowns of the surfaces)."""
+        return np.arange(self._surface_base, self.per_node)
 
     def blocks(self, y: np.ndarray) -> np.ndarray:
         """View of ``y`` as ``(nodes, per_node)``."""
@@ -161,6 +188,11 @@ class StateLayout:
             m[SELF, self.theta, self.rho] = True  # rho_N = 0 at the last node
             m[SELF, self.mu, self.mu] = m[RIGHT, self.mu, self.mu] = True
             m[SELF, self.mu, self.sigma] = True  # sigma_N - l at the last node
+        for k in range(self.surfaces):  # node-local rows (surface_rows)
+            nu, eta = self.nu(k), self.eta(k)
+            m[SELF, r, eta] = m[SELF, v, nu] = m[SELF, self.D, nu] = True
+            m[SELF, nu, nu] = m[SELF, eta, eta] = True
+            m[SELF, nu, rv] = m[SELF, eta, r] = True
         return m
 
     @cached_property

@@ -13,7 +13,7 @@ What an explicit phase can take (:func:`unsupported`): the elastic string
 (the redistribution model is a DAE: it stays on IDA), compiled kernels,
 ends that are still supports or free, constant gravity and the linear
 drag (the fused terms of the core kernel; point masses only add to the node
-masses it reads), and no other physics term: a field, a fluid's loads or
+masses it reads), no surfaces (their rows are algebraic), and no other physics term: a field, a fluid's loads or
 added mass, a body's drag or a seabed run on IDA, which assembles every term.
 """
 
@@ -30,6 +30,8 @@ def unsupported(chain, gravity, t0: float, t1: float) -> str | None:
     """Why the IMEX scheme cannot take this phase of ``chain`` on ``[t0, t1]`` (None: it can)."""
     if chain.redistribution:
         return "the redistribution model is a DAE (length constraint)"
+    if chain.surfaces is not None:
+        return "a string on surfaces is a DAE (a constraint per node)"
     if chain.kernels != "compiled":
         return "run.kernels = 'numpy'"
     if chain._extra or chain._segment_terms or chain.inertia is not None or chain.end_bodies:
