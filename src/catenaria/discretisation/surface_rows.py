@@ -221,7 +221,7 @@ class SurfaceRows:
         G = self.gradients(r) if self.K else None
         for row, key in enumerate(rows):
             if key is None:
-                L = length_gradient(chain.segments(r, np.zeros_like(r)).e) * chain.free_nodes[:, None]
+                L = length_gradient(chain.segments(r, np.zeros_like(r)).e)
                 data.append(L.ravel())
                 ii.append(np.full(L.size, row))
                 jj.append(np.arange(L.size))
