@@ -47,7 +47,9 @@ def _kind_case(kind, model, friction=0.0):
         "ends": {"a": {"kind": "fixed", "position": [1.0, 0.0, 0.0]}, "b": {"kind": "fixed", "position": b}},
         "damping": {"drag": 0.0},
         "mesh": {"segments": 10},
-        "run": {"t_end": 1.0, "output_interval": 0.05},
+        # the projected start snaps violently (kinetic energy 5 % of the scale within 15 ms): the energy
+        # balance is the integrator's error, so the run asks for it well below the 1e-6 checked
+        "run": {"t_end": 1.0, "output_interval": 0.05, "rtol": 1e-8},
     })
 
 
