@@ -255,10 +255,25 @@ def test_imex_refuses_surfaces_naming_run_method_and_auto_runs_them_on_ida():
     assert result.dataset().attrs["method"] == "ida"
 
 
-def test_compare_and_modes_refuse_a_surface_case(tmp_path):
-    case = _kind_case("sphere", "elastic")
+def test_compare_and_modes_refuse_a_surface_case_and_info_shows_the_reactions(tmp_path, capsys):
+    """Their statics do not know the surfaces yet: a catenary through the surface is no limit (said, not silent)."""
+    from catenaria.analysis import static_limit
+    from catenaria.compare import compare_to_static
+
+    data = _kind_case("sphere", "elastic").model_dump(mode="json", exclude_none=True)
+    data["run"].update(t_end=0.1, output_interval=0.05)
+    case = cat.load_case(data)
     with pytest.raises(CaseError, match="surfaces"):
         cat.modes(case)
+    cat.simulate(case, tmp_path / "run.nc")
+    ds = cat.open_output(tmp_path / "run.nc")
+    for call in (lambda: static_limit(ds), lambda: static_limit(ds, "closed_form"), lambda: compare_to_static(ds)):
+        with pytest.raises(CaseError, match="surfaces"):
+            call()
+    assert main(["compare", str(tmp_path / "run.nc")]) == 2
+    capsys.readouterr()
+    assert main(["info", str(tmp_path / "run.nc")]) == 0
+    assert "9 nodes with a reaction" in capsys.readouterr().out
 
 
 def test_a_held_end_off_its_surface_is_a_one_line_error_of_catenaria_run(tmp_path, capsys):

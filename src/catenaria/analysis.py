@@ -133,6 +133,9 @@ def static_limit(ds: xr.Dataset, static: str | StaticSolution = "discrete") -> S
     if isinstance(static, StaticSolution):
         return static
     case = case_of(ds)
+    if case.surfaces:  # neither statics knows the surfaces yet: a catenary through them is no limit
+        raise CaseError("surfaces: the static limit of a string on a surface is not available (its statics "
+                        "are not built): compare and the report's distances to static need a case without [[surfaces]]")
     t = float(ds["time"].values[-1]) if ds.sizes.get("time", 0) else 0.0
     # the run's own nodes: a mesh rebuilt from the case could differ (curvature meshes)
     mesh = Mesh.from_nodes(ds["s"].values, case.string.density)

@@ -274,6 +274,13 @@ def cmd_info(args: argparse.Namespace) -> int:
             if last and math.isfinite(last["touchdown_s"]):
                 rows.append(("touchdown", f"s = {_fmt(last['touchdown_s'])} m, length on the seabed "
                                           f"{_fmt(last['grounded_length'])} m"))
+        if "surface_defect" in ds and ds.sizes.get("time", 0):  # surfaces (format version 3): the last output
+            defect = float(ds["surface_defect"].isel(time=-1))
+            if math.isfinite(defect):
+                reaction = ds["normal_reaction"].isel(time=-1).values
+                rows.append(("surfaces", f"{int((reaction != 0).sum())} nodes with a reaction, largest normal reaction "
+                                         f"{_fmt(float(abs(reaction).max()))} N per node, largest |g| "
+                                         f"{_fmt(defect)} m"))
         if a.get("notes"):
             rows.append(("notes", a["notes"]))
         rows.append(("source", a.get("source", "")))
