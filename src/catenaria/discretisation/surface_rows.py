@@ -41,6 +41,7 @@ as dissipated).
 from __future__ import annotations
 
 import math
+import warnings
 
 import numpy as np
 import scipy.sparse as sp
@@ -57,6 +58,8 @@ from .constraint import length_gradient
 CONTACT_SLACK = 1e-10
 #: relative defect of the projection (|g| against l; sum L - l against l)
 PROJECTION_TOLERANCE = 1e-14
+#: smoothing length of the position projection's metric, relative to l (see SurfaceRows.project_positions)
+SMOOTHING = 0.1
 #: relative size of a velocity-constraint violation a restart does not project (as the length's)
 VELOCITY_TOLERANCE = 1e-12
 
@@ -82,7 +85,7 @@ class SurfaceRows:
         self.unilateral = np.array([s.side == "outside" for s in self.surfaces], bool)
         #: (nodes, K): which node each surface holds; bilateral: every free node; unilateral: chosen at the start
         self.active = np.repeat(self.free[:, None], self.K, axis=1) & ~self.unilateral[None, :]
-        self.decided = not self.unilateral.any()
+        self._slots = None
         d = self.surfaces[0].dim if self.surfaces else 2
         self.A = np.ascontiguousarray([s.A for s in self.surfaces], dtype=float).reshape(self.K, d, d)
         self.b = np.ascontiguousarray([s.b for s in self.surfaces], dtype=float).reshape(self.K, d)
@@ -209,27 +212,34 @@ class SurfaceRows:
 
     # ------------------------------------------------------------ rows (compiled)
     def kernel_arrays(self, lay) -> tuple:
-        """What :func:`surface_residual` / :func:`surface_jacobian` read besides ``y`` (built per call: the active set switches)."""
-        slots = np.array([[lay.nu(k), lay.eta(k)] for k in range(self.K)], dtype=np.int64).reshape(self.K, 2)
-        return (slots, self.A, self.b, self.c, self.mu, self.vs, np.ascontiguousarray(self.active, dtype=np.bool_))
+        """What :func:`surface_residual` / :func:`surface_jacobian` read besides ``y``.
+
+        ``active`` is passed as it is: the events switch it in place between calls.
+        """
+        if self._slots is None:
+            self._slots = np.array([[lay.nu(k), lay.eta(k)] for k in range(self.K)], dtype=np.int64).reshape(self.K, 2)
+        return (self._slots, self.A, self.b, self.c, self.mu, self.vs, self.active)
 
     # ------------------------------------------------------------ consistent start
+    @staticmethod
+    def _split(rows: list) -> tuple[np.ndarray, np.ndarray, bool]:
+        """Nodes and surfaces of the ``(i, k)`` rows, and whether the length row (``None``, last) is there."""
+        keys = rows[:-1] if rows and rows[-1] is None else rows
+        pairs = np.array(keys, dtype=np.int64).reshape(len(keys), 2)
+        return pairs[:, 0], pairs[:, 1], len(keys) < len(rows)
+
     def _constraint_matrix(self, chain, r: np.ndarray, rows: list) -> sp.csr_matrix:
         """Rows of ``d c / d r`` (``(i, k)`` surface rows, ``None`` the length row), ``(len(rows), nodes*dim)``."""
         dim = r.shape[1]
-        data, ii, jj = [], [], []
-        G = self.gradients(r) if self.K else None
-        for row, key in enumerate(rows):
-            if key is None:
-                L = length_gradient(chain.segments(r, np.zeros_like(r)).e)
-                data.append(L.ravel())
-                ii.append(np.full(L.size, row))
-                jj.append(np.arange(L.size))
-            else:
-                i, k = key
-                data.append(G[i, k])
-                ii.append(np.full(dim, row))
-                jj.append(i * dim + np.arange(dim))
+        I, K, length = self._split(rows)
+        m = I.size
+        data = [self.gradients(r)[I, K].ravel()] if m else []
+        ii = [np.repeat(np.arange(m), dim)]
+        jj = [(I[:, None] * dim + np.arange(dim)[None, :]).ravel()]
+        if length:
+            data.append(length_gradient(chain.segments(r, np.zeros_like(r)).e).ravel())
+            ii.append(np.full(r.size, m))
+            jj.append(np.arange(r.size))
         return sp.csr_matrix((np.concatenate(data), (np.concatenate(ii), np.concatenate(jj))),
                              shape=(len(rows), r.size))
 
@@ -238,11 +248,16 @@ class SurfaceRows:
         return rows + ([None] if chain.redistribution else [])
 
     def project_positions(self, chain, r: np.ndarray) -> np.ndarray:
-        """Closest positions on every held surface (and on ``sum L = l``) in the mass metric.
+        """Positions on every held surface (and on ``sum L = l``) near ``r``.
 
-        Newton along ``M^-1 C^T`` with ``C`` the constraints' Jacobian (the
-        surfaces' node-local rows and the length's dense one, solved
-        jointly: an arrow-shaped sparse system).
+        Gauss-Newton on the constraints ``c(r) = 0`` (the surfaces' node-local
+        rows and the length's dense one, jointly), each step the least change
+        in the smoothed mass metric ``m (|dr|^2 + ell^2 |dr_s|^2)``,
+        ``ell = SMOOTHING l``, from its sparse KKT system, with a backtracking
+        line search on ``|c|``. The mass metric alone fixes a length defect
+        along the discrete curvature, node by node: on a fine mesh its steps
+        are rough and Gauss-Newton crawls (a 5 % defect at N = 256 did not
+        converge in 200 steps); the smoothed steps converge in ~4 at every N.
 
         Raises
         ------
@@ -253,22 +268,42 @@ class SurfaceRows:
         rows = self._rows(chain)
         if not rows:
             return r
-        w = np.repeat(chain.free_nodes / chain.mass, r.shape[1])
-        for _ in range(60):
-            c = self._constraint_values(chain, r, rows)
+        n, dim = r.shape
+        free = np.flatnonzero(np.repeat(chain.free_nodes > 0, dim))
+        h = float(np.mean(chain.h))
+        lap = sp.diags([2.0 * np.ones(n), -np.ones(n - 1), -np.ones(n - 1)], [0, -1, 1])
+        metric = sp.diags(chain.mass) + (SMOOTHING * self.scale / h) ** 2 * float(np.mean(chain.mass)) * lap
+        metric = sp.kron(metric, sp.eye(dim)).tocsr()[free][:, free]
+        c = self._constraint_values(chain, r, rows)
+        for _ in range(100):
             if np.max(np.abs(c)) <= PROJECTION_TOLERANCE * self.scale:
                 return r
-            C = self._constraint_matrix(chain, r, rows)
-            S = (C.multiply(w[None, :]) @ C.T).tocsc()
+            C = self._constraint_matrix(chain, r, rows).tocsc()[:, free]
+            kkt = sp.bmat([[metric, C.T], [C, None]]).tocsc()
             try:
-                lam = spla.spsolve(S, c) if S.shape[0] > 1 else c / S.toarray()[0]
-            except RuntimeError as err:
-                raise SolverFailure(f"surfaces: the projection onto the surfaces is singular ({err})") from err
-            step = (w * (C.T @ np.atleast_1d(lam))).reshape(r.shape)
+                with warnings.catch_warnings():
+                    warnings.simplefilter("error", spla.MatrixRankWarning)
+                    solution = spla.spsolve(kkt, np.concatenate([np.zeros(free.size), c]))
+            except (RuntimeError, spla.MatrixRankWarning) as err:
+                raise SolverFailure(f"surfaces: the string cannot be put on its surfaces: their constraints are "
+                                    f"dependent at its nodes ({err})") from err
+            step = np.zeros(r.size)
+            step[free] = solution[:free.size]
+            step = step.reshape(r.shape)
             if not np.all(np.isfinite(step)):
                 break
-            r -= step
-        c = self._constraint_values(chain, r, rows)
+            if np.max(np.abs(step)) <= 8 * np.finfo(float).eps * max(float(np.max(np.abs(r))), self.scale):
+                return r  # at round-off (a sum of many lengths is not known closer than ~N eps l)
+            norm, alpha = float(np.linalg.norm(c)), 1.0
+            while True:
+                trial = r - alpha * step
+                c_trial = self._constraint_values(chain, trial, rows)
+                if float(np.linalg.norm(c_trial)) < (1.0 - 1e-4 * alpha) * norm or alpha < 1e-8:
+                    break
+                alpha *= 0.5
+            if alpha < 1e-8:  # no descent left: round-off, or no point meets the constraints
+                break
+            r, c = trial, c_trial
         if np.max(np.abs(c)) <= 1e-9 * self.scale:  # Newton stalled at round-off of a curved surface
             return r
         worst = rows[int(np.argmax(np.abs(c)))]
@@ -278,11 +313,10 @@ class SurfaceRows:
                             f"{np.max(np.abs(c)):.3g} (the held ends, the length and the surfaces are incompatible)")
 
     def _constraint_values(self, chain, r, rows) -> np.ndarray:
-        g = self.values(r) if self.K else None
-        out = np.empty(len(rows))
-        for m, key in enumerate(rows):
-            out[m] = (float(np.sum(np.linalg.norm(np.diff(r, axis=0), axis=1))) - chain.length) if key is None \
-                else g[key]
+        I, K, length = self._split(rows)
+        out = self.values(r)[I, K] if I.size else np.empty(0)
+        if length:
+            out = np.append(out, float(np.sum(np.linalg.norm(np.diff(r, axis=0), axis=1))) - chain.length)
         return out
 
     def project_velocity(self, chain, r: np.ndarray, v: np.ndarray) -> np.ndarray:
@@ -348,7 +382,6 @@ class SurfaceRows:
             vn = np.einsum("ikd,id->ik", G, v)
             joins = (g <= CONTACT_SLACK * self.scale) & ((vn <= 0.0) | (g < 0.0))
             self.active[:, self.unilateral] = (joins & self.free[:, None])[:, self.unilateral]
-        self.decided = True
         for _ in range(self.active.sum() + 1):
             nu = chain.surface_multipliers(t, r, v, theta)
             pulling = self.active & self.unilateral[None, :] & (nu < 0.0)
