@@ -839,12 +839,15 @@ class _Run:
         """
         rows = chain.surfaces
         offset = len(solver.event_names) - len(solver.contact)
+        left = np.zeros_like(rows.active)
         for (node, k), f in zip(solver.contact, flags[offset:]):
             if f != 0:
+                left[node, k] = rows.active[node, k]
                 rows.active[node, k] = not rows.active[node, k]
         B, lay = chain.layout.blocks(y), chain.layout
+        # join=True: a node that reached the surface at the same instant as the one that fired joins too
         y, yp = chain.consistent_state(self.t, B[:, lay.r], B[:, lay.v], float(np.sum(B[:, lay.D])),
-                                       float(np.sum(B[:, lay.W])), join=False)
+                                       float(np.sum(B[:, lay.W])), join=True, keep_off=left)
         solver.ida.init_step(self.t, y, yp)
         self.stats["solver_surface_switches"] = self.stats.get("solver_surface_switches", 0) + 1
         return y, yp

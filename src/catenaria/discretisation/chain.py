@@ -727,11 +727,11 @@ class Chain:
         force = self.internal_forces(seg) + self.external_forces(t, r, v)
         return self.surfaces.multipliers(self, t, r, v, force)[0]
 
-    def _surface_start(self, t: float, r: np.ndarray, v: np.ndarray, join: bool):
+    def _surface_start(self, t: float, r: np.ndarray, v: np.ndarray, join: bool, keep_off=None):
         """Positions on the surfaces, velocities tangent to them, the active set; returns ``r, v`` and the kinetic energy the projection took (inelastic contact)."""
         rows = self.surfaces
         if join:
-            rows.select(self, t, r, v, None, join=True)
+            rows.select(self, t, r, v, None, join=True, keep_off=keep_off)
         r = rows.project_positions(self, r)
         before = self._kinetic(r, v)
         v = rows.project_velocity(self, r, v)
@@ -745,7 +745,7 @@ class Chain:
         return kin
 
     def consistent_state(self, t: float, r: np.ndarray, v: np.ndarray, D: float = 0.0, W: float = 0.0,
-                         join: bool = True):
+                         join: bool = True, keep_off: np.ndarray | None = None):
         """Consistent ``(y, y')`` from positions and velocities.
 
         Held nodes are put on their supports; with a constraint the
@@ -758,7 +758,7 @@ class Chain:
         kinetic energy this takes is added to ``D``: an inelastic contact) and
         ``nu`` comes from the acceleration-level constraints, jointly with
         ``Theta``. ``join``: nodes on or inside a unilateral surface join it
-        (a phase start); False keeps the active set the events switched.
+        (but those of ``keep_off``, ``(nodes, K)``); False keeps the active set.
         """
         r = np.array(r, float)
         v = np.array(v, float)
@@ -767,7 +767,7 @@ class Chain:
                 p, pv, _ = end.point(t)
                 r[node], v[node] = p, pv
         if self.surfaces is not None:
-            r, v, lost = self._surface_start(t, r, v, join)
+            r, v, lost = self._surface_start(t, r, v, join, keep_off)
             D += lost
         v = self.constraint.project_velocity(self, t, r, v)
         theta = self.constraint.consistent_theta(self, t, r, v)

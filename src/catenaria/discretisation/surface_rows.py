@@ -366,22 +366,30 @@ class SurfaceRows:
         fric = self.friction(r, v, nu)[0] if self.mu.any() else 0.0
         return nu, np.einsum("ik,ikd->id", nu, G) + fric
 
-    def select(self, chain, t: float, r: np.ndarray, v: np.ndarray, theta, join: bool) -> None:
+    def select(self, chain, t: float, r: np.ndarray, v: np.ndarray, theta, join: bool,
+               keep_off: np.ndarray | None = None) -> None:
         """Choose the nodes the unilateral surfaces hold, for a consistent start.
 
-        ``join``: a free node on or inside a unilateral surface that is not
-        leaving it (``g <= CONTACT_SLACK l`` and ``G . v <= 0``) joins (a
-        phase start); without, only the switches of the events apply. Then
-        every held node whose reaction would pull (``nu < 0``) leaves, the
-        most pulling first, until none pulls.
+        ``join``: every free node on or inside a unilateral surface that is
+        not leaving it (``g <= CONTACT_SLACK l`` and ``G . v <= 0``) joins,
+        but those of ``keep_off`` (``(nodes, K)``: the nodes an event just let
+        go). Two nodes that reach the surface at one instant give one root:
+        the second is past its crossing when the integrator restarts, and
+        would go through the surface unseen if it did not join here.
+        Without ``join`` (once the velocities are tangent): every held node
+        whose reaction would pull (``nu < 0``) leaves, the most pulling
+        first, until none pulls.
         """
         if not self.unilateral.any():
             return
         if join:
             g, G = self.values(r), self.gradients(r)
             vn = np.einsum("ikd,id->ik", G, v)
-            joins = (g <= CONTACT_SLACK * self.scale) & ((vn <= 0.0) | (g < 0.0))
-            self.active[:, self.unilateral] = (joins & self.free[:, None])[:, self.unilateral]
+            joins = (g <= CONTACT_SLACK * self.scale) & ((vn <= 0.0) | (g < 0.0)) & self.free[:, None]
+            if keep_off is not None:
+                joins &= ~keep_off
+            self.active[:, self.unilateral] |= joins[:, self.unilateral]
+            return  # the pulling ones leave after the velocities are projected (a second call)
         for _ in range(self.active.sum() + 1):
             nu = chain.surface_multipliers(t, r, v, theta)
             pulling = self.active & self.unilateral[None, :] & (nu < 0.0)
