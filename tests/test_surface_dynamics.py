@@ -284,3 +284,14 @@ def test_a_held_end_off_its_surface_is_a_one_line_error_of_catenaria_run(tmp_pat
     lines = capsys.readouterr().err.strip().splitlines()
     assert len(lines) == 1 and "surfaces[0]" in lines[0] and "ends.a.position" in lines[0]
     assert not (tmp_path / "o.nc").exists()
+
+
+def test_a_wire_too_short_to_lie_on_its_sphere_exits_3_and_keeps_the_run(tmp_path, capsys):
+    """The ends are a quarter turn apart on the unit sphere: 1.5 m < pi / 2 m of wire cannot lie on it."""
+    out = tmp_path / "short.nc"
+    case = os.path.join(ROOT, "cases", "contact", "sphere_wire.toml")
+    assert main(["run", case, "--set", "string.length=1.5", "-o", str(out)]) == 3
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "cannot be put on its surfaces" in err[0]
+    ds = cat.open_output(out)
+    assert ds.attrs["status"] == "failed" and "surfaces" in ds.attrs["status_reason"]
