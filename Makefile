@@ -33,6 +33,7 @@ bench: $(STAMP)
 	$(BIN)/python bench/bench_settle.py
 	$(BIN)/python bench/bench_moordyn.py
 	$(BIN)/python bench/bench_seabed.py
+	$(BIN)/python bench/bench_surfaces.py
 	$(BIN)/python bench/bench_transient.py
 
 figures: $(STAMP)
