@@ -72,20 +72,25 @@ def test_jacobian_matches_finite_differences(model, kind_b, dim, compression):
     yp = rng.normal(size=y.size)
     t, cj = 1.3, 3.7
     J = chain.jacobian_dense(t, y, cj)
+    Jfd = finite_difference_jacobian(chain, t, y, yp, cj)
+    scale = np.maximum(1.0, np.abs(Jfd))
+    assert np.max(np.abs(J - Jfd) / scale) < 1e-6
+
+
+def finite_difference_jacobian(chain, t, y, yp, cj, eps=1e-6):
+    """``dF/dy + cj dF/dy'`` of ``chain.residual`` by central differences (dense)."""
 
     def F(yy, yyp):
         out = np.zeros(y.size)
         chain.residual(t, yy, yyp, out)
         return out
 
-    eps = 1e-6
-    Jfd = np.zeros_like(J)
+    Jfd = np.zeros((y.size, y.size))
     for k in range(y.size):
         dy = np.zeros(y.size)
         dy[k] = eps
         Jfd[:, k] = (F(y + dy, yp) - F(y - dy, yp)) / (2 * eps) + cj * (F(y, yp + dy) - F(y, yp - dy)) / (2 * eps)
-    scale = np.maximum(1.0, np.abs(Jfd))
-    assert np.max(np.abs(J - Jfd) / scale) < 1e-6
+    return Jfd
 
 
 @pytest.mark.parametrize("model,kind_b,dim,compression", CONFIGS)

@@ -8,7 +8,7 @@ from catenaria.discretisation import kernels
 from catenaria.discretisation.chain import Chain
 from catenaria.errors import CaseError
 
-from test_chain import _case, _random_state
+from test_chain import _case, _random_state, finite_difference_jacobian
 
 needs_numba = pytest.mark.skipif(not kernels.AVAILABLE, reason="numba is not installed")
 
@@ -68,18 +68,7 @@ def test_surface_jacobian_matches_finite_differences(model, kind_b, dim):
     yp = rng.normal(size=y.size)
     t, cj = 1.3, 3.7
     J = chain.jacobian_dense(t, y, cj)
-
-    def F(yy, yyp):
-        out = np.zeros(y.size)
-        chain.residual(t, yy, yyp, out)
-        return out
-
-    eps = 1e-6
-    Jfd = np.zeros_like(J)
-    for k in range(y.size):
-        dy = np.zeros(y.size)
-        dy[k] = eps
-        Jfd[:, k] = (F(y + dy, yp) - F(y - dy, yp)) / (2 * eps) + cj * (F(y, yp + dy) - F(y, yp - dy)) / (2 * eps)
+    Jfd = finite_difference_jacobian(chain, t, y, yp, cj)
     scale = np.maximum(1.0, np.abs(Jfd))
     assert np.max(np.abs(J - Jfd) / scale) < 1e-6
     # the surfaces' columns are really exercised (reactions, friction, GGL term)
