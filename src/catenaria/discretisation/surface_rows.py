@@ -48,7 +48,7 @@ import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
 from ..errors import SolverFailure
-from ..jit import MAXDIM
+from ..jit import AVAILABLE, MAXDIM
 from ..jit import jit as _jit
 from ..physics.surfaces import Surface
 from .constraint import length_gradient
@@ -605,3 +605,28 @@ def surface_rows_from_case(case, free: np.ndarray) -> SurfaceRows | None:
 
     surfaces = surfaces_from_case(case)
     return SurfaceRows(surfaces, free, case.string.length) if surfaces else None
+
+
+def _warm_up() -> None:
+    """Load (the first time ever: compile) the surface kernels with the chain's argument types, at import.
+
+    As :func:`.kernels._warm_up`: a run's first residual is then as fast as its others.
+    """
+    from types import SimpleNamespace
+
+    from .kernels import layout_index
+
+    idx = layout_index(SimpleNamespace(per_node=8, dim=2, r=slice(0, 2), v=slice(2, 4), D=4, W=5,
+                                       redistribution=False))
+    y = np.zeros(3 * 8)
+    y[8::8] = np.arange(1, 3)
+    slots = np.array([[6, 7]], dtype=np.int64)
+    A, b = np.eye(2)[None] * 0.5, np.zeros((1, 2))
+    c, mu, vs = np.array([-0.5]), np.array([0.1]), np.array([1e-3])
+    active = np.ones((3, 1), dtype=np.bool_)
+    surface_residual(y, np.zeros_like(y), idx, slots, A, b, c, mu, vs, active)
+    surface_jacobian(np.zeros((3, 3, 8, 8)), y, idx, slots, A, b, mu, vs, active)
+
+
+if AVAILABLE:
+    _warm_up()
