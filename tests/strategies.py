@@ -23,6 +23,7 @@ import math
 import os
 from typing import Any
 
+import numpy as np
 import tomli_w
 from hypothesis import strategies as st
 
@@ -215,7 +216,41 @@ def case_dicts(draw, decades: int = DECADES, max_segments: int = 10, dynamic: bo
             case["run"]["kernels"] = draw(st.sampled_from(["compiled", "numpy"]))
         if kinds[1] == "fixed" and draw(st.integers(0, 5)) == 0:
             case["ends"]["b"]["release_time"] = draw(st.floats(0.1, 0.9)) * t_end
+        if draw(st.integers(0, 5)) == 0:  # a surface through the origin (end a, when it is held there)
+            case["surfaces"] = [draw(surface_specs(dim, origin, length))]
     return case
+
+
+@st.composite
+def surface_specs(draw, dim: int, point: list[float], length: float) -> dict[str, Any]:
+    """A ``[[surfaces]]`` table through ``point`` (any kind, side and friction), scaled to ``length``."""
+    kind = draw(st.sampled_from(["plane", "sphere", "cylinder", "quadric"]))
+    o = np.asarray(point, dtype=float)
+    unit = np.asarray(draw(vectors(dim, 1.0, 0).filter(lambda v: any(v))), dtype=float)
+    unit /= np.linalg.norm(unit)
+    radius = draw(magnitudes(1)) * length
+    if kind == "plane":
+        spec: dict[str, Any] = {"kind": "plane", "point": list(point), "normal": unit.tolist()}
+    elif kind == "sphere":
+        spec = {"kind": "sphere", "centre": (o - radius * unit).tolist(), "radius": radius}
+    elif kind == "cylinder":
+        axis = np.array([0.0, 1.0, 0.0]) if dim == 2 else np.asarray(
+            draw(vectors(3, 1.0, 0).filter(lambda v: any(v))), dtype=float)
+        axis /= np.linalg.norm(axis)
+        across = unit - (unit @ axis) * axis if dim == 3 else unit
+        if np.linalg.norm(across) < 1e-3:  # along the axis: any perpendicular
+            across = np.cross(axis, [1.0, 0.0, 0.0] if abs(axis[0]) < 0.9 else [0.0, 1.0, 0.0])
+        across /= np.linalg.norm(across)
+        spec = {"kind": "cylinder", "point": (o - radius * across).tolist(), "axis": axis.tolist(), "radius": radius}
+    else:
+        A = np.asarray(draw(st.lists(st.floats(-1.0, 1.0), min_size=dim * dim, max_size=dim * dim)),
+                       dtype=float).reshape(dim, dim) / length
+        b = unit * draw(st.floats(0.1, 2.0))
+        spec = {"kind": "quadric", "matrix": A.tolist(), "vector": b.tolist(), "constant": -float(o @ A @ o + b @ o)}
+    spec["side"] = draw(st.sampled_from(["both", "outside"]))
+    if draw(st.booleans()):
+        spec["friction"] = draw(st.floats(0.0, 1.0))
+    return spec
 
 
 #: values of other types and extreme magnitudes that replace a field's value

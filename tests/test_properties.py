@@ -184,6 +184,8 @@ def _check_run(case, result) -> None:
         sup = end_from_spec(getattr(case.ends, name)).active(t)
         if sup.held and np.max(np.abs(r[node] - sup.point(t)[0])) > 1e-8 * _scale(case):
             raise Defect(f"held end {name} at {r[node].tolist()}, its support at {sup.point(t)[0].tolist()}")
+    if case.surfaces and not float(np.max(ds.surface_defect.values)) <= 1e-9 * case.string.length:
+        raise Defect(f"a node {float(np.max(ds.surface_defect.values)):.3g} off its surface")
 
 
 # ------------------------------------------------------------------ properties
