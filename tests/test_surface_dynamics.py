@@ -295,3 +295,30 @@ def test_a_wire_too_short_to_lie_on_its_sphere_exits_3_and_keeps_the_run(tmp_pat
     assert len(err) == 1 and "cannot be put on its surfaces" in err[0]
     ds = cat.open_output(out)
     assert ds.attrs["status"] == "failed" and "surfaces" in ds.attrs["status_reason"]
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("model,stiffness", [("elastic", 20.0), ("redistribution", 1000.0)])
+def test_a_3d_rope_on_a_rough_tilted_drum_stays_outside_pushed_and_the_energy_closes(model, stiffness):
+    """Unilateral and rough at once, in 3-D: the rope starts through the drum (projected out), lands, creeps."""
+    case = cat.load_case({
+        "string": {"model": model, "length": 1.7, "stiffness": stiffness},
+        "gravity": {"g": 9.81},
+        "surfaces": [{"kind": "cylinder", "point": [0.0, 0.0, 0.0], "axis": [0.0, 1.0, 0.2], "radius": 0.3,
+                      "side": "outside", "friction": 0.3}],
+        "ends": {"a": {"kind": "fixed", "position": [-0.7, 0.2, 0.6]},
+                 "b": {"kind": "fixed", "position": [0.7, -0.2, 0.6]}},
+        "mesh": {"segments": 30},
+        "run": {"t_end": 3.0, "output_interval": 0.1},
+    })
+    result = cat.simulate(case, None)
+    ds = result.dataset()
+    g = surfaces_from_case(case)[0].value(_positions(ds))
+    assert np.min(g) >= -1e-10 * case.string.length  # never through the drum (but by the contact slack)
+    reaction = ds.normal_reaction.values
+    assert np.all(reaction >= 0.0) and np.all(reaction[np.abs(g) > 1e-10] == 0.0)
+    assert np.count_nonzero(reaction[-1]) >= 3  # it rests on the drum
+    assert result.stats["solver_surface_switches"] >= 1
+    if model == "redistribution":
+        assert float(np.max(np.abs(ds.length_error))) <= 1e-10
+    assert _energy_defect(ds) <= 1e-6 * case.string.mass * case.gravity.g * case.string.length
