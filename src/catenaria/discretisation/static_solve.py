@@ -167,9 +167,9 @@ def _lengthened(case: Case, r: np.ndarray, theta: float, tol: float, max_iter: i
     steps = max(1, int(np.ceil((l - first) / (0.01 * l))))
     for length in np.linspace(first, l, steps + 1)[:-1]:
         sol = discrete_static(case.updated({"string.length": float(length)}), tol=tol, max_iter=max_iter,
-                              _start=(r, theta))
+                              start=(r, theta))
         r, theta = sol.position, sol.theta
-    return discrete_static(case, tol=tol, max_iter=max_iter, mesh=mesh, _start=(r, theta))
+    return discrete_static(case, tol=tol, max_iter=max_iter, mesh=mesh, start=(r, theta))
 
 
 def _resampled(r: np.ndarray, mesh: Mesh) -> np.ndarray:
@@ -305,7 +305,7 @@ def _verify(chain: Chain, t: float, y: np.ndarray, r: np.ndarray, diag: dict, to
 
 
 def discrete_static(case: Case, t: float = 0.0, tol: float = 1e-11, max_iter: int = 200,
-                    mesh: Mesh | None = None, _start: tuple[np.ndarray, float] | None = None) -> StaticSolution:
+                    mesh: Mesh | None = None, start: tuple[np.ndarray, float] | None = None) -> StaticSolution:
     """Equilibrium of the discrete chain of ``case`` (loads and supports at time ``t``).
 
     Parameters
@@ -315,6 +315,10 @@ def discrete_static(case: Case, t: float = 0.0, tol: float = 1e-11, max_iter: in
     t : float
         Time at which supports, end forces and gravity are evaluated
         (:meth:`Case.at_time`).
+    start : (ndarray, float), optional
+        Node positions and ``Theta`` to start Newton from (e.g. a run's last
+        state, which picks the equilibrium the run settled in); default: the
+        closed form, or the uniform approximation, laid onto the surfaces.
     tol : float
         Convergence tolerance on the largest nodal force imbalance per unit
         weight of a node (and on the length error relative to ``l``).
@@ -358,8 +362,8 @@ def discrete_static(case: Case, t: float = 0.0, tol: float = 1e-11, max_iter: in
     _check_surfaces(case, surfaces)
     chain = Chain.from_case(without_surfaces(case), mesh)  # the surfaces' rows are added here
     lay, dim, N = chain.layout, chain.dim, chain.N
-    r, theta = _initial_guess(case, mesh) if _start is None else (_start[0].copy(), _start[1])
-    if case.string.compression == "slack" and _start is None:
+    r, theta = _initial_guess(case, mesh) if start is None else (start[0].copy(), start[1])
+    if case.string.compression == "slack" and start is None:
         # A tension-only segment shorter than its rest length has no stiffness at all, and the closed
         # form sampled at coarse nodes has chords shorter than its arcs (a stiff line: many of them):
         # Newton's matrix is singular there. The same chain with compression springs has no such hole,
@@ -382,9 +386,9 @@ def discrete_static(case: Case, t: float = 0.0, tol: float = 1e-11, max_iter: in
     for node, end in zip(chain.end_nodes, chain.ends):
         if end.held:
             r[node] = end.point(t)[0]
-    if laid and _start is None and np.sum(np.linalg.norm(np.diff(r, axis=0), axis=1)) < chain.mesh.length:
+    if laid and start is None and np.sum(np.linalg.norm(np.diff(r, axis=0), axis=1)) < chain.mesh.length:
         return _lengthened(case, r, theta, tol, max_iter, mesh)
-    start = (r.copy(), theta)
+    initial = (r.copy(), theta)
     p = lay.per_node
     r_idx = (free[:, None] * p + lay.r.start + np.arange(dim)[None, :]).ravel()
     v_idx = r_idx + dim
@@ -555,15 +559,15 @@ def discrete_static(case: Case, t: float = 0.0, tol: float = 1e-11, max_iter: in
                             f"did not settle in {MAX_CONTACT_ROUNDS} rounds")
     # At large N the floating-point imbalance of the exact equilibrium is itself above tol
     # (~1e-10 at N = 1600): a Newton that can no longer reduce a tiny imbalance has converged.
-    if not (err < tol or (stalled and err < ROUNDOFF_LIMIT)) and _start is None and case.masses:
+    if not (err < tol or (stalled and err < ROUNDOFF_LIMIT)) and start is None and case.masses:
         # Newton from a start without the point masses can stall far from the answer (a heavy clump on a
         # stiff line): add them in steps, each solve starting from the last
-        r, theta = start
+        r, theta = initial
         try:
             for fraction in np.linspace(0.1, 1.0, 10):
                 step = case.updated(masses=[dict(m.model_dump(), mass=fraction * m.mass, volume=fraction * m.volume)
                                             for m in case.masses])
-                sol = discrete_static(step, tol=tol, max_iter=max_iter, mesh=mesh, _start=(r, theta))
+                sol = discrete_static(step, tol=tol, max_iter=max_iter, mesh=mesh, start=(r, theta))
                 r, theta = sol.position, sol.theta
             return sol
         except NoEquilibrium:
