@@ -483,3 +483,19 @@ def test_damaged_modes_sweep_is_bad_input_in_report(tmp_path, capsys, damage, fr
     assert main(["report", str(tmp_path / "sweep.nc"), "-o", str(tmp_path / "rep")]) == 2
     _one_line_error(capsys, fragment)
     assert not (tmp_path / "rep").exists()
+
+
+@pytest.mark.parametrize("scale", [1.0, 7.06e6])
+def test_parabola_start_with_the_chord_equal_to_the_length_is_the_straight_line(scale):
+    """A chord equal to the length to round-off has no sag floating point resolves (fuzz: a 7000 km line, N = 2).
+
+    Before, the sag's root bracket failed (scipy's brentq: no sign change, or no convergence), a bare traceback.
+    """
+    from catenaria.discretisation.shapes import parabola
+
+    a = np.array([scale, 0.4 * scale])
+    b = a + np.array([0.0, scale])
+    length = float(np.linalg.norm(b - a)) * (1 + 1e-15)
+    fractions = np.linspace(0.0, 1.0, 3)
+    r = parabola(a, b, length, fractions)
+    assert np.allclose(r, a + np.outer(fractions, b - a), rtol=0, atol=1e-12 * scale)

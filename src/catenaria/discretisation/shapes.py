@@ -71,6 +71,10 @@ def parabola(a: np.ndarray, b: np.ndarray, length: float, fractions: np.ndarray)
         r = a + loop * (length / polyline_length(loop))
         r[0], r[-1] = a, b
         return r
+    if length - chord <= 1e-12 * length:
+        # the chord is the length to round-off: the parabola's sag is below what floating point resolves
+        # on the polyline (its length equation has no sign change to bracket), and the straight line is it
+        return straight(a, b, fractions)
     n_dense = max(64 * len(fractions), 4096)
     xi = np.linspace(0.0, 1.0, n_dense)
 
@@ -81,7 +85,7 @@ def parabola(a: np.ndarray, b: np.ndarray, length: float, fractions: np.ndarray)
         return np.column_stack([np.interp(target, arc, curve[:, k]) for k in range(a.size)])
 
     hi = max(length, 1e-3)
-    sag = brentq(lambda q: polyline_length(nodes_for(q)) - length, 0.0, hi, xtol=1e-15, rtol=1e-15)
+    sag = brentq(lambda q: polyline_length(nodes_for(q)) - length, 0.0, hi, xtol=1e-15 * hi, rtol=1e-15)
     r = nodes_for(sag)
     r[0], r[-1] = a, b
     return r
