@@ -43,7 +43,7 @@ from scipy import optimize, signal, stats
 
 from .discretisation.mesh import Mesh
 from .discretisation.static_solve import discrete_static
-from .errors import CaseError, NoClosedForm, NoEquilibrium
+from .errors import CaseError, NoClosedForm
 from .output import case_of, components, dimension_of, static_dataset
 from .schema import TIME_UNITS
 from .statics.solution import StaticSolution
@@ -137,16 +137,7 @@ def static_limit(ds: xr.Dataset, static: str | StaticSolution = "discrete") -> S
     # the run's own nodes: a mesh rebuilt from the case could differ (curvature meshes)
     mesh = Mesh.from_nodes(ds["s"].values, case.string.density)
     if static == "discrete":
-        try:
-            return discrete_static(case, t=t, mesh=mesh)
-        except NoEquilibrium:
-            if not case.surfaces or not ds.sizes.get("time", 0):
-                raise
-            # on a surface the start laid from the closed form may lie in no equilibrium's basin
-            # (a chain draped over a drum): the run's last state lies in the one it settled toward
-            last = ds.isel(time=-1)
-            r = np.stack([last[c].values for c in ("x", "y", "z") if c in last], axis=-1)
-            return discrete_static(case, t=t, mesh=mesh, start=(r, float(last["theta"]) if "theta" in last else 0.0))
+        return discrete_static(case, t=t, mesh=mesh)
     if static == "closed_form":
         from .statics import solve_static  # looked up at call time (tests stand in for the statics)
 

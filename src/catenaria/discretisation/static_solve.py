@@ -381,8 +381,12 @@ def discrete_static(case: Case, t: float = 0.0, tol: float = 1e-11, max_iter: in
     free_mask = np.zeros(N + 1, bool)
     free_mask[free] = True
     laid = False
-    if surfaces:
+    if surfaces and start is None:
         r, laid = _surface_start(case, mesh, surfaces, r, free_mask)
+    elif surfaces:
+        # a given start (a run's last state) is the basin the caller chose: kept as it is, only its
+        # round-off off the surfaces undone; laying it anew would lift a draped chain off its drum
+        r = _onto_surfaces(r, surfaces, free_mask)
     for node, end in zip(chain.end_nodes, chain.ends):
         if end.held:
             r[node] = end.point(t)[0]
@@ -576,7 +580,8 @@ def discrete_static(case: Case, t: float = 0.0, tol: float = 1e-11, max_iter: in
         where = " on its surfaces" if surfaces else ""
         raise NoEquilibrium(
             f"discrete static solve did not converge (force imbalance {err:.3g} > {tol:.1g}); "
-            f"no smooth equilibrium of the discrete chain{where} was found from the closed-form start"
+            f"no smooth equilibrium of the discrete chain{where} was found from "
+            f"{'the given start' if start is not None else 'the closed-form start'}"
         )
     y, _ = chain.consistent_state(t, r, np.zeros_like(r))
     if chain.redistribution:
