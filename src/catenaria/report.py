@@ -80,7 +80,10 @@ def _pm(value: xr.DataArray, err: xr.DataArray) -> str:
 def _closed_form_distance(ds: xr.Dataset) -> tuple[xr.Dataset | None, str]:
     """Distance to the closed form (what ``catenaria compare`` prints), or the reason there is none."""
     try:
-        return an.distance_to_static(ds, "closed_form"), ""
+        sol = an.static_limit(ds, "closed_form")
+        if sol.method == "discrete":  # no closed form (a surface, a central field): compare prints the line above
+            return None, "no closed form for this case; `catenaria compare` uses the discrete static limit above"
+        return an.distance_to_static(ds, sol), ""
     except (CatenariaError, ValueError, ArithmeticError, NotImplementedError) as err:
         return None, str(err)
 
