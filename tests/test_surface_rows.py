@@ -163,7 +163,8 @@ def test_layout_of_surfaces_appends_two_slots_each():
         assert lay.bandwidth() == (base.bandwidth()[0] + 4, base.bandwidth()[1] + 4)
 
 
-def test_statics_and_modes_refuse_surfaces():
+def test_a_chain_that_would_drop_the_surface_rows_is_refused():
+    """Statics and modes build theirs from ``without_surfaces``; any other caller must take the rows."""
     case = load_case({"ends": {"a": {"kind": "fixed", "position": [0.0, 0.0]},
                                "b": {"kind": "fixed", "position": [0.8, 0.0]}},
                       "surfaces": [{"kind": "plane", "point": [0.0, 0.0], "normal": [0.0, 1.0],

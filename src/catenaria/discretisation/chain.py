@@ -208,13 +208,17 @@ class Chain:
                   surfaces: bool = False) -> "Chain":
         """The chain of a case in the phase that contains ``t`` (ends released by ``t`` are free).
 
-        ``surfaces``: the caller takes the surface rows (dynamics). Statics and
-        modes of a string on a surface are not built on these rows: a case with
-        ``[[surfaces]]`` is refused for them (no run silently drops a surface).
+        ``surfaces``: the caller takes the surface rows (the DAE of a run). The
+        statics and the modes add the surfaces themselves (Newton's bordered
+        system, the constrained eigenproblem) to the chain of
+        :func:`~catenaria.discretisation.static_solve.without_surfaces`; a
+        case with ``[[surfaces]]`` is refused otherwise, so no caller silently
+        drops a surface.
         """
         if case.surfaces and not surfaces:
-            raise CaseError("surfaces: the statics, modes and comparisons of a string on a surface are not "
-                            "available (a dynamic run, `catenaria run`, takes [[surfaces]])")
+            raise CaseError("surfaces: a chain of this case without its surface rows would drop [[surfaces]]; "
+                            "pass surfaces=True (a run's DAE) or build it from without_surfaces(case) "
+                            "(statics and modes add the surfaces themselves)")
         mesh = Mesh.from_case(case) if mesh is None else mesh
         constraint = LengthConstraint(case.string.length) if model_of(case).holds_length else UNCONSTRAINED
         d = resolve_damping(case)  # absolute keys as given, relative ones scaled to the case
