@@ -83,3 +83,22 @@ def test_statics_and_modes_of_the_drum_case_exit_0(tmp_path, capsys):
     assert np.min(g) >= -1e-10 * case.string.length and np.count_nonzero(np.abs(g) <= 1e-10) >= 3  # draped
     assert main(["modes", path, "-o", str(tmp_path / "modes.nc"), "--count", "3"]) == 0
     capsys.readouterr()
+
+
+def test_the_damped_modes_of_the_drum_case_are_the_dense_pencils(monkeypatch):
+    """ARPACK's shifted solves against LAPACK's whole spectrum, each matched to its undamped shape.
+
+    The two free spans make near-degenerate pairs (2.071 / 2.082 Hz): the nearest eigenvalue to one
+    mode's first-order estimate was its partner's, so both took one (correlation 1e-13 with one of them).
+    """
+    from catenaria import modal
+
+    case = cat.load_case(os.path.join(ROOT, "cases", "contact", "drum_chain.toml"))
+    sparse = cat.modes(case, 10)
+    monkeypatch.setattr(modal, "DENSE_LIMIT", 10**6)
+    dense = cat.modes(case, 10)
+    np.testing.assert_allclose(sparse.frequency, dense.frequency, rtol=1e-8)
+    for key in ("decay_rate", "damped_frequency"):
+        np.testing.assert_allclose(sparse[key], dense[key], rtol=1e-7)
+    assert np.unique(np.round(sparse.decay_rate.values, 6)).size == 10  # no eigenvalue taken twice
+    assert np.all(sparse.damped_shape_correlation > 0.5)

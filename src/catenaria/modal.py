@@ -406,6 +406,11 @@ def _damped(K, C, m, b, shapes: np.ndarray, omega2: np.ndarray, dense: bool = Fa
     if n <= DENSE_LIMIT or size < 4 or dense:
         return solve_dense()
     delta = 0.5 * np.einsum("ij,ij->j", shapes, C @ shapes)
+    # a few eigenvalues at each shift, then matched to the shapes as the dense path does: the nearest
+    # one to a mode's first-order estimate can be its near-degenerate partner's (the two spans of a
+    # chain over a drum: both modes of a pair took one eigenvalue, correlation 1e-13 with one of them)
+    found, vectors = [], []
+    near = min(4, size - 2)
     for j in range(k):
         disc = omega2[j] - delta[j] ** 2
         # overdamped: the slower root -delta + sqrt(delta^2 - omega^2), written without cancellation
@@ -417,13 +422,19 @@ def _damped(K, C, m, b, shapes: np.ndarray, omega2: np.ndarray, dense: bool = Fa
             lu = splu((A - sigma * E).tocsc().astype(complex))
             op = LinearOperator((size, size), matvec=lambda x: lu.solve(E @ x), dtype=complex)
             # start from the undamped shape moving at the estimated eigenvalue: a few Arnoldi steps suffice
-            nu, X = eigs(op, k=1, which="LM", v0=v0, ncv=min(8, size - 1))
+            nu, X = eigs(op, k=near, which="LM", v0=v0, ncv=min(max(8, 2 * near + 1), size - 1))
         except (ArpackError, RuntimeError) as err:  # no convergence (heavily overdamped), singular shift
             if size > DENSE_FALLBACK:
                 raise SolverFailure(f"modes: the damped eigenvalue of mode {j + 1} was not found by the sparse "
                                     f"eigen-solver (ARPACK) on {size} unknowns ({err})") from None
             return solve_dense()
-        out[j], match[j] = sigma + 1.0 / nu[0], correlation(X[:n])[j, 0]
+        for lam, x in zip(sigma + 1.0 / nu, X.T):  # each eigenvalue once (neighbouring shifts find it again)
+            if lam.imag >= -1e-9 * abs(lam) and not any(abs(lam - f) <= 1e-8 * abs(lam) for f in found):
+                found.append(lam)
+                vectors.append(x[:n])
+    corr = correlation(np.array(vectors).T)
+    rows, cols = linear_sum_assignment(-corr)
+    out[rows], match[rows] = np.array(found)[cols], corr[rows, cols]
     return _slow_root(out), match
 
 
