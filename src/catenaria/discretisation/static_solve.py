@@ -317,8 +317,10 @@ def discrete_static(case: Case, t: float = 0.0, tol: float = 1e-11, max_iter: in
         (:meth:`Case.at_time`).
     start : (ndarray, float), optional
         Node positions and ``Theta`` to start Newton from (e.g. a run's last
-        state, which picks the equilibrium the run settled in); default: the
-        closed form, or the uniform approximation, laid onto the surfaces.
+        state, which picks the equilibrium the run settled in): used as
+        given, only put back onto the surfaces to round-off (an equilibrium
+        given so is returned unchanged). Default: the closed form, or the
+        uniform approximation, laid onto the surfaces.
     tol : float
         Convergence tolerance on the largest nodal force imbalance per unit
         weight of a node (and on the length error relative to ``l``).
