@@ -422,7 +422,7 @@ def _damped(K, C, m, b, shapes: np.ndarray, omega2: np.ndarray, dense: bool = Fa
             lu = splu((A - sigma * E).tocsc().astype(complex))
             op = LinearOperator((size, size), matvec=lambda x: lu.solve(E @ x), dtype=complex)
             # start from the undamped shape moving at the estimated eigenvalue: a few Arnoldi steps suffice
-            nu, X = eigs(op, k=near, which="LM", v0=v0, ncv=min(max(8, 2 * near + 1), size - 1))
+            nu, X = eigs(op, k=near, which="LM", v0=v0, ncv=min(max(8, 2 * near + 1), size))
         except (ArpackError, RuntimeError) as err:  # no convergence (heavily overdamped), singular shift
             if size > DENSE_FALLBACK:
                 raise SolverFailure(f"modes: the damped eigenvalue of mode {j + 1} was not found by the sparse "
