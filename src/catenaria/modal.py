@@ -406,9 +406,10 @@ def _damped(K, C, m, b, shapes: np.ndarray, omega2: np.ndarray, dense: bool = Fa
     if n <= DENSE_LIMIT or size < 4 or dense:
         return solve_dense()
     delta = 0.5 * np.einsum("ij,ij->j", shapes, C @ shapes)
-    # a few eigenvalues at each shift, then matched to the shapes as the dense path does: the nearest
-    # one to a mode's first-order estimate can be its near-degenerate partner's (the two spans of a
-    # chain over a drum: both modes of a pair took one eigenvalue, correlation 1e-13 with one of them)
+    # the eigenvalue nearest each mode's first-order estimate, and where that one is another mode's (its
+    # shape does not match, or a neighbouring shift found it already) a few more; then every one found
+    # matched to the shapes as the dense path does. The nearest can be a near-degenerate partner's: the
+    # two spans of a chain over a drum, where both modes of a pair took one eigenvalue (correlation 1e-13)
     found, vectors = [], []
     near = min(4, size - 2)
     for j in range(k):
@@ -418,20 +419,26 @@ def _damped(K, C, m, b, shapes: np.ndarray, omega2: np.ndarray, dense: bool = Fa
         if sigma == 0:  # a shift on the eigenvalue itself: the pencil is singular there
             sigma = -1e-6 * max(abs(delta[j]), np.sqrt(abs(omega2[j])), 1e-300)
         v0 = np.r_[shapes[:, j], sigma * shapes[:, j], np.zeros(nc)]
-        try:
-            lu = splu((A - sigma * E).tocsc().astype(complex))
-            op = LinearOperator((size, size), matvec=lambda x: lu.solve(E @ x), dtype=complex)
-            # start from the undamped shape moving at the estimated eigenvalue: a few Arnoldi steps suffice
-            nu, X = eigs(op, k=near, which="LM", v0=v0, ncv=min(max(8, 2 * near + 1), size))
-        except (ArpackError, RuntimeError) as err:  # no convergence (heavily overdamped), singular shift
-            if size > DENSE_FALLBACK:
-                raise SolverFailure(f"modes: the damped eigenvalue of mode {j + 1} was not found by the sparse "
-                                    f"eigen-solver (ARPACK) on {size} unknowns ({err})") from None
-            return solve_dense()
-        for lam, x in zip(sigma + 1.0 / nu, X.T):  # each eigenvalue once (neighbouring shifts find it again)
-            if lam.imag >= -1e-9 * abs(lam) and not any(abs(lam - f) <= 1e-8 * abs(lam) for f in found):
-                found.append(lam)
-                vectors.append(x[:n])
+        lu = None
+        for want, ncv in ((1, min(8, size - 1)), (near, min(max(8, 2 * near + 1), size))):
+            try:
+                lu = splu((A - sigma * E).tocsc().astype(complex)) if lu is None else lu
+                op = LinearOperator((size, size), matvec=lambda x: lu.solve(E @ x), dtype=complex)
+                # start from the undamped shape moving at the estimated eigenvalue: a few Arnoldi steps suffice
+                nu, X = eigs(op, k=want, which="LM", v0=v0, ncv=ncv)
+            except (ArpackError, RuntimeError) as err:  # no convergence (heavily overdamped), singular shift
+                if size > DENSE_FALLBACK:
+                    raise SolverFailure(f"modes: the damped eigenvalue of mode {j + 1} was not found by the "
+                                        f"sparse eigen-solver (ARPACK) on {size} unknowns ({err})") from None
+                return solve_dense()
+            mine = False
+            for lam, x in zip(sigma + 1.0 / nu, X.T):  # each eigenvalue once
+                if lam.imag >= -1e-9 * abs(lam) and not any(abs(lam - f) <= 1e-8 * abs(lam) for f in found):
+                    found.append(lam)
+                    vectors.append(x[:n])
+                    mine = mine or correlation(x[:n, None])[j, 0] > 0.5
+            if mine:
+                break
     corr = correlation(np.array(vectors).T)
     rows, cols = linear_sum_assignment(-corr)
     out[rows], match[rows] = np.array(found)[cols], corr[rows, cols]
