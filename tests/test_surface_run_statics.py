@@ -102,3 +102,37 @@ def test_the_damped_modes_of_the_drum_case_are_the_dense_pencils(monkeypatch):
         np.testing.assert_allclose(sparse[key], dense[key], rtol=1e-7)
     assert np.unique(np.round(sparse.decay_rate.values, 6)).size == 10  # no eigenvalue taken twice
     assert np.all(sparse.damped_shape_correlation > 0.5)
+
+
+def test_static_file_carries_the_normal_reaction_of_the_force_balance(tmp_path):
+    """``catenaria statics`` writes ``normal_reaction``: minus the normal part of each node's tension + weight.
+
+    Recomputed from the file's own segment tensions and positions (the drum's |grad g| = 1); NaN in a case
+    without surfaces.
+    """
+    path = os.path.join(ROOT, "cases", "contact", "drum_chain.toml")
+    assert main(["statics", path, "-o", str(tmp_path / "s.nc")]) == 0
+    st = cat.open_output(tmp_path / "s.nc")
+    case = cat.load_case(path)
+    r = np.stack([st.x.values, st.z.values], axis=-1)
+    d = np.diff(r, axis=0)
+    e = d / np.linalg.norm(d, axis=1, keepdims=True)
+    f = st.segment_tension.values[:, None] * e
+    net = np.zeros_like(r)
+    net[:-1] += f
+    net[1:] -= f
+    h = case.string.length / case.mesh.segments
+    net[:, 1] -= case.string.density * h * case.gravity.g
+    (drum,) = surfaces_from_case(case)
+    n = drum.normal(r)
+    expected = -np.einsum("ij,ij->i", net, n)[1:-1]
+    got = st.normal_reaction.values[1:-1]
+    on = got > 0
+    assert on.sum() >= 3
+    weight = case.string.density * h * case.gravity.g
+    assert np.max(np.abs(got[on] - expected[on])) < 1e-8 * weight
+    assert np.all(got[~on] == 0.0)
+    assert float(st.surface_defect) < 1e-10 * case.string.length
+    assert main(["statics", os.path.join(ROOT, "cases", "sag", "default.toml"), "-o", str(tmp_path / "p.nc")]) == 0
+    plain = cat.open_output(tmp_path / "p.nc")
+    assert np.all(np.isnan(plain.normal_reaction.values)) and np.isnan(float(plain.surface_defect))

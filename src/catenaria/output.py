@@ -192,6 +192,8 @@ def static_dataset(solution: StaticSolution, case: Case) -> xr.Dataset:
         expected = tuple(sizes[d] for d in var.dims) + ((dim,) if var.component is not None else ())
         if var.component is not None and not var.dims:
             raw = raw.reshape(-1)  # an end force, whatever its array shape
+        if var.nan_ok and raw.shape == () and np.isnan(raw):  # a per-node variable no solver of this case gives
+            raw = np.full(expected, np.nan)
         if raw.shape != expected:
             raise ValueError(f"{var.key} has shape {raw.shape}, expected {expected}")
         value = _record_value(var, raw, dim)

@@ -164,10 +164,10 @@ VARIABLES: tuple[Variable, ...] = (
     Variable("normal_reaction", ("s",), "N",
              "normal reaction of the surfaces on each node, N per node (not per metre): sum over surfaces of "
              "nu |grad g|, positive pushing out along grad g (NaN without surfaces)",
-             kinds=("run",), key="normal_reaction", nan_ok=True, since=3),
+             key="normal_reaction", nan_ok=True, since=3),
     Variable("surface_defect", (), "m",
              "largest |g| over the nodes the surfaces hold: the constraint defect (NaN without surfaces)",
-             kinds=("run",), key="surface_defect", nan_ok=True, since=3),
+             key="surface_defect", nan_ok=True, since=3),
     *(v for end, where in _END.items() for v in _vector(
         f"force_{end}_{{c}}", (), "N", f"force on the string at end {end} ({where}), {{c}} component",
         f"force_{end}")),

@@ -37,7 +37,7 @@ from ..physics.ends import configuration, ends_from_case
 from ..physics.fields import fields_from_case
 from ..physics.laws import law_from_case
 from ..physics.models import model_of
-from ..physics.surfaces import Surface, surfaces_from_case
+from ..physics.surfaces import Surface, reaction_outputs, surfaces_from_case
 from ..statics import solve_static
 from ..statics.solution import StaticSolution
 from .chain import Chain
@@ -597,6 +597,7 @@ def discrete_static(case: Case, t: float = 0.0, tol: float = 1e-11, max_iter: in
     extra = {key: value for term in chain.terms for key, value in term.outputs(t, r).items()}
     if surfaces:
         extra["surface_contact"] = contact
+        extra.update(reaction_outputs(surfaces, r, nu, contact))
     return StaticSolution(
         s=chain.s.copy(),
         position=r,

@@ -162,3 +162,24 @@ def surfaces_from_case(case) -> tuple[Surface, ...]:
     vs = seabed_defaults(lam * case.gravity.g, lam, 1.0, case.gravity.g, case.string.length,
                          stiffness=1.0, damping=0.0).stick_speed
     return tuple(surface_from_spec(spec, case.dimension, f"surfaces[{k}]", vs) for k, spec in enumerate(case.surfaces))
+
+
+def reaction_outputs(surfaces: tuple[Surface, ...], r: np.ndarray, nu: np.ndarray, contact: np.ndarray) -> dict:
+    """The output variables ``normal_reaction`` (N per node) and ``surface_defect`` (m) of a state on surfaces.
+
+    Parameters
+    ----------
+    surfaces : tuple of Surface
+        The case's surfaces.
+    r : ndarray, shape (N+1, d)
+        Node positions.
+    nu : ndarray, shape (N+1, len(surfaces))
+        The multipliers (reaction ``nu grad g``; 0 off contact).
+    contact : ndarray of bool, same shape as ``nu``
+        Which node each surface holds.
+    """
+    grad = np.stack([np.linalg.norm(S.gradient(r), axis=1) for S in surfaces], axis=1)
+    gap = np.stack([np.abs(S.value(r)) for S in surfaces], axis=1)
+    return {"normal_reaction": np.sum(np.where(contact, nu, 0.0) * grad, axis=1),
+            "surface_defect": float(np.max(np.where(contact, gap, 0.0), initial=0.0))}
+

@@ -32,7 +32,7 @@ import numpy as np
 
 from ..case import Case, case_from_dict
 from ..errors import CaseError, NoClosedForm
-from ..physics.surfaces import ON_SURFACE, surfaces_from_case
+from ..physics.surfaces import ON_SURFACE, reaction_outputs, surfaces_from_case
 from .solution import StaticSolution
 
 _DISCRETE = "; the static state is the discrete chain's equilibrium on the surface (Newton on the bordered system)"
@@ -120,4 +120,6 @@ def solve_on_surfaces(case: Case, s: np.ndarray, solve: Callable[[Case, np.ndarr
             share[node] = 0.0
     reaction = (-qn * share)[:, None]
     contact = (share > 0)[:, None] & (not lifted)
-    return replace(sol, surface_reaction=reaction, extra=dict(sol.extra, surface_normal=n, surface_contact=contact))
+    return replace(sol, surface_reaction=reaction, extra=dict(sol.extra, surface_normal=n, surface_contact=contact,
+                                                              **reaction_outputs((surface,), sol.position, reaction,
+                                                                                 contact)))
