@@ -183,3 +183,52 @@ def test_phases_with_physics_terms_run_on_ida():
             simulate(case.updated({"run.method": "imex"}), None)
     plain = simulate(load_case(base), None).dataset()
     assert plain.attrs["method"].startswith("imex")
+
+
+@pytest.mark.parametrize("dim", [2, 3])
+def test_split_forces_are_the_chains_forces(dim):
+    """The scheme's lean force kernel equals the chain's residual: net force at rest and the damping blocks.
+
+    Positions with taut and slack segments, Kelvin-Voigt and the transverse
+    lag on; the blocks are the residual's response to the next node's
+    velocity (exact: the residual is linear in the velocities at fixed
+    positions).
+    """
+    from catenaria.imex.forces import rhs_parameters, split_forces
+
+    end_b = [CHORD, 0.0] if dim == 2 else [CHORD, 5.0, 0.0]
+    case = load_case({
+        "string": {"length": L, "density": LAM, "stiffness": EA, "compression": "slack"},
+        "gravity": {"g": G}, "mesh": {"segments": 12},
+        "ends": {"a": {"kind": "fixed", "position": [0.0] * dim}, "b": {"kind": "fixed", "position": end_b}},
+        "damping": {"transverse_ratio": 0.05}, "initial": {"shape": "straight"},
+    })
+    chain = Chain.from_case(case)
+    lay = chain.layout
+    rng = np.random.default_rng(3)
+    steps = rng.normal(size=(chain.N, dim))
+    steps /= np.linalg.norm(steps, axis=1)[:, None]
+    steps *= (chain.h * rng.choice([0.9, 1.0005, 1.002], chain.N))[:, None]  # slack and taut segments
+    r = np.vstack([np.zeros(dim), np.cumsum(steps, axis=0)])
+    y = np.zeros(lay.size)
+    B = lay.blocks(y)
+    B[:, lay.r] = r
+
+    def net_force(y):
+        res = np.zeros(lay.size)
+        chain.residual(0.0, y, np.zeros(lay.size), res)
+        return -lay.blocks(res)[:, lay.v]
+
+    net, C = np.zeros((chain.N + 1, dim)), np.zeros((chain.N, dim, dim))
+    split_forces(np.ascontiguousarray(r), rhs_parameters(chain, case.gravity, 0.0), C, net)
+    free = chain.free_nodes.astype(bool)
+    scale = EA / 100
+    assert np.allclose(net[free], net_force(y)[free], rtol=1e-12, atol=1e-12 * scale)
+    delta = 1e-3
+    for j in range(1, chain.N):  # node j free: its force responds to v_{j+1} through segment j alone
+        for q in range(dim):
+            yq = y.copy()
+            lay.blocks(yq)[j + 1, lay.v.start + q] = delta
+            column = (net_force(yq) - net_force(y))[j] / delta
+            assert np.allclose(column, C[j, :, q], rtol=1e-9, atol=1e-9 * float(np.max(np.abs(C)))), (j, q)
+    assert np.any(C[:, 0, 0] == 0.0) and np.any(C[:, 0, 0] > 0.0)  # both kinds of segment were met

@@ -5,7 +5,7 @@ every axial mode above ``2 / tau`` overdamped, with ``lambda ~ -tau omega^2``
 up to ``4 SE tau / (lam h^2)``, and the transverse relaxation does the same
 for the transverse modes. Those forces are linear in the velocities at
 fixed positions (``f_j = C_j (v_{j+1} - v_j)``, drag ``-c m v``;
-:func:`.forces.chain_split`), so an implicit treatment of them costs one
+:func:`.forces.split_forces`), so an implicit treatment of them costs one
 block-tridiagonal solve (``dim x dim`` blocks, O(N)), while the springs
 and gravity stay explicit. With the damping implicit, the overdamped modes
 are stable up to a step of ~``2 tau``, whatever the mesh: the step is set by
@@ -36,7 +36,7 @@ import math
 
 import numpy as np
 
-from .forces import _jit, chain_split
+from .forces import _jit, split_forces
 
 GAMMA = 1.0 - 1.0 / math.sqrt(2.0)
 DELTA = 1.0 - 1.0 / (2.0 * GAMMA)
@@ -231,15 +231,6 @@ def _damping(C, drag, mass, v, out):
 
 
 @_jit
-def _pos(ypos, r, idx):
-    """Positions into a state whose velocities stay zero (:func:`chain_split`'s argument)."""
-    p, dim, r0 = idx[0], idx[1], idx[2]
-    for i in range(r.shape[0]):
-        for c in range(dim):
-            ypos[i * p + r0 + c] = r[i, c]
-
-
-@_jit
 def _store(y, r, v, D, idx):
     p, dim, r0, v0, iD = idx[0], idx[1], idx[2], idx[3], idx[4]
     for i in range(r.shape[0]):
@@ -258,7 +249,6 @@ def advance(y, t, t_end, h, rtol, atol, hmax, max_steps, P, idx, mass, free, sta
     p, dim, r0, v0, iD = idx[0], idx[1], idx[2], idx[3], idx[4]
     n = mass.size
     N = n - 1
-    ypos = np.zeros(y.size)
     r = np.empty((n, dim))
     v = np.empty((n, dim))
     D = np.empty(n)
@@ -282,9 +272,9 @@ def advance(y, t, t_end, h, rtol, atol, hmax, max_steps, P, idx, mass, free, sta
     fd3 = np.empty((n, dim))
     est = np.empty((n, dim))
     estf = np.empty((n, dim))
+    net1, net2, net3 = np.empty((n, dim)), np.empty((n, dim)), np.empty((n, dim))
 
-    _pos(ypos, r, idx)
-    net1 = chain_split(ypos, P, C1)
+    split_forces(r, P, C1, net1)
     stats[RHS_CALLS] += 1
     d1 = _damping(C1, P[3], mass, v, fd)
     if h <= 0.0:
@@ -305,8 +295,7 @@ def advance(y, t, t_end, h, rtol, atol, hmax, max_steps, P, idx, mass, free, sta
         for i in range(n):
             for c in range(dim):
                 r2[i, c] = r[i, c] + k * v[i, c]
-        _pos(ypos, r2, idx)
-        net2 = chain_split(ypos, P, C2)
+        split_forces(r2, P, C2, net2)
         factor(C2, mass, free, drag, k, Dinv, Lf)
         for i in range(n):
             for c in range(dim):
@@ -317,8 +306,7 @@ def advance(y, t, t_end, h, rtol, atol, hmax, max_steps, P, idx, mass, free, sta
         for i in range(n):
             for c in range(dim):
                 r3[i, c] = r[i, c] + hh * (DELTA * v[i, c] + (1.0 - DELTA) * v2[i, c])
-        _pos(ypos, r3, idx)
-        net3 = chain_split(ypos, P, C3)
+        split_forces(r3, P, C3, net3)
         stats[RHS_CALLS] += 2
         factor(C3, mass, free, drag, k, Dinv, Lf)
         for i in range(n):
@@ -403,7 +391,7 @@ def _warm_up() -> None:
     y[p::p] = 1.1 * np.arange(1, N + 1)  # nodes along x, segments stretched by 10 %
     mass, h = np.ones(N + 1), np.ones(N)
     P = (idx, mass, h, 0.0, 0.0, 1.0, 2.0, np.array([0.0, 1.0]), np.array([0.0, 1.0]), np.array([1.0]), 1.0,
-         0.1, True, np.zeros(y.size), np.empty(y.size))
+         0.1, True)
     free = np.array([0.0, 1.0, 1.0])
     advance(y, 0.0, 1e-3, 0.0, 1e-6, np.full(y.size, 1e-9), math.inf, 10, P, idx, mass, free, np.zeros(4))
 
