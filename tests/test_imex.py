@@ -58,8 +58,11 @@ def test_error_follows_the_tolerance_through_the_snaps(reference, tmp_path, rtol
     assert error <= 10 * rtol
 
 
-def test_second_order_at_fixed_steps():
-    """Fixed steps (no error control) h, h/2, h/4 of a swing about the static state: error / 4 per halving."""
+def test_third_order_at_fixed_steps():
+    """Fixed steps (no error control) h, h/2, h/4 of a swing about the static state: error / 8 per halving.
+
+    (ROS34PW2 replaced the second-order ARS(2,2,2), whose test asserted orders in [1.8, 2.3].)
+    """
     from catenaria.imex import scheme
     from catenaria.imex.forces import rhs_parameters
 
@@ -78,13 +81,14 @@ def test_second_order_at_fixed_steps():
 
     def final(n, t_end=0.5):
         y, h = y0.copy(), t_end / n
-        scheme.advance(y, 0.0, t_end, h, 1.0, atol, h, 10**7, P, chain._kidx, chain._kmass, free, np.zeros(4))
+        scheme.advance(y, 0.0, t_end, h, 1.0, atol, h, 10**7, P, chain._kidx, chain._kmass, free, np.zeros(4),
+                       np.full(chain.N, -1.0))
         return chain.layout.blocks(y)[:, chain.layout.r].copy()
 
     exact = final(2**14)
     errors = [float(np.max(np.abs(final(n) - exact))) for n in (128, 256, 512, 1024)]
     orders = np.log2(np.array(errors[:-1]) / np.array(errors[1:]))
-    assert np.all(orders > 1.8) and np.all(orders < 2.3), (errors, orders)
+    assert np.all(orders > 2.8) and np.all(orders < 3.8), (errors, orders)
 
 
 def test_energy_balance_through_the_snaps(tmp_path):
@@ -186,15 +190,16 @@ def test_phases_with_physics_terms_run_on_ida():
 
 
 @pytest.mark.parametrize("dim", [2, 3])
-def test_split_forces_are_the_chains_forces(dim):
-    """The scheme's lean force kernel equals the chain's residual: net force at rest and the damping blocks.
+def test_chain_forces_are_the_chains_forces(dim):
+    """The scheme's force kernel equals the chain's residual; its blocks are the residual's derivatives.
 
-    Positions with taut and slack segments, Kelvin-Voigt and the transverse
-    lag on; the blocks are the residual's response to the next node's
-    velocity (exact: the residual is linear in the velocities at fixed
-    positions).
+    Positions with taut and slack segments, moving nodes, Kelvin-Voigt and
+    the transverse lag on, each segment on the law's own branch: the net
+    force is ``-`` the residual's velocity rows; ``C_j`` its response to the
+    next node's velocity (exact: linear in the velocities); ``K_j`` at rest
+    its response to the next node's position (central differences).
     """
-    from catenaria.imex.forces import rhs_parameters, split_forces
+    from catenaria.imex.forces import chain_forces, rhs_parameters
 
     end_b = [CHORD, 0.0] if dim == 2 else [CHORD, 5.0, 0.0]
     case = load_case({
@@ -210,25 +215,73 @@ def test_split_forces_are_the_chains_forces(dim):
     steps /= np.linalg.norm(steps, axis=1)[:, None]
     steps *= (chain.h * rng.choice([0.9, 1.0005, 1.002], chain.N))[:, None]  # slack and taut segments
     r = np.vstack([np.zeros(dim), np.cumsum(steps, axis=0)])
-    y = np.zeros(lay.size)
-    B = lay.blocks(y)
-    B[:, lay.r] = r
+    v = rng.normal(size=r.shape)
+    P = rhs_parameters(chain, case.gravity, 0.0)
+    taut = (np.linalg.norm(np.diff(r, axis=0), axis=1) > chain.h).astype(float)
+    free = chain.free_nodes.astype(bool)
 
-    def net_force(y):
+    def residual_force(r, v):
+        y = np.zeros(lay.size)
+        B = lay.blocks(y)
+        B[:, lay.r], B[:, lay.v] = r, v
         res = np.zeros(lay.size)
         chain.residual(0.0, y, np.zeros(lay.size), res)
         return -lay.blocks(res)[:, lay.v]
 
-    net, C = np.zeros((chain.N + 1, dim)), np.zeros((chain.N, dim, dim))
-    split_forces(np.ascontiguousarray(r), rhs_parameters(chain, case.gravity, 0.0), C, net)
-    free = chain.free_nodes.astype(bool)
+    def kernel(r, v):
+        F, Fd = np.zeros(r.shape), np.zeros(r.shape)
+        el, C, K = np.zeros(chain.N), np.zeros((chain.N, dim, dim)), np.zeros((chain.N, dim, dim))
+        chain_forces(np.ascontiguousarray(r), np.ascontiguousarray(v), taut, P, F, Fd, el, C, K, True)
+        return F, Fd, el, C, K
+
+    F, Fd, el, C, K = kernel(r, v)
     scale = EA / 100
-    assert np.allclose(net[free], net_force(y)[free], rtol=1e-12, atol=1e-12 * scale)
-    delta = 1e-3
-    for j in range(1, chain.N):  # node j free: its force responds to v_{j+1} through segment j alone
+    assert np.allclose(F[free], residual_force(r, v)[free], rtol=1e-12, atol=1e-12 * scale)
+    assert np.array_equal(el > 0, taut > 0)
+    # the damping part: the force minus its value at rest (drag and the segment dampers are linear in v)
+    assert np.allclose(Fd[free], (residual_force(r, v) - residual_force(r, 0 * v))[free], rtol=1e-9,
+                       atol=1e-9 * scale)
+    F0, _, _, C, K = kernel(r, 0 * v)
+    for j in range(1, chain.N):  # node j free: its force responds to node j + 1 through segment j alone
         for q in range(dim):
-            yq = y.copy()
-            lay.blocks(yq)[j + 1, lay.v.start + q] = delta
-            column = (net_force(yq) - net_force(y))[j] / delta
+            dv, dr = np.zeros_like(v), np.zeros_like(r)
+            dv[j + 1, q], dr[j + 1, q] = 1e-3, 1e-9
+            column = (residual_force(r, dv) - residual_force(r, 0 * v))[j] / 1e-3
             assert np.allclose(column, C[j, :, q], rtol=1e-9, atol=1e-9 * float(np.max(np.abs(C)))), (j, q)
+            column = (residual_force(r + dr, 0 * v) - residual_force(r - dr, 0 * v))[j] / 2e-9
+            assert np.allclose(column, K[j, :, q], rtol=1e-5, atol=1e-5 * float(np.max(np.abs(K)))), (j, q)
     assert np.any(C[:, 0, 0] == 0.0) and np.any(C[:, 0, 0] > 0.0)  # both kinds of segment were met
+
+
+def test_l_stable_on_a_stiff_linear_chain():
+    """One step far beyond every time scale of a taut, weightless chain lands on its equilibrium (R(inf) = 0).
+
+    The chain (EA = 5e7 N, 1 % pre-stretch, g = 0) starts displaced from its
+    straight equilibrium along and across the line; the axial modes reach
+    omega ~ 2e3 /s, Kelvin-Voigt's rates ~ 1e5 /s. A step of 1e5 s is
+    ``|h lambda| > 1e5`` for all of them: an L-stable step damps each mode by
+    ``|R(h lambda)| -> 0``, an A-stable one (trapezoidal rule: ``|R| -> 1``)
+    would leave the displacement as it was.
+    """
+    from catenaria.imex import scheme
+    from catenaria.imex.forces import rhs_parameters
+
+    N, chord = 20, 1.01 * L
+    case = load_case({
+        "string": {"length": L, "density": LAM, "stiffness": EA, "compression": "slack"},
+        "gravity": {"g": 0.0}, "mesh": {"segments": N},
+        "ends": {"a": {"kind": "fixed", "position": [0.0, 0.0]}, "b": {"kind": "fixed", "position": [chord, 0.0]}},
+        "initial": {"shape": "straight"}, "run": {"method": "imex"},
+    })
+    chain = Chain.from_case(case)
+    s = np.linspace(0.0, 1.0, N + 1)
+    equilibrium = np.column_stack([chord * s, 0.0 * s])
+    bump = np.sin(math.pi * s) * 1e-7 * L  # small: the chain is linear about its equilibrium
+    r = equilibrium + np.column_stack([0.3 * bump * np.sin(3 * math.pi * s), bump])
+    y, _ = chain.consistent_state(0.0, r, np.zeros_like(r))
+    free = np.asarray(chain.free_nodes, float)
+    h = 1e5
+    scheme.advance(y, 0.0, h, h, 1.0, np.full(y.size, 1e30), h, 1, rhs_parameters(chain, case.gravity, 0.0),
+                   chain._kidx, chain._kmass, free, np.zeros(4), np.full(N, -1.0))
+    after = chain.layout.blocks(y)[:, chain.layout.r]
+    assert np.max(np.abs(after - equilibrium)) <= 1e-3 * np.max(np.abs(r - equilibrium))

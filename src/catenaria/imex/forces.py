@@ -1,13 +1,12 @@
 """The chain's physics for the implicit-explicit step: the only adapter between the kernels and :mod:`.scheme`.
 
-:func:`split_forces` evaluates the chain's string law (the kernels'
+:func:`chain_forces` evaluates the chain's string law (the kernels'
 :func:`~catenaria.discretisation.kernels.law_point`) and the segment forces
-of :meth:`Chain.residual` at positions with zero velocities: that is the
-net force of the springs and gravity, and the segments' damping blocks
-``C_j`` that make the velocity-dependent forces (Kelvin-Voigt, transverse
-lag; drag) linear in the velocities. The step never sees the kernels'
-internals; a change of the kernels' signatures touches
-:func:`rhs_parameters` and :func:`split_forces` only.
+of :meth:`Chain.residual` in one pass, each segment on a branch of the law
+the scheme holds fixed within a step, and the blocks of the force Jacobian
+the linearly implicit step needs (damping ``C_j``, stiffness ``K_j``). The
+step never sees the kernels' internals; a change of the kernels'
+signatures touches :func:`rhs_parameters` and :func:`chain_forces` only.
 
 What an explicit phase can take (:func:`unsupported`): the elastic string
 (the redistribution model is a DAE: it stays on IDA), compiled kernels,
@@ -51,7 +50,7 @@ def unsupported(chain, gravity, t0: float, t1: float) -> str | None:
 
 
 def rhs_parameters(chain, gravity, t: float) -> tuple:
-    """Everything :func:`split_forces` needs, as one tuple (built once per phase)."""
+    """Everything :func:`chain_forces` needs, as one tuple (built once per phase)."""
     table = chain._ktable
     drag, tau_t = chain._kdamp
     return (chain._kidx, chain._kmass, chain._kh, drag, tau_t, float(gravity.value(t)), float(chain.length),
@@ -59,49 +58,116 @@ def rhs_parameters(chain, gravity, t: float) -> tuple:
 
 
 @_jit
-def split_forces(r, P, C, net):
-    """The chain's forces split for an implicit-explicit step, at the positions ``r`` (``(n, dim)``).
+def _chain_forces2(r, v, mask, P, F, Fd, el, C, K, jac):
+    """:func:`chain_forces` in 2-D, in scalars (the common case; ~2.4x faster than the general loops)."""
+    mass, h, drag, tau_t, g = P[1], P[2], P[3], P[4], P[5]
+    st, tt, sl, stiff, visc = P[7], P[8], P[9], P[10], P[11]
+    n = r.shape[0]
+    for i in range(n):
+        m = drag * mass[i]
+        Fd[i, 0], Fd[i, 1] = -m * v[i, 0], -m * v[i, 1]
+        F[i, 0], F[i, 1] = Fd[i, 0], Fd[i, 1] - mass[i] * g
+    for j in range(n - 1):
+        d0, d1 = r[j + 1, 0] - r[j, 0], r[j + 1, 1] - r[j, 1]
+        L = math.sqrt(d0 * d0 + d1 * d1)
+        e0, e1 = d0 / L, d1 / L
+        u0, u1 = v[j + 1, 0] - v[j, 0], v[j + 1, 1] - v[j, 1]
+        rate = e0 * u0 + e1 * u1
+        _, elastic, slope, vs, _, _ = _kernels.law_point(L / h[j], 0.0, 0.0, st, tt, sl, stiff, visc, False)
+        el[j] = elastic
+        if mask[j] > 0.0:
+            kv = vs / h[j]
+            a = tau_t * max(elastic, 0.0) / L
+            fd0 = kv * rate * e0 + a * (u0 - rate * e0)
+            fd1 = kv * rate * e1 + a * (u1 - rate * e1)
+            f0, f1 = elastic * e0 + fd0, elastic * e1 + fd1
+            F[j, 0] += f0
+            F[j, 1] += f1
+            F[j + 1, 0] -= f0
+            F[j + 1, 1] -= f1
+            Fd[j, 0] += fd0
+            Fd[j, 1] += fd1
+            Fd[j + 1, 0] -= fd0
+            Fd[j + 1, 1] -= fd1
+            if jac:
+                ks, kg = slope / h[j], max(elastic, 0.0) / L
+                e00, e01, e11 = e0 * e0, e0 * e1, e1 * e1
+                C[j, 0, 0], C[j, 1, 1] = kv * e00 + a * (1.0 - e00), kv * e11 + a * (1.0 - e11)
+                C[j, 0, 1] = C[j, 1, 0] = (kv - a) * e01
+                K[j, 0, 0], K[j, 1, 1] = ks * e00 + kg * (1.0 - e00), ks * e11 + kg * (1.0 - e11)
+                K[j, 0, 1] = K[j, 1, 0] = (ks - kg) * e01
+        elif jac:
+            C[j, 0, 0] = C[j, 0, 1] = C[j, 1, 0] = C[j, 1, 1] = 0.0
+            K[j, 0, 0] = K[j, 0, 1] = K[j, 1, 0] = K[j, 1, 1] = 0.0
 
-    Fills ``net`` with the net force per node at zero velocities (springs
-    and gravity: every force that does not depend on the velocities; the
-    held nodes' rows as for free ones) and ``C[j] = df_j / d(du_j)``
-    (``Kelvin-Voigt visc / h e e^T`` plus the transverse lag
-    ``a (I - e e^T)``), so that the velocity-dependent forces are
-    ``f_j = C_j (v_{j+1} - v_j)`` and drag ``-c m v``: linear in the
-    velocities at fixed positions, the stiff part the step treats
-    implicitly. Returns ``net``.
 
-    The same law (:func:`~catenaria.discretisation.kernels.law_point`) and
-    the same expressions as :func:`~catenaria.discretisation.kernels.segment_kinematics`
-    and :func:`~catenaria.discretisation.kernels.node_residual` at zero
-    velocities, in one pass without the rates, the transverse parts and the
-    ``D``, ``W`` rows that vanish there (tested against :meth:`Chain.residual`):
-    1.4x faster steps than evaluating those kernels on a full state vector.
+@_jit
+def chain_forces(r, v, mask, P, F, Fd, el, C, K, jac):
+    """The chain's forces at positions ``r`` and velocities ``v`` (``(n, dim)``), each segment in a given mode.
+
+    ``mask[j] = 1``: segment ``j`` on the law's taut branch (its elastic
+    tension, extrapolated below zero strain, and Kelvin-Voigt on), ``0``: on
+    the slack branch (no force). The scheme holds the mode of every segment
+    fixed within a step and switches it where the elastic tension crosses
+    zero (:data:`el` returns it per segment), so that the forces are smooth
+    inside a step. With ``mask`` equal to the law's own state (``el > 0``)
+    these are the forces of :meth:`Chain.residual` (tested).
+
+    Fills ``F`` with the net force per node (springs, damping, drag and
+    gravity; the held nodes' rows as for free ones), ``Fd`` with its
+    damping part (Kelvin-Voigt, transverse lag and drag: the part whose work
+    is dissipated) and, if ``jac``, the segment blocks ``C[j] = df_j / d(du_j)``
+    (``visc / h e e^T + a (I - e e^T)``, ``a`` the transverse lag) and
+    ``K[j] = df_j / d(d_j)`` at rest (``slope / h e e^T + T^+ / L (I - e e^T)``:
+    the axial and the geometric stiffness; the velocity-dependent rotation
+    terms are left out, which the W-method's order allows).
     """
-    mass, h, tau_t, g = P[1], P[2], P[4], P[5]
-    st, tt, sl, stiff, visc, slack = P[7], P[8], P[9], P[10], P[11], P[12]
+    mass, h, drag, tau_t, g = P[1], P[2], P[3], P[4], P[5]
+    st, tt, sl, stiff, visc = P[7], P[8], P[9], P[10], P[11]
     n, dim = r.shape
+    if dim == 2:
+        _chain_forces2(r, v, mask, P, F, Fd, el, C, K, jac)
+        return
     e = np.empty(MAXDIM)
+    du = np.empty(MAXDIM)
     for i in range(n):
         for c in range(dim):
-            net[i, c] = 0.0
-        net[i, dim - 1] = -mass[i] * g
+            Fd[i, c] = -drag * mass[i] * v[i, c]
+            F[i, c] = Fd[i, c]
+        F[i, dim - 1] -= mass[i] * g
     for j in range(n - 1):
         LL = 0.0
+        rate = 0.0
         for c in range(dim):
             e[c] = r[j + 1, c] - r[j, c]
+            du[c] = v[j + 1, c] - v[j, c]
             LL += e[c] * e[c]
         L = math.sqrt(LL)
         for c in range(dim):
             e[c] /= L
-        _, el, _, vs, _, taut = _kernels.law_point(L / h[j], 0.0, 0.0, st, tt, sl, stiff, visc, slack)
-        kv = vs / h[j]
-        a = tau_t * (el if taut else 0.0) / L
-        for c in range(dim):
-            f = el * e[c]
-            net[j, c] += f
-            net[j + 1, c] -= f
-            for q in range(dim):
-                ee = e[c] * e[q]
-                C[j, c, q] = kv * ee + a * ((1.0 if c == q else 0.0) - ee)
-    return net
+            rate += e[c] * du[c]
+        _, elastic, slope, vs, _, _ = _kernels.law_point(L / h[j], 0.0, 0.0, st, tt, sl, stiff, visc, False)
+        el[j] = elastic
+        if mask[j] > 0.0:
+            kv = vs / h[j]
+            a = tau_t * max(elastic, 0.0) / L
+            for c in range(dim):
+                fd = kv * rate * e[c] + a * (du[c] - rate * e[c])
+                f = elastic * e[c] + fd
+                F[j, c] += f
+                F[j + 1, c] -= f
+                Fd[j, c] += fd
+                Fd[j + 1, c] -= fd
+            if jac:
+                ks, kg = slope / h[j], max(elastic, 0.0) / L
+                for c in range(dim):
+                    for q in range(dim):
+                        ee = e[c] * e[q]
+                        eye = (1.0 if c == q else 0.0) - ee
+                        C[j, c, q] = kv * ee + a * eye
+                        K[j, c, q] = ks * ee + kg * eye
+        elif jac:
+            for c in range(dim):
+                for q in range(dim):
+                    C[j, c, q] = 0.0
+                    K[j, c, q] = 0.0

@@ -95,11 +95,12 @@ class ImexStepper:
         self.hmax = case.run.max_step if case.run.max_step > 0 else math.inf
         self.h = 0.0
         self.stats = np.zeros(4)
+        self.mask = np.full(chain.N, -1.0)  # each segment's branch of the law, carried from call to call
 
     def advance(self, y: np.ndarray, t: float, target: float, max_steps: int) -> tuple[float, int]:
         """Step ``y`` in place towards ``target``; returns ``(t, status)`` (:data:`scheme.REACHED`, ...)."""
         t, self.h, status = scheme.advance(y, t, target, self.h, self.rtol, self.atol, self.hmax, max_steps,
-                                         self.P, self.idx, self.mass, self.free, self.stats)
+                                         self.P, self.idx, self.mass, self.free, self.stats, self.mask)
         return t, status
 
 

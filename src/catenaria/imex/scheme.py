@@ -1,33 +1,38 @@
-"""An implicit-explicit (IMEX) step for the chain: springs and gravity explicit, damping implicit.
+"""A linearly implicit step for the chain's wave phases: ROS34PW2 with the slack/taut switches located.
 
-The stiffness of the damped chain is in its damping: Kelvin-Voigt makes
-every axial mode above ``2 / tau`` overdamped, with ``lambda ~ -tau omega^2``
-up to ``4 SE tau / (lam h^2)``, and the transverse relaxation does the same
-for the transverse modes. Those forces are linear in the velocities at
-fixed positions (``f_j = C_j (v_{j+1} - v_j)``, drag ``-c m v``;
-:func:`.forces.split_forces`), so an implicit treatment of them costs one
-block-tridiagonal solve (``dim x dim`` blocks, O(N)), while the springs
-and gravity stay explicit. With the damping implicit, the overdamped modes
-are stable up to a step of ~``2 tau``, whatever the mesh: the step is set by
-accuracy, not by the grid.
+The stiffness of the damped chain is in its springs and its damping:
+Kelvin-Voigt makes every axial mode above ``2 / tau`` overdamped, with
+``lambda ~ -tau omega^2`` up to ``4 SE tau / (lam h^2)``, the springs carry
+the grid's wave frequencies ``2 c / h``. A linearly implicit (Rosenbrock)
+step with the force Jacobian -- stiffness ``K_j`` and damping ``C_j`` per
+segment (:func:`.forces.chain_forces`) -- is stable for any step, so the
+step is set by accuracy, not by the grid. In the second-order form every
+stage costs one block-tridiagonal solve with ``dim x dim`` blocks of
+``M (1 + k drag) + k L(C) + k^2 L(K)`` (``k = gamma h``, ``L`` the
+chain's Laplacian; one factorisation per step).
 
-Scheme: ARS(2,2,2) (Ascher, Ruuth & Spiteri 1997, Appl. Numer. Math. 25,
-151-167): second order, the implicit part L-stable and stiffly accurate
-(``y_{n+1}`` is the last stage), so a snap -- a segment drawing taut, its
-Kelvin-Voigt force switching on, a near-inelastic impact resolved in
-``~1 / (tau omega^2)`` -- is stepped over as the impulse it is, not
-resolved. Positions follow ``r' = v`` with the explicit tableau; the
-dissipated energy ``D`` is a quadrature with the explicit weights.
+Scheme: ROS34PW2 (Rang & Angermann 2005, BIT 45, 761-787): four stages,
+third order, a W-method (the velocity-dependent rotation terms of the
+Jacobian may be left out), L-stable and stiffly accurate, with an embedded
+second-order solution for the error estimate (max norm over positions and
+velocities, IDA's own ``rtol`` and per-unknown ``atol``; step factor
+``0.9 err^(-1/3)`` within [0.2, 5]).
 
-Error estimate: the difference to the trapezoidal rule, ``r_n + h (v_n +
-v_{n+1}) / 2`` and ``M v_n + h (F_n + F_{n+1}) / 2`` (also second order;
-both exact for a constant acceleration, so free fall costs nothing), the
-velocity part filtered through the step's own implicit operator
-(``(M + gamma h C)^{-1}``, the Hairer-Wanner device for stiff estimates:
-the stiff components a near-instant impact relaxes do not count as error),
-in the max norm over positions and velocities (a snap is local: an RMS over
-every unknown would dilute its error by ``sqrt(N)``); step factor
-``0.9 err^(-1/3)`` within [0.2, 5], no growth right after a rejection.
+Snaps: the tension-only law has a kink at zero strain and Kelvin-Voigt
+switches on there (a segment drawing taut is a near-inelastic impact). A
+step across that switch is only first order, whatever the scheme
+(measured), so every segment's branch of the law is held fixed within a
+step and switched where its elastic tension crosses zero: after an
+accepted step the first crossing is located on the cubic Hermite
+interpolant of the positions, the step is redone up to it and the segment
+switched there. The impact after a snap is then the stiff, L-stable start
+of the next step.
+
+Dissipated energy ``D``: the work of the step's damping impulse (the
+damping forces at the stages and their implicit terms, weighted as the
+solution) at the step's mean velocity, per node -- exact for an impulse
+(an impact dissipates ``(v_0 + v_1) / 2 . M (v_1 - v_0)``), second order
+otherwise.
 """
 
 from __future__ import annotations
@@ -36,15 +41,22 @@ import math
 
 import numpy as np
 
-from .forces import _jit, split_forces
+from .forces import _jit, chain_forces
 
-GAMMA = 1.0 - 1.0 / math.sqrt(2.0)
-DELTA = 1.0 - 1.0 / (2.0 * GAMMA)
+#: ROS34PW2 (Rang & Angermann 2005): gamma, the stage tables alpha (propagation) and gamma (Jacobian), the
+#: weights b of the third-order solution and b - bhat (bhat: the embedded second-order one)
+GAMMA = 4.3586652150845900e-01
+ALPHA = ((0.0, 0.0, 0.0), (8.7173304301691801e-01, 0.0, 0.0), (8.4457060015369423e-01, -1.1299064236484185e-01, 0.0),
+         (0.0, 0.0, 1.0))
+GAMMAS = ((0.0, 0.0, 0.0), (-8.7173304301691801e-01, 0.0, 0.0), (-9.0338057013044082e-01, 5.4180672388095326e-02, 0.0),
+          (2.4212380706095346e-01, -1.2232505839045147e+00, 5.4526025533510214e-01))
+B = (2.4212380706095346e-01, -1.2232505839045147e+00, 1.5452602553351020e+00, 4.3586652150845900e-01)
+BHAT = (3.7810903145819369e-01, -9.6042292212423178e-02, 5.0e-01, 2.1793326075422950e-01)
 
 #: statuses of :func:`advance`
 REACHED, BUDGET, TOO_SMALL = 0, 1, 2
-#: stats slots (accumulated over calls): accepted, rejected, force evaluations, linear solves
-STEPS, REJECTED, RHS_CALLS, SOLVES = 0, 1, 2, 3
+#: stats slots (accumulated over calls): accepted, rejected, force evaluations, located switches
+STEPS, REJECTED, RHS_CALLS, SWITCHES = 0, 1, 2, 3
 
 
 @_jit
@@ -207,27 +219,65 @@ def solve(C, free, k, Dinv, Lf, b, x):
 
 
 @_jit
-def _damping(C, drag, mass, v, out):
-    """Velocity-dependent force per node, ``f_j = C_j du_j`` and drag; returns the dissipated power per node."""
-    n, dim = v.shape
-    diss = np.zeros(n)
-    for i in range(n):
-        vv = 0.0
-        for c in range(dim):
-            out[i, c] = -drag * mass[i] * v[i, c]
-            vv += v[i, c] * v[i, c]
-        diss[i] += drag * mass[i] * vv
+def laplacian(Kb, x, out, add):
+    """``out (+)= L(K) x``: ``(L x)_i = K_{i-1} (x_i - x_{i-1}) - K_i (x_{i+1} - x_i)`` (``= -dF/dr x`` for ``K``)."""
+    n, dim = x.shape
+    if not add:
+        for i in range(n):
+            for c in range(dim):
+                out[i, c] = 0.0
+    if dim == 2:
+        for j in range(n - 1):
+            x0, x1 = x[j + 1, 0] - x[j, 0], x[j + 1, 1] - x[j, 1]
+            f0 = Kb[j, 0, 0] * x0 + Kb[j, 0, 1] * x1
+            f1 = Kb[j, 1, 0] * x0 + Kb[j, 1, 1] * x1
+            out[j, 0] -= f0
+            out[j, 1] -= f1
+            out[j + 1, 0] += f0
+            out[j + 1, 1] += f1
+        return
     for j in range(n - 1):
-        pw = 0.0
         for c in range(dim):
             f = 0.0
             for q in range(dim):
-                f += C[j, c, q] * (v[j + 1, q] - v[j, q])
-            out[j, c] += f
-            out[j + 1, c] -= f
-            pw += f * (v[j + 1, c] - v[j, c])
-        diss[j] += pw  # segment j booked at node j, as the chain does
-    return diss
+                f += Kb[j, c, q] * (x[j + 1, q] - x[j, q])
+            out[j, c] -= f
+            out[j + 1, c] += f
+
+
+@_jit
+def crossing(ra, rb, va, vb, qa, qb, wa, wb, hh, length):
+    """First fraction of the step where ``|r_b - r_a|`` crosses ``length`` (bisection, cubic Hermite positions)."""
+    dim = ra.size
+    lo, hi = 0.0, 1.0
+    below = True
+    for it in range(41):
+        th = 0.0 if it == 0 else 0.5 * (lo + hi)
+        h00, h10 = 2 * th**3 - 3 * th**2 + 1, th**3 - 2 * th**2 + th
+        h01, h11 = -2 * th**3 + 3 * th**2, th**3 - th**2
+        s = 0.0
+        for c in range(dim):
+            d = (h00 * (rb[c] - ra[c]) + h10 * hh * (vb[c] - va[c]) + h01 * (qb[c] - qa[c])
+                 + h11 * hh * (wb[c] - wa[c]))
+            s += d * d
+        side = math.sqrt(s) < length
+        if it == 0:
+            below = side
+        elif side == below:
+            lo = th
+        else:
+            hi = th
+    return hi
+
+
+@_jit
+def _state(y, idx, r, v, D):
+    p, dim, r0, v0, iD = idx[0], idx[1], idx[2], idx[3], idx[4]
+    for i in range(r.shape[0]):
+        for c in range(dim):
+            r[i, c] = y[i * p + r0 + c]
+            v[i, c] = y[i * p + v0 + c]
+        D[i] = y[i * p + iD]
 
 
 @_jit
@@ -241,131 +291,191 @@ def _store(y, r, v, D, idx):
 
 
 @_jit
-def advance(y, t, t_end, h, rtol, atol, hmax, max_steps, P, idx, mass, free, stats):
-    """Step ``y`` (in place) from ``t`` to exactly ``t_end`` with ARS(2,2,2) and step control.
+def _stage(i, kr, kv, Fsum, Gsum, r, v, hh, mask, P, mass, free, C, K, Bk, Dinv, Lf, Yr, Yv, gr, gv, F, Fd, w1, w2,
+           el, alpha, gam, wb):
+    """Stage ``i``: ``kr, kv`` of ``(I - gamma h J) k_i = h f(Y_i) + h J sum_j gamma_ij k_j``.
 
-    ``h <= 0``: the first step is chosen here. Returns ``t, h_next, status``.
+    Adds the stage's share of the step's damping impulse to ``Fsum, Gsum``
+    (the impulse is ``Fsum - (L(C) + drag M) Gsum``).
     """
-    p, dim, r0, v0, iD = idx[0], idx[1], idx[2], idx[3], idx[4]
-    n = mass.size
-    N = n - 1
-    r = np.empty((n, dim))
-    v = np.empty((n, dim))
-    D = np.empty(n)
-    for i in range(n):
+    n, dim = r.shape
+    drag = P[3]
+    for p in range(n):
         for c in range(dim):
-            r[i, c] = y[i * p + r0 + c]
-            v[i, c] = y[i * p + v0 + c]
-        D[i] = y[i * p + iD]
-    C1 = np.empty((N, dim, dim))
-    C2 = np.empty((N, dim, dim))
-    C3 = np.empty((N, dim, dim))
-    Dinv = np.empty((n, dim, dim))
-    Lf = np.zeros((n, dim, dim))
-    fd = np.empty((n, dim))
-    r2 = np.empty((n, dim))
-    v2 = np.empty((n, dim))
-    r3 = np.empty((n, dim))
-    v3 = np.empty((n, dim))
-    b = np.empty((n, dim))
-    fd2 = np.empty((n, dim))
-    fd3 = np.empty((n, dim))
-    est = np.empty((n, dim))
-    estf = np.empty((n, dim))
-    net1, net2, net3 = np.empty((n, dim)), np.empty((n, dim)), np.empty((n, dim))
+            sr, sv, tr, tv = r[p, c], v[p, c], 0.0, 0.0
+            for j in range(i):
+                sr += alpha[i, j] * kr[j, p, c]
+                sv += alpha[i, j] * kv[j, p, c]
+                tr += gam[i, j] * kr[j, p, c]
+                tv += gam[i, j] * kv[j, p, c]
+            Yr[p, c], Yv[p, c], gr[p, c], gv[p, c] = sr, sv, tr, tv
+    chain_forces(Yr, Yv, mask, P, F, Fd, el, C, K, False)
+    k = GAMMA * hh
+    # k_r = rho + k k_v with rho = h (V + g_v);  A k_v = h F - L(K)(h g_r + k rho) - h (L(C) + drag M) g_v
+    for p in range(n):
+        for c in range(dim):
+            rho = hh * (Yv[p, c] + gv[p, c])
+            w1[p, c] = hh * gr[p, c] + k * rho
+            Yr[p, c] = rho
+    laplacian(K, w1, w2, False)
+    laplacian(C, gv, w1, False)
+    for p in range(n):
+        for c in range(dim):
+            damp = w1[p, c] + drag * mass[p] * gv[p, c]  # (L(C) + drag M) g_v
+            w2[p, c] = (hh * F[p, c] - w2[p, c] - hh * damp) if free[p] > 0.0 else 0.0
+    solve(Bk, free, k, Dinv, Lf, w2, w1)
+    bi = wb[i]
+    for p in range(n):
+        for c in range(dim):
+            if free[p] > 0.0:
+                kv[i, p, c] = w1[p, c]
+                kr[i, p, c] = Yr[p, c] + k * w1[p, c]
+                # the damping impulse, weighted: h Fd(Y_i) - (L(C) + drag M)(h g_v + k k_v)
+                Fsum[p, c] += bi * hh * Fd[p, c]
+                Gsum[p, c] += bi * (hh * gv[p, c] + k * w1[p, c])
+            else:
+                kv[i, p, c] = 0.0
+                kr[i, p, c] = 0.0
 
-    split_forces(r, P, C1, net1)
+
+@_jit
+def advance(y, t, t_end, h, rtol, atol, hmax, max_steps, P, idx, mass, free, stats, mask):
+    """Step ``y`` (in place) from ``t`` to exactly ``t_end`` with ROS34PW2, step control and located switches.
+
+    ``h <= 0``: the first step is chosen here. ``mask``: each segment's
+    branch of the law (1 taut, 0 slack), carried from call to call; a
+    negative first entry: taken from the state. Returns ``t, h_next, status``.
+    """
+    p, r0, v0 = idx[0], idx[2], idx[3]
+    n, dim = mass.size, idx[1]
+    N = n - 1
+    r, v, D = np.empty((n, dim)), np.empty((n, dim)), np.empty(n)
+    _state(y, idx, r, v, D)
+    F, Fd = np.empty((n, dim)), np.empty((n, dim))
+    C, K = np.zeros((N, dim, dim)), np.zeros((N, dim, dim))
+    Cs, Ks, Bk = np.zeros((N, dim, dim)), np.zeros((N, dim, dim)), np.empty((N, dim, dim))
+    Dinv, Lf = np.empty((n, dim, dim)), np.zeros((n, dim, dim))
+    el0, el1, elx = np.empty(N), np.empty(N), np.empty(N)
+    kr, kv = np.empty((4, n, dim)), np.empty((4, n, dim))
+    Fsum, Gsum = np.empty((n, dim)), np.empty((n, dim))
+    Yr, Yv, gr, gv = np.empty((n, dim)), np.empty((n, dim)), np.empty((n, dim)), np.empty((n, dim))
+    w1, w2 = np.empty((n, dim)), np.empty((n, dim))
+    rn, vn = np.empty((n, dim)), np.empty((n, dim))
+    alpha, gam = np.zeros((4, 3)), np.zeros((4, 3))
+    b, be = np.empty(4), np.empty(4)
+    for i in range(4):
+        b[i], be[i] = B[i], B[i] - BHAT[i]
+        for j in range(3):
+            alpha[i, j], gam[i, j] = ALPHA[i][j], GAMMAS[i][j]
+    if mask[0] < 0.0:
+        chain_forces(r, v, mask, P, F, Fd, el0, C, K, False)
+        for j in range(N):
+            mask[j] = 1.0 if el0[j] > 0.0 else 0.0
+    chain_forces(r, v, mask, P, F, Fd, el0, Cs, Ks, True)
     stats[RHS_CALLS] += 1
-    d1 = _damping(C1, P[3], mass, v, fd)
     if h <= 0.0:
-        h = min(hmax, t_end - t, 1e-3)
+        h = min(hmax, t_end - t, 1e-4)
     hmin = 16.0 * 2.2e-16 * max(abs(t), abs(t_end))
     attempts = 0
     rejected = False
-    drag = P[3]
+    located = -1  # the segment whose switch the current (shortened) step ends at
+    theta = 1.0
     while t < t_end:
         if attempts >= max_steps:
             _store(y, r, v, D, idx)
             return t, h, BUDGET
-        last = t + 1.1 * h >= t_end
-        hh = t_end - t if last else min(h, hmax)
-        k = GAMMA * hh
+        if located < 0:
+            last = t + 1.1 * h >= t_end
+            hh = t_end - t if last else min(h, hmax)
         attempts += 1
-        # stage 2 (c = gamma): positions explicit, velocities implicit in the damping
-        for i in range(n):
+        k = GAMMA * hh
+        for j in range(N):
             for c in range(dim):
-                r2[i, c] = r[i, c] + k * v[i, c]
-        split_forces(r2, P, C2, net2)
-        factor(C2, mass, free, drag, k, Dinv, Lf)
-        for i in range(n):
+                for q in range(dim):
+                    Bk[j, c, q] = Cs[j, c, q] + k * Ks[j, c, q]
+        factor(Bk, mass, free, P[3], k, Dinv, Lf)
+        for p_ in range(n):
             for c in range(dim):
-                b[i, c] = (mass[i] * v[i, c] + k * net1[i, c]) if free[i] > 0.0 else v[i, c]
-        solve(C2, free, k, Dinv, Lf, b, v2)
-        d2 = _damping(C2, drag, mass, v2, fd2)
-        # stage 3 (c = 1) = the new state (stiffly accurate)
-        for i in range(n):
-            for c in range(dim):
-                r3[i, c] = r[i, c] + hh * (DELTA * v[i, c] + (1.0 - DELTA) * v2[i, c])
-        split_forces(r3, P, C3, net3)
-        stats[RHS_CALLS] += 2
-        factor(C3, mass, free, drag, k, Dinv, Lf)
-        for i in range(n):
-            for c in range(dim):
-                if free[i] > 0.0:
-                    b[i, c] = mass[i] * v[i, c] + hh * (DELTA * net1[i, c] + (1.0 - DELTA) * net2[i, c]
-                                                        + (1.0 - GAMMA) * fd2[i, c])
-                else:
-                    b[i, c] = v[i, c]
-        solve(C3, free, k, Dinv, Lf, b, v3)
-        stats[SOLVES] += 2
-        # error: the difference to the trapezoidal rule (also second order; both exact for a constant
-        # acceleration), the velocity part filtered by the implicit operator
-        d3 = _damping(C3, drag, mass, v3, fd3)
+                Fsum[p_, c] = 0.0
+                Gsum[p_, c] = 0.0
+        for i in range(4):
+            _stage(i, kr, kv, Fsum, Gsum, r, v, hh, mask, P, mass, free, Cs, Ks, Bk, Dinv, Lf, Yr, Yv, gr, gv, F, Fd,
+                   w1, w2, elx, alpha, gam, b)
+        stats[RHS_CALLS] += 4
         err = 0.0
-        for i in range(n):
+        for i_ in range(n):
             for c in range(dim):
-                if free[i] > 0.0:
-                    est[i, c] = mass[i] * (v3[i, c] - v[i, c]) - 0.5 * hh * (net1[i, c] + fd[i, c] + net3[i, c]
-                                                                             + fd3[i, c])
-                else:
-                    est[i, c] = 0.0
-        solve(C3, free, k, Dinv, Lf, est, estf)
-        for i in range(n):
-            for c in range(dim):
-                er = r3[i, c] - r[i, c] - 0.5 * hh * (v[i, c] + v3[i, c])
-                q = abs(er) / (atol[i * p + r0 + c] + rtol * max(abs(r[i, c]), abs(r3[i, c])))
-                if q > err or q != q:
-                    err = q if q == q else math.inf
-                q = abs(estf[i, c]) / (atol[i * p + v0 + c] + rtol * max(abs(v[i, c]), abs(v3[i, c])))
-                if q > err or q != q:
-                    err = q if q == q else math.inf
+                sr, sv, er, ev = r[i_, c], v[i_, c], 0.0, 0.0
+                for i in range(4):
+                    sr += b[i] * kr[i, i_, c]
+                    sv += b[i] * kv[i, i_, c]
+                    er += be[i] * kr[i, i_, c]
+                    ev += be[i] * kv[i, i_, c]
+                rn[i_, c], vn[i_, c] = sr, sv
+                if free[i_] > 0.0:
+                    q = abs(er) / (atol[i_ * p + r0 + c] + rtol * max(abs(r[i_, c]), abs(sr)))
+                    if q > err or q != q:
+                        err = q if q == q else math.inf
+                    q = abs(ev) / (atol[i_ * p + v0 + c] + rtol * max(abs(v[i_, c]), abs(sv)))
+                    if q > err or q != q:
+                        err = q if q == q else math.inf
         if err > 1.0:
             stats[REJECTED] += 1
             rejected = True
+            located = -1
             h = hh * max(0.2, 0.9 / err ** (1.0 / 3.0)) if err < math.inf else 0.2 * hh
             if h < hmin:
                 _store(y, r, v, D, idx)
                 return t, h, TOO_SMALL
             continue
+        chain_forces(rn, vn, mask, P, F, Fd, el1, C, K, True)
+        stats[RHS_CALLS] += 1
+        if located < 0:  # the first switch inside the step: redo the step up to it
+            first, jmin = 2.0, -1
+            for j in range(N):
+                if (el1[j] > 0.0) != (mask[j] > 0.0) and (el0[j] > 0.0) == (mask[j] > 0.0):
+                    th = crossing(r[j], r[j + 1], v[j], v[j + 1], rn[j], rn[j + 1], vn[j], vn[j + 1], hh, P[2][j])
+                    if th < first:
+                        first, jmin = th, j
+            if jmin >= 0 and first < 0.999:
+                stats[SWITCHES] += 1
+                theta = max(first, 1e-6)
+                hh *= theta
+                located = jmin
+                last = False
+                continue
         stats[STEPS] += 1
-        for i in range(n):
-            D[i] += hh * (DELTA * d1[i] + (1.0 - DELTA) * d2[i])
-            for c in range(dim):
-                r[i, c] = r3[i, c]
-                v[i, c] = v3[i, c]
-                net1[i, c] = net3[i, c]
-                fd[i, c] = fd3[i, c]
-        d1 = d3
+        laplacian(Cs, Gsum, w1, False)  # the step's damping impulse: Fsum - (L(C) + drag M) Gsum
+        for i_ in range(n):
+            if free[i_] > 0.0:
+                for c in range(dim):
+                    D[i_] -= (Fsum[i_, c] - w1[i_, c] - P[3] * mass[i_] * Gsum[i_, c]) * 0.5 * (v[i_, c] + vn[i_, c])
+        switched = False
         for j in range(N):
+            if (el1[j] > 0.0) != (mask[j] > 0.0) or j == located:
+                mask[j] = 1.0 - mask[j]
+                switched = True
+        for i_ in range(n):
             for c in range(dim):
-                for q in range(dim):
-                    C1[j, c, q] = C3[j, c, q]
+                r[i_, c], v[i_, c] = rn[i_, c], vn[i_, c]
+        if switched:
+            chain_forces(r, v, mask, P, F, Fd, el0, Cs, Ks, True)
+            stats[RHS_CALLS] += 1
+        else:
+            for j in range(N):
+                el0[j] = el1[j]
+                for c in range(dim):
+                    for q in range(dim):
+                        Cs[j, c, q], Ks[j, c, q] = C[j, c, q], K[j, c, q]
         t = t_end if last else t + hh
         fac = min(5.0, max(0.2, 0.9 / err ** (1.0 / 3.0))) if err > 0.0 else 5.0
         if rejected:  # no growth right after a rejection (Hairer, Norsett & Wanner II.4)
             fac = min(fac, 1.0)
             rejected = False
-        if last:
+        if located >= 0:  # a step shortened to a switch: go on with the step it was cut from
+            h = max(h, hh / theta)
+            located = -1
+        elif last:
             h = max(h, fac * hh)
         else:
             h = fac * hh
@@ -384,16 +494,18 @@ def _warm_up() -> None:
 
     from ..discretisation.kernels import layout_index
 
-    N, p = 2, 6
-    idx = layout_index(SimpleNamespace(per_node=p, dim=2, r=slice(0, 2), v=slice(2, 4), D=4, W=5,
-                                       redistribution=False))
-    y = np.zeros((N + 1) * p)
-    y[p::p] = 1.1 * np.arange(1, N + 1)  # nodes along x, segments stretched by 10 %
-    mass, h = np.ones(N + 1), np.ones(N)
-    P = (idx, mass, h, 0.0, 0.0, 1.0, 2.0, np.array([0.0, 1.0]), np.array([0.0, 1.0]), np.array([1.0]), 1.0,
-         0.1, True)
-    free = np.array([0.0, 1.0, 1.0])
-    advance(y, 0.0, 1e-3, 0.0, 1e-6, np.full(y.size, 1e-9), math.inf, 10, P, idx, mass, free, np.zeros(4))
+    for dim in (2, 3):
+        N, p = 2, 2 * dim + 2
+        idx = layout_index(SimpleNamespace(per_node=p, dim=dim, r=slice(0, dim), v=slice(dim, 2 * dim), D=2 * dim,
+                                           W=2 * dim + 1, redistribution=False))
+        y = np.zeros((N + 1) * p)
+        y[p::p] = 1.1 * np.arange(1, N + 1)  # nodes along x, segments stretched by 10 %
+        mass, h = np.ones(N + 1), np.ones(N)
+        P = (idx, mass, h, 0.0, 0.0, 1.0, 2.0, np.array([0.0, 1.0]), np.array([0.0, 1.0]), np.array([1.0]), 1.0,
+             0.1, True)
+        free = np.array([0.0, 1.0, 1.0])
+        advance(y, 0.0, 1e-3, 0.0, 1e-6, np.full(y.size, 1e-9), math.inf, 10, P, idx, mass, free, np.zeros(4),
+                np.full(N, -1.0))
 
 
 _warm_up()
