@@ -618,9 +618,9 @@ class RunSpec(_Section):
         "auto",
         description=(
             "time integration: 'ida' (SUNDIALS IDA, implicit BDF, every phase), 'imex' (compiled "
-            "implicit-explicit ARS(2,2,2) with step control: springs and gravity explicit, damping "
-            "implicit; elastic string with still or free ends and constant gravity), 'auto' = imex "
-            "while the motion is wave-dominated, IDA once it is stiff-dominated or in a phase imex "
+            "one-step ROS34PW2, linearly implicit, third order, with step control and the slack/taut "
+            "switches located; elastic string with still or free ends and constant gravity), 'auto' = "
+            "imex while the line moves, IDA once it is nearly at rest or in a phase imex "
             "does not take; the redistribution model always runs on IDA; the file's 'method' "
             "attribute says what ran"
         ),

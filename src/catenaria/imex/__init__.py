@@ -1,14 +1,16 @@
-"""Implicit-explicit (IMEX) time stepping of the elastic string's wave-dominated phases, compiled.
+"""The one-step scheme for the elastic string's wave-dominated phases (``run.method = "imex"``), compiled.
 
-* :mod:`.forces` -- the one adapter between the chain's compiled kernels and
-  the scheme: the velocity-independent forces (springs, gravity) and the
-  damping blocks that make the rest linear in the velocities; which phases
-  the scheme can take;
-* :mod:`.scheme` -- ARS(2,2,2): springs and gravity explicit, damping
-  implicit (one block-tridiagonal solve per stage), second order, with an
-  embedded error estimate and step control, all in one numba call per
-  output interval;
+The package keeps the name of the implicit-explicit scheme it started as;
+the step is now linearly implicit in every force.
+
+* :mod:`.forces` -- the one adapter between the chain's physics and the
+  scheme: the forces with each segment on a given branch of the law, their
+  damping and stiffness blocks; which phases the scheme can take;
+* :mod:`.scheme` -- ROS34PW2: a Rosenbrock W-method, third order,
+  L-stable, one block-tridiagonal factorisation per step, an embedded error
+  estimate and step control, the slack/taut switches located, all in one
+  numba call per output interval;
 * :mod:`.phase` -- the driver :func:`catenaria.integrate.simulate` calls for
   ``run.method = "imex"`` or ``"auto"``: outputs, settling and the switch
-  to IDA once the motion is stiff-dominated.
+  to IDA once the line is nearly at rest.
 """

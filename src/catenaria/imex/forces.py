@@ -1,4 +1,4 @@
-"""The chain's physics for the implicit-explicit step: the only adapter between the kernels and :mod:`.scheme`.
+"""The chain's physics for the `imex` step: the only adapter between the kernels and :mod:`.scheme`.
 
 :func:`chain_forces` evaluates the chain's string law (the kernels'
 :func:`~catenaria.discretisation.kernels.law_point`) and the segment forces

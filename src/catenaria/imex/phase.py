@@ -1,4 +1,4 @@
-"""The implicit-explicit scheme inside a run: one phase (or its wave-dominated start) stepped by :mod:`.scheme`.
+"""The ``imex`` scheme inside a run: one phase (or its wave-dominated start) stepped by :mod:`.scheme`.
 
 :func:`run_phase` is what :class:`catenaria.integrate._Run` calls for a
 phase the scheme can take (:func:`.forces.unsupported`). It steps from
@@ -8,37 +8,25 @@ bar), writes the outputs and checks settling there, exactly as the IDA loop
 does.
 
 ``run.method = "auto"`` hands the rest of the phase to IDA at the first
-output where the motion has become stiff-dominated, i.e. where the
-springs' stability, not accuracy, limits the explicit part of the step
-(IDA's implicit steps are not limited that way):
+output where the motion has become settle-dominated:
 
-* the interval's mean accepted step reached :data:`SWITCH_FRACTION` of the
-  springs' stability step :func:`stability_step` while a segment is taut
-  (large steps of a slack line in free fall are not limited by anything), or
 * the line is nearly at rest: every node slower than :data:`SWITCH_QUIET`
-  times the velocity tolerance ``atol_v`` (an explicit step's error at the
-  level of its tolerance keeps the nodes jittering at ~``atol_v``, above
-  the settle test's speed threshold, while IDA's Newton iteration drives
-  them to rest: the unit hanging chain at N = 100 kept speeds ~1e-9 to
-  t = 200 and never said it had settled), or
-* the step collapsed (a segment chattering at the kink of the tension-only
-  law, whose one-sided Kelvin-Voigt force the error test cannot resolve):
-  IDA takes over from the last accepted state (with ``"imex"`` the run
-  fails with the advice of IDA's collapsed-step message).
+  times the velocity tolerance ``atol_v`` (a one-step scheme at its
+  tolerance keeps the nodes moving at ~``atol_v``, above the settle test's
+  speed threshold, while IDA's Newton iteration drives them to rest: the
+  unit hanging chain at N = 100 kept speeds ~1e-9 to t = 200 and never said
+  it had settled), or
+* the step collapsed: IDA takes over from the last accepted state (with
+  ``"imex"`` the run fails with the advice of IDA's collapsed-step message).
 
-(A third rule, on the share of rejected attempts, was measured and
-dropped: the bursts of rejections near the end of a release's snaps, more
-than half the attempts at t = 2.85 s on the benchmark line at N = 400 and
-rtol 1e-3, handed the last snaps to IDA: 11.2 s instead of ~4 s. A step
-held at the springs' limit is caught by the first rule.)
+(The explicit-spring scheme this replaced also switched once its mean step
+reached a quarter of the springs' stability step while a segment was taut;
+the linearly implicit step has no such limit, and that rule handed the
+smooth end of the benchmark release to IDA: N = 100, rtol 1e-3, t = 2.8 s,
+0.57-0.73 s of wall instead of ~0.25 s, same error, measured.)
 
-Held at its stability limit, an explicit step neither damps nor excites
-the marginal mode, and a line that IDA settles to rest (kinetic energy
-1e-13 of its scale) keeps a residual jitter (1e-9 measured, the settle test
-never passes). Like LSODA's switch from Adams to BDF this detects stiffness
-from the explicit method's step; unlike LSODA it does not switch back
-inside the phase (a release starts a new phase, which starts on this
-scheme again).
+Unlike LSODA this does not switch back inside the phase (a release starts
+a new phase, which starts on this scheme again).
 """
 
 from __future__ import annotations
@@ -53,38 +41,12 @@ from .forces import rhs_parameters
 
 #: "auto" switches to IDA once every node is slower than this many velocity tolerances
 SWITCH_QUIET = 1000.0
-#: "auto" switches to IDA once the mean accepted step of an output interval reaches this share of
-#: :func:`stability_step` (a release's snaps keep the step far below it: 3e-4 s against 0.019 s on
-#: the benchmark line at N = 100)
-SWITCH_FRACTION = 0.25
 #: node-steps per compiled call between two looks from Python (signals, progress bar): ~0.1 s
 CALL_WORK = 500_000
 
 
-def _taut(chain, y: np.ndarray) -> bool:
-    """Whether a segment of the state is longer than its rest length."""
-    r = chain.layout.blocks(y)[:, chain.layout.r]
-    return bool(np.any(np.linalg.norm(np.diff(r, axis=0), axis=1) > chain.h))
-
-
-def stability_step(chain, case) -> float:
-    """The springs' stability step of the explicit part, ``2 / omega*``.
-
-    With the damping implicit, a mode of frequency ``omega`` that Kelvin-Voigt
-    overdamps (``omega > 2 / tau``) is stable up to a step of ~``2 tau``; the
-    underdamped ones need ``h omega <~ 2``. So ``omega*`` is the lower of
-    ``2 / tau`` and the grid's highest axial frequency ``2 sqrt(SE / lam) / h``.
-    """
-    table = chain._ktable
-    slope = float(np.max(table[2]))
-    tau = float(table[4]) / float(table[3]) if table[3] > 0 else 0.0
-    omega_grid = 2.0 * math.sqrt(slope / case.string.density) / float(np.min(chain.h))
-    omega = min(2.0 / tau, omega_grid) if tau > 0 else omega_grid
-    return 2.0 / omega
-
-
 class ImexStepper:
-    """The implicit-explicit step on one chain: the compiled forces, tolerances and counters."""
+    """The one-step scheme on one chain: the compiled forces, tolerances, counters and the segments' branches."""
 
     def __init__(self, chain, case, t: float, atol: np.ndarray) -> None:
         self.P = rhs_parameters(chain, case.gravity, t)
@@ -105,7 +67,7 @@ class ImexStepper:
 
 
 def run_phase(run, chain, y: np.ndarray, phase_end: float, switch: bool) -> tuple[np.ndarray, bool]:
-    """Step one phase of ``run`` (a :class:`catenaria.integrate._Run`) with the IMEX scheme.
+    """Step one phase of ``run`` (a :class:`catenaria.integrate._Run`) with the ``imex`` scheme.
 
     Returns the last state and whether the phase still needs IDA from
     ``run.t`` on (``switch`` allowed and the motion became stiff-dominated).
@@ -116,7 +78,6 @@ def run_phase(run, chain, y: np.ndarray, phase_end: float, switch: bool) -> tupl
     stepper = ImexStepper(chain, case, run.t, absolute_tolerances(case, chain))
     y = np.array(y, dtype=float)
     limit = step_limit(case)
-    h_stab = stability_step(chain, case)
     atol_v = float(np.min(chain.layout.blocks(stepper.atol)[:, chain.layout.v]))
     call_steps = max(100, CALL_WORK // chain.N)
     t_start = run.t
@@ -156,9 +117,8 @@ def run_phase(run, chain, y: np.ndarray, phase_end: float, switch: bool) -> tupl
                 run.status = "settled"
                 run.message = f"settled at t = {run.settle.start:.6g} (criteria held for {run.settle.dwell:g})"
                 break
-            at_limit = steps and (run.t - interval_start) / steps >= SWITCH_FRACTION * h_stab and _taut(chain, y)
             quiet = float(np.max(np.abs(chain.layout.blocks(y)[:, chain.layout.v]))) <= SWITCH_QUIET * atol_v
-            if switch and (at_limit or quiet) and run.t < phase_end:
+            if switch and quiet and run.t < phase_end:
                 needs_ida = True
                 break
     finally:
