@@ -81,7 +81,7 @@ def run_phase(run, chain, y: np.ndarray, phase_end: float, switch: bool) -> tupl
     atol_v = float(np.min(chain.layout.blocks(stepper.atol)[:, chain.layout.v]))
     call_steps = max(100, CALL_WORK // chain.N)
     t_start = run.t
-    for key in ("solver_imex_steps", "solver_imex_rejected", "solver_imex_force_calls"):
+    for key in ("solver_imex_steps", "solver_imex_rejected", "solver_imex_force_calls", "solver_imex_switches"):
         st.setdefault(key, 0)
     needs_ida = False
     try:
@@ -127,5 +127,6 @@ def run_phase(run, chain, y: np.ndarray, phase_end: float, switch: bool) -> tupl
         st["solver_imex_steps"] += int(s[scheme.STEPS])
         st["solver_imex_rejected"] += int(s[scheme.REJECTED])
         st["solver_imex_force_calls"] += int(s[scheme.RHS_CALLS])
+        st["solver_imex_switches"] += int(s[scheme.SWITCHES])
         run.spans.append(("imex", t_start, run.t))
     return y, needs_ida

@@ -26,7 +26,7 @@ step and switched where its elastic tension crosses zero: after an
 accepted step the first crossing is located on the cubic Hermite
 interpolant of the positions, the step is redone up to it and the segment
 switched there. The impact after a snap is then the stiff, L-stable start
-of the next step.
+of the next step. (A crossing and back within one step is not seen.)
 
 Dissipated energy ``D``: the work of the step's damping impulse (the
 damping forces at the stages and their implicit terms, weighted as the
@@ -41,6 +41,7 @@ import math
 
 import numpy as np
 
+from ..discretisation import kernels as _kernels
 from .forces import _jit, chain_forces
 
 #: ROS34PW2 (Rang & Angermann 2005): gamma, the stage tables alpha (propagation) and gamma (Jacobian), the
@@ -246,11 +247,19 @@ def laplacian(Kb, x, out, add):
 
 
 @_jit
-def crossing(ra, rb, va, vb, qa, qb, wa, wb, hh, length):
-    """First fraction of the step where ``|r_b - r_a|`` crosses ``length`` (bisection, cubic Hermite positions)."""
+def crossing(ra, rb, va, vb, qa, qb, wa, wb, hh, hj, P):
+    """First fraction of the step where the segment's elastic tension changes sign (bisection).
+
+    The segment joins nodes a and b, at ``ra, rb`` with velocities ``va, vb``
+    at the step's start and ``qa, qb``, ``wa, wb`` at its end; its length
+    inside the step is that of the cubic Hermite interpolants, its elastic
+    tension the law's (:func:`~catenaria.discretisation.kernels.law_point`,
+    rest length ``hj``).
+    """
+    st, tt, sl, stiff, visc = P[7], P[8], P[9], P[10], P[11]
     dim = ra.size
     lo, hi = 0.0, 1.0
-    below = True
+    taut = True
     for it in range(41):
         th = 0.0 if it == 0 else 0.5 * (lo + hi)
         h00, h10 = 2 * th**3 - 3 * th**2 + 1, th**3 - 2 * th**2 + th
@@ -260,10 +269,10 @@ def crossing(ra, rb, va, vb, qa, qb, wa, wb, hh, length):
             d = (h00 * (rb[c] - ra[c]) + h10 * hh * (vb[c] - va[c]) + h01 * (qb[c] - qa[c])
                  + h11 * hh * (wb[c] - wa[c]))
             s += d * d
-        side = math.sqrt(s) < length
+        side = _kernels.law_point(math.sqrt(s) / hj, 0.0, 0.0, st, tt, sl, stiff, visc, False)[1] > 0.0
         if it == 0:
-            below = side
-        elif side == below:
+            taut = side
+        elif side == taut:
             lo = th
         else:
             hi = th
@@ -434,7 +443,7 @@ def advance(y, t, t_end, h, rtol, atol, hmax, max_steps, P, idx, mass, free, sta
             first, jmin = 2.0, -1
             for j in range(N):
                 if (el1[j] > 0.0) != (mask[j] > 0.0) and (el0[j] > 0.0) == (mask[j] > 0.0):
-                    th = crossing(r[j], r[j + 1], v[j], v[j + 1], rn[j], rn[j + 1], vn[j], vn[j + 1], hh, P[2][j])
+                    th = crossing(r[j], r[j + 1], v[j], v[j + 1], rn[j], rn[j + 1], vn[j], vn[j + 1], hh, P[2][j], P)
                     if th < first:
                         first, jmin = th, j
             if jmin >= 0 and first < 0.999:
