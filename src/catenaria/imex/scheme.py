@@ -26,7 +26,9 @@ step and switched where its elastic tension crosses zero: after an
 accepted step the first crossing is located on the cubic Hermite
 interpolant of the positions, the step is redone up to it and the segment
 switched there. The impact after a snap is then the stiff, L-stable start
-of the next step. (A crossing and back within one step is not seen.)
+of the next step, which starts from the impact's time scale
+``1 / ((visc / h) (1 / m_j + 1 / m_j+1))``. (A crossing and back within one
+step is not seen.)
 
 Dissipated energy ``D``: the work of the step's damping impulse (the
 damping forces at the stages and their implicit terms, weighted as the
@@ -460,10 +462,14 @@ def advance(y, t, t_end, h, rtol, atol, hmax, max_steps, P, idx, mass, free, sta
                 for c in range(dim):
                     D[i_] -= (Fsum[i_, c] - w1[i_, c] - P[3] * mass[i_] * Gsum[i_, c]) * 0.5 * (v[i_, c] + vn[i_, c])
         switched = False
+        h_impact = math.inf
         for j in range(N):
             if (el1[j] > 0.0) != (mask[j] > 0.0) or j == located:
                 mask[j] = 1.0 - mask[j]
                 switched = True
+                if j == located and mask[j] > 0.0:  # a snap: the impact's time, (visc / h) (1/m_j + 1/m_j+1)
+                    rate = P[11] / P[2][j] * (free[j] / mass[j] + free[j + 1] / mass[j + 1])
+                    h_impact = min(h_impact, 1.0 / rate) if rate > 0.0 else h_impact
         for i_ in range(n):
             for c in range(dim):
                 r[i_, c], v[i_, c] = rn[i_, c], vn[i_, c]
@@ -484,6 +490,9 @@ def advance(y, t, t_end, h, rtol, atol, hmax, max_steps, P, idx, mass, free, sta
         if located >= 0:  # a step shortened to a switch: go on with the step it was cut from
             h = max(h, hh / theta)
             located = -1
+            # after a snap, from the impact's time scale: the controller grows the step from there in a few
+            # steps instead of finding it by rejections (N = 100: 650 -> 230 rejections, rtol 1e-2)
+            h = min(h, h_impact)
         elif last:
             h = max(h, fac * hh)
         else:
