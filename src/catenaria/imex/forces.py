@@ -107,7 +107,9 @@ def chain_forces(r, v, mask, P, F, Fd, el, C, K, jac):
 
     ``mask[j] = 1``: segment ``j`` on the law's taut branch (its elastic
     tension, extrapolated below zero strain, and Kelvin-Voigt on), ``0``: on
-    the slack branch (no force). The scheme holds the mode of every segment
+    the slack branch (no force; only for a law with ``compression =
+    "slack"``, whose segments the scheme switches: a law that carries
+    compression is one branch, all ones). The scheme holds the mode of every segment
     fixed within a step and switches it where the elastic tension crosses
     zero (:data:`el` returns it per segment), so that the forces are smooth
     inside a step. With ``mask`` equal to the law's own state (``el > 0``)

@@ -30,11 +30,13 @@ of the next step, which starts from the impact's time scale
 ``1 / ((visc / h) (1 / m_j + 1 / m_j+1))``. (A crossing and back within one
 step is not seen.)
 
-Dissipated energy ``D``: the work of the step's damping impulse (the
+Dissipated energy ``D``, per node: the stages' quadrature of the
+dissipated power (weights ``b``; third order for smooth motion), except in
+the :data:`IMPACT_STEPS` steps after a snap, whose stages see the
+pre-impact velocities: there the work of the step's damping impulse (the
 damping forces at the stages and their implicit terms, weighted as the
-solution) at the step's mean velocity, per node -- exact for an impulse
-(an impact dissipates ``(v_0 + v_1) / 2 . M (v_1 - v_0)``), second order
-otherwise.
+solution) at the step's mean velocity, exact for an impact (it dissipates
+``(v_0 + v_1) / 2 . M (v_1 - v_0)``).
 """
 
 from __future__ import annotations
@@ -55,6 +57,11 @@ GAMMAS = ((0.0, 0.0, 0.0), (-8.7173304301691801e-01, 0.0, 0.0), (-9.033805701304
           (2.4212380706095346e-01, -1.2232505839045147e+00, 5.4526025533510214e-01))
 B = (2.4212380706095346e-01, -1.2232505839045147e+00, 1.5452602553351020e+00, 4.3586652150845900e-01)
 BHAT = (3.7810903145819369e-01, -9.6042292212423178e-02, 5.0e-01, 2.1793326075422950e-01)
+
+#: steps after a snap whose dissipation is booked as the work of the damping impulse (exact for an impact; the
+#: stages' quadrature of the dissipated power, third order for smooth motion, is not: its stages see the
+#: pre-impact velocities)
+IMPACT_STEPS = 8
 
 #: statuses of :func:`advance`
 REACHED, BUDGET, TOO_SMALL = 0, 1, 2
@@ -302,8 +309,8 @@ def _store(y, r, v, D, idx):
 
 
 @_jit
-def _stage(i, kr, kv, Fsum, Gsum, r, v, hh, mask, P, mass, free, C, K, Bk, Dinv, Lf, Yr, Yv, gr, gv, F, Fd, w1, w2,
-           el, alpha, gam, wb):
+def _stage(i, kr, kv, Fsum, Gsum, Psum, r, v, hh, mask, P, mass, free, C, K, Bk, Dinv, Lf, Yr, Yv, gr, gv, F, Fd,
+           w1, w2, el, alpha, gam, wb):
     """Stage ``i``: ``kr, kv`` of ``(I - gamma h J) k_i = h f(Y_i) + h J sum_j gamma_ij k_j``.
 
     Adds the stage's share of the step's damping impulse to ``Fsum, Gsum``
@@ -321,6 +328,11 @@ def _stage(i, kr, kv, Fsum, Gsum, r, v, hh, mask, P, mass, free, C, K, Bk, Dinv,
                 tv += gam[i, j] * kv[j, p, c]
             Yr[p, c], Yv[p, c], gr[p, c], gv[p, c] = sr, sv, tr, tv
     chain_forces(Yr, Yv, mask, P, F, Fd, el, C, K, False)
+    for p in range(n):
+        pw = 0.0
+        for c in range(dim):
+            pw -= Fd[p, c] * Yv[p, c]
+        Psum[p] += wb[i] * hh * pw
     k = GAMMA * hh
     # k_r = rho + k k_v with rho = h (V + g_v);  A k_v = h F - L(K)(h g_r + k rho) - h (L(C) + drag M) g_v
     for p in range(n):
@@ -368,7 +380,8 @@ def advance(y, t, t_end, h, rtol, atol, hmax, max_steps, P, idx, mass, free, sta
     Dinv, Lf = np.empty((n, dim, dim)), np.zeros((n, dim, dim))
     el0, el1, elx = np.empty(N), np.empty(N), np.empty(N)
     kr, kv = np.empty((4, n, dim)), np.empty((4, n, dim))
-    Fsum, Gsum = np.empty((n, dim)), np.empty((n, dim))
+    Fsum, Gsum, Psum = np.empty((n, dim)), np.empty((n, dim)), np.empty(n)
+    impact = 0  # steps since the last snap that still book D as the damping impulse's work
     Yr, Yv, gr, gv = np.empty((n, dim)), np.empty((n, dim)), np.empty((n, dim)), np.empty((n, dim))
     w1, w2 = np.empty((n, dim)), np.empty((n, dim))
     rn, vn = np.empty((n, dim)), np.empty((n, dim))
@@ -378,10 +391,11 @@ def advance(y, t, t_end, h, rtol, atol, hmax, max_steps, P, idx, mass, free, sta
         b[i], be[i] = B[i], B[i] - BHAT[i]
         for j in range(3):
             alpha[i, j], gam[i, j] = ALPHA[i][j], GAMMAS[i][j]
+    slack = P[12]  # a law that carries compression has one branch: nothing to switch
     if mask[0] < 0.0:
         chain_forces(r, v, mask, P, F, Fd, el0, C, K, False)
         for j in range(N):
-            mask[j] = 1.0 if el0[j] > 0.0 else 0.0
+            mask[j] = 1.0 if el0[j] > 0.0 or not slack else 0.0
     chain_forces(r, v, mask, P, F, Fd, el0, Cs, Ks, True)
     stats[RHS_CALLS] += 1
     if h <= 0.0:
@@ -409,9 +423,10 @@ def advance(y, t, t_end, h, rtol, atol, hmax, max_steps, P, idx, mass, free, sta
             for c in range(dim):
                 Fsum[p_, c] = 0.0
                 Gsum[p_, c] = 0.0
+            Psum[p_] = 0.0
         for i in range(4):
-            _stage(i, kr, kv, Fsum, Gsum, r, v, hh, mask, P, mass, free, Cs, Ks, Bk, Dinv, Lf, Yr, Yv, gr, gv, F, Fd,
-                   w1, w2, elx, alpha, gam, b)
+            _stage(i, kr, kv, Fsum, Gsum, Psum, r, v, hh, mask, P, mass, free, Cs, Ks, Bk, Dinv, Lf, Yr, Yv, gr, gv,
+                   F, Fd, w1, w2, elx, alpha, gam, b)
         stats[RHS_CALLS] += 4
         err = 0.0
         for i_ in range(n):
@@ -441,7 +456,7 @@ def advance(y, t, t_end, h, rtol, atol, hmax, max_steps, P, idx, mass, free, sta
             continue
         chain_forces(rn, vn, mask, P, F, Fd, el1, C, K, True)
         stats[RHS_CALLS] += 1
-        if located < 0:  # the first switch inside the step: redo the step up to it
+        if located < 0 and slack:  # the first switch inside the step: redo the step up to it
             first, jmin = 2.0, -1
             for j in range(N):
                 if (el1[j] > 0.0) != (mask[j] > 0.0) and (el0[j] > 0.0) == (mask[j] > 0.0):
@@ -456,17 +471,25 @@ def advance(y, t, t_end, h, rtol, atol, hmax, max_steps, P, idx, mass, free, sta
                 last = False
                 continue
         stats[STEPS] += 1
-        laplacian(Cs, Gsum, w1, False)  # the step's damping impulse: Fsum - (L(C) + drag M) Gsum
-        for i_ in range(n):
-            if free[i_] > 0.0:
-                for c in range(dim):
-                    D[i_] -= (Fsum[i_, c] - w1[i_, c] - P[3] * mass[i_] * Gsum[i_, c]) * 0.5 * (v[i_, c] + vn[i_, c])
+        if impact > 0:  # an impact: the work of the step's damping impulse, Fsum - (L(C) + drag M) Gsum
+            laplacian(Cs, Gsum, w1, False)
+            for i_ in range(n):
+                if free[i_] > 0.0:
+                    for c in range(dim):
+                        D[i_] -= (Fsum[i_, c] - w1[i_, c] - P[3] * mass[i_] * Gsum[i_, c]) * 0.5 * (v[i_, c] + vn[i_, c])
+            impact -= 1
+        else:  # smooth: the stages' quadrature of the dissipated power (third order)
+            for i_ in range(n):
+                if free[i_] > 0.0:
+                    D[i_] += Psum[i_]
         switched = False
         h_impact = math.inf
         for j in range(N):
-            if (el1[j] > 0.0) != (mask[j] > 0.0) or j == located:
+            if slack and ((el1[j] > 0.0) != (mask[j] > 0.0) or j == located):
                 mask[j] = 1.0 - mask[j]
                 switched = True
+                if mask[j] > 0.0:
+                    impact = IMPACT_STEPS
                 if j == located and mask[j] > 0.0:  # a snap: the impact's time, (visc / h) (1/m_j + 1/m_j+1)
                     rate = P[11] / P[2][j] * (free[j] / mass[j] + free[j + 1] / mass[j + 1])
                     h_impact = min(h_impact, 1.0 / rate) if rate > 0.0 else h_impact
