@@ -36,6 +36,7 @@ Run::
     .venv/bin/python bench/bench_transient.py --quick    # N = 100, 200
     .venv/bin/python bench/bench_transient.py --sizes 400 --repeats 1
     .venv/bin/python bench/bench_transient.py --quick --compression tension_only
+    .venv/bin/python bench/bench_transient.py --quick --pairs 5   # + interleaved runs of the cheapest settings
 """
 
 from __future__ import annotations
@@ -164,6 +165,19 @@ def print_row(r: dict) -> None:
           f"{r['steps']:>8} {work}  {r['ran']}", flush=True)
 
 
+def print_pairs(N: int, cat_row: dict, md_row: dict, pairs: int, workdir: Path) -> None:
+    """``pairs`` runs of catenaria's and MoorDyn's cheapest settings, alternating; the median of the ratios."""
+    method, _, rtol = cat_row["setting"].split()
+    factor = float(md_row["setting"].split()[2])
+    ratios = []
+    for _ in range(pairs):
+        wc = run_catenaria(N, method, float(rtol))["wall"]
+        wm = run_moordyn(N, factor, workdir)["wall"]
+        ratios.append(wm / wc)
+    print(f"{N:>5} | {cat_row['setting']} vs MoorDyn {md_row['setting']}: MoorDyn / catenaria median "
+          f"{statistics.median(ratios):.2f} (range {min(ratios):.2f}-{max(ratios):.2f}, {pairs} pairs)", flush=True)
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--quick", action="store_true", help="N = 100, 200")
@@ -172,6 +186,8 @@ def main(argv=None) -> int:
     ap.add_argument("--compression", default="slack", help="string.compression of catenaria's line")
     ap.add_argument("--check-ref", action="store_true", help="check the reference against IDA at every N")
     ap.add_argument("--ida-up-to", type=int, default=400, help="largest N with the IDA rows (slow)")
+    ap.add_argument("--pairs", type=int, default=0,
+                    help="then this many interleaved runs of the two cheapest settings per N (median ratio)")
     args = ap.parse_args(argv)
     sizes = args.sizes or ((100, 200) if args.quick else (100, 200, 400, 800))
     header(args, "bench_transient: work-precision of the release transient, catenaria vs MoorDyn v2 (RK4)", [
@@ -202,6 +218,14 @@ def main(argv=None) -> int:
         ms = f"{m['setting']:<16} {m['wall']:>8.3f} {m['err']:>9.2e}" if m else f"{'none':<16} {'':>8} {'':>9}"
         ratio = f"{m['wall'] / c['wall']:>19.2f}" if c and m else f"{'n/a':>19}"
         print(f"{N:>5} | {cs} | {ms} | {ratio}")
+    if args.pairs:
+        print("\n--- interleaved pairs of the cheapest settings (back to back: a change of load hits both) ---")
+        with tempfile.TemporaryDirectory(prefix="bench_transient_") as tmp:
+            for N, rows in summary.items():
+                c = cheapest([r for r in rows if r["tool"] == "catenaria"])
+                m = cheapest([r for r in rows if r["tool"] == "MoorDyn"])
+                if c and m:
+                    print_pairs(N, c, m, args.pairs, Path(tmp))
     print(f"\ntotal benchmark time: {time.perf_counter() - start:.1f} s")
     return 0
 
