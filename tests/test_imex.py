@@ -285,3 +285,20 @@ def test_l_stable_on_a_stiff_linear_chain():
                    chain._kidx, chain._kmass, free, np.zeros(4), np.full(N, -1.0))
     after = chain.layout.blocks(y)[:, chain.layout.r]
     assert np.max(np.abs(after - equilibrium)) <= 1e-3 * np.max(np.abs(r - equilibrium))
+
+
+def test_a_law_that_carries_compression_is_one_branch(tmp_path):
+    """compression = "spring": the compressed segments push, nothing is switched; imex agrees with IDA."""
+    data = {"string": {"stiffness": 3.0, "compression": "spring"}, "mesh": {"segments": 12},
+            "ends": {"a": {"kind": "fixed", "position": [0.0, 0.0]}, "b": {"kind": "fixed", "position": [0.5, 0.0]}},
+            "initial": {"shape": "parabola"},
+            "run": {"t_end": 2.0, "output_interval": 0.5, "rtol": 1e-9, "atol": 1e-12}}
+    out = {}
+    for method in ("ida", "imex"):
+        data["run"]["method"] = method
+        result, ds = run(load_case(data), tmp_path, f"{method}.nc")
+        out[method] = positions(ds)
+        if method == "imex":
+            assert float(ds.segment_stretch.min()) < 1.0  # some segments are compressed: the case tests them
+            assert result.stats["solver_imex_switches"] == 0
+    assert np.max(np.abs(out["imex"] - out["ida"])) < 1e-7
