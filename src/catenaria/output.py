@@ -328,10 +328,13 @@ class RunWriter:
         Replace an existing file at ``path`` (only when :meth:`close` moves
         the new file into place); otherwise an existing file is a
         :class:`CaseError` raised here, before any work.
-    sync_every : int, default 10
-        Flush to disk every this many appends ...
-    sync_seconds : float, default 5.0
-        ... and whenever this much wall time has passed since the last flush.
+    sync_every : int, optional
+        Flush to disk every this many appends (default: the output times of
+        one chunk of the node fields, at most 64; the buffer stays within
+        about 1 MB per variable) ...
+    sync_seconds : float, default 1.0
+        ... and whenever this much wall time has passed since the last flush
+        (what a ``kill -9`` can lose).
     method : str, default "ida"
         Recorded in the ``method`` attribute.
 
@@ -358,8 +361,8 @@ class RunWriter:
         dimension: int,
         overwrite: bool = False,
         *,
-        sync_every: int = 10,
-        sync_seconds: float = 5.0,
+        sync_every: int | None = None,
+        sync_seconds: float = 1.0,
         method: str = "ida",
     ) -> None:
         self.path = check_writable(path, overwrite)
@@ -370,7 +373,7 @@ class RunWriter:
         if s.ndim != 1 or s.size < 2:
             raise ValueError(f"s must be a 1-D array of at least 2 node positions, got shape {s.shape}")
         self.n_nodes = s.size
-        self.sync_every = max(1, int(sync_every))
+        self.sync_every = 1 if sync_every is None else max(1, int(sync_every))  # None: set by _define
         self.sync_seconds = float(sync_seconds)
         self.status = "running"
         self._count = 0
@@ -389,7 +392,7 @@ class RunWriter:
         except OSError as err:
             raise OutputError(f"cannot create output {str(self.path)!r}: {err}") from None
         try:
-            self._define(case, s, method)
+            self._define(case, s, method, sync_every_chunk=sync_every is None)
             # the netCDF variable handles (fixed size: one per variable of the layout)
             self._vars = {name: var for name, var in self._nc.variables.items()}
             for var in self._vars.values():
@@ -411,7 +414,7 @@ class RunWriter:
         self.tmp_path.unlink(missing_ok=True)
 
     # ------------------------------------------------------------ definition
-    def _define(self, case: Case, s: np.ndarray, method: str) -> None:
+    def _define(self, case: Case, s: np.ndarray, method: str, sync_every_chunk: bool = False) -> None:
         nc = self._nc
         n = self.n_nodes
         nc.createDimension("time", None)
@@ -444,6 +447,10 @@ class RunWriter:
             var.setncatts(v.attrs())
             if "time" in dims:
                 self._chunks[v.name] = chunks[0] if chunks else 1
+        if sync_every_chunk:
+            # whole chunks at a flush: a flush costs a netCDF write per variable and rewrites the
+            # chunks it touches (10 records a flush: ~25 % of a 4 s release's wall at N = 100)
+            self.sync_every = ct
         nc["s"][:] = s
         nc["s_mid"][:] = 0.5 * (s[1:] + s[:-1])
         attrs = _global_attrs(case, kind="run", configuration=configuration(*ends_from_case(case)), method=method)
