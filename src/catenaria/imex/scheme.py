@@ -26,8 +26,11 @@ step and switched where its elastic tension crosses zero: after an
 accepted step the first crossing is located on the cubic Hermite
 interpolant of the positions, the step is redone up to it and the segment
 switched there. The impact after a snap is then the stiff, L-stable start
-of the next step, which starts from the impact's time scale
-``1 / ((visc / h) (1 / m_j + 1 / m_j+1))``. (A crossing and back within one
+of the next step, which starts at :data:`IMPACT_START` times the impact's
+time scale ``1 / ((visc / h) (1 / m_j + 1 / m_j+1))``; its first
+:data:`IMPACT_UNCHECKED` steps skip the error test (the embedded solution is
+not L-stable: there it measures the impact's decaying stiff mode) unless the
+estimate exceeds :data:`IMPACT_ERR_MAX`. (A crossing and back within one
 step is not seen.)
 
 Dissipated energy ``D``, per node: the stages' quadrature of the
@@ -62,6 +65,19 @@ BHAT = (3.7810903145819369e-01, -9.6042292212423178e-02, 5.0e-01, 2.179332607542
 #: stages' quadrature of the dissipated power, third order for smooth motion, is not: its stages see the
 #: pre-impact velocities)
 IMPACT_STEPS = 8
+
+#: after a snap the step starts at this many impact times (the L-stable step damps the impact's stiff mode) ...
+IMPACT_START = 5.0
+#: ... and this many accepted steps skip the error test: the embedded second-order solution is not L-stable
+#: (its stability function tends to -0.478 at infinity), so there its estimate measures the decaying stiff
+#: mode of the impact, not the error of the solution (~0.48 x that mode's amplitude at any step size); the
+#: step resolved that mode instead, ~30 steps per snap growing 15 % a step (N = 100, rtol 3e-4: 5 984 ->
+#: 4 203 attempts, error 6.05e-6 -> 6.0e-6 l against rtol 1e-8)
+IMPACT_UNCHECKED = 3
+#: ... unless the estimate exceeds this many tolerances (a stiff mode of more than ~2000 tolerances: the
+#: L-stable step leaves R(5 gamma ...) of it, which a tight tolerance does not allow; rtol 1e-7 broke the
+#: energy balance of test_imex without it)
+IMPACT_ERR_MAX = 1e3
 
 #: statuses of :func:`advance`
 REACHED, BUDGET, TOO_SMALL = 0, 1, 2
@@ -405,6 +421,7 @@ def advance(y, t, t_end, h, rtol, atol, hmax, max_steps, P, idx, mass, free, sta
     rejected = False
     located = -1  # the segment whose switch the current (shortened) step ends at
     theta = 1.0
+    unchecked = 0  # accepted steps after a snap that still skip the error test
     while t < t_end:
         if attempts >= max_steps:
             _store(y, r, v, D, idx)
@@ -445,6 +462,8 @@ def advance(y, t, t_end, h, rtol, atol, hmax, max_steps, P, idx, mass, free, sta
                     q = abs(ev) / (atol[i_ * p + v0 + c] + rtol * max(abs(v[i_, c]), abs(sv)))
                     if q > err or q != q:
                         err = q if q == q else math.inf
+        if unchecked > 0 and err <= IMPACT_ERR_MAX:
+            err = min(err, 0.5)
         if err > 1.0:
             stats[REJECTED] += 1
             rejected = True
@@ -471,6 +490,8 @@ def advance(y, t, t_end, h, rtol, atol, hmax, max_steps, P, idx, mass, free, sta
                 last = False
                 continue
         stats[STEPS] += 1
+        if unchecked > 0 and located < 0:
+            unchecked -= 1
         if impact > 0:  # an impact: the work of the step's damping impulse, Fsum - (L(C) + drag M) Gsum
             laplacian(Cs, Gsum, w1, False)
             for i_ in range(n):
@@ -515,7 +536,9 @@ def advance(y, t, t_end, h, rtol, atol, hmax, max_steps, P, idx, mass, free, sta
             located = -1
             # after a snap, from the impact's time scale: the controller grows the step from there in a few
             # steps instead of finding it by rejections (N = 100: 650 -> 230 rejections, rtol 1e-2)
-            h = min(h, h_impact)
+            if h_impact < math.inf:
+                h = min(h, IMPACT_START * h_impact)
+                unchecked = IMPACT_UNCHECKED
         elif last:
             h = max(h, fac * hh)
         else:
