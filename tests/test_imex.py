@@ -15,7 +15,8 @@ from catenaria.case import load_case
 from catenaria.discretisation.chain import Chain
 from catenaria.discretisation.mesh import Mesh
 from catenaria.errors import CaseError
-from catenaria.integrate import absolute_tolerances, simulate
+from catenaria.integrate import simulate
+from catenaria.stepping import absolute_tolerances
 
 L, CHORD, LAM, EA, G = 100.0, 80.0, 500.0 / 9.81, 5e7, 9.81
 

@@ -102,7 +102,7 @@ def test_a_kink_at_round_off_of_the_start_is_no_phase_and_a_tiny_gravity_ramp_is
 
 def test_step_limit_default_grows_with_the_mesh_and_a_given_limit_wins():
     """A release from slack takes steps in proportion to N: the default limit per output must too."""
-    from catenaria.integrate import step_limit
+    from catenaria.stepping import step_limit
 
     assert step_limit(load_case({"mesh": {"segments": 40}})) == 100_000
     assert step_limit(load_case({"mesh": {"segments": 3200}, "run": {"linsolver": "sparse"}})) == 320_000

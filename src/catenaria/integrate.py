@@ -42,6 +42,7 @@ from .physics.ends import ends_from_case
 from .physics.laws import law_from_case
 from .physics.models import model_of
 from .physics.terms import load_time_functions
+from .stepping import COLLAPSED_STEP, STUCK_WINDOWS, absolute_tolerances, speed_scale, step_limit, step_note
 
 #: a segment whose stretch falls below this has collapsed (redistribution event)
 STRETCH_FLOOR = 1e-3
@@ -63,13 +64,6 @@ PROGRESS_STEPS = 500
 #: COLLAPSED_STEP x run.output_interval for this many progress notes in a row (COLLAPSED_NOTES x
 #: PROGRESS_STEPS attempts): a snap resolves in a few hundred tiny steps and is no collapse
 COLLAPSED_NOTES = 4
-COLLAPSED_STEP = 1e-6
-#: the step limit's rule (:func:`step_limit`): IDA checks in every run.max_num_steps step attempts; the
-#: run fails there only if, at the pace of that window, reaching t_end would take more than this many
-#: windows (stuck: the step collapsed for good). A run that resolves many snaps but moves on continues
-STUCK_WINDOWS = 1000
-#: atol on the multipliers: keeps them out of IDA's error test (no IDASetSuppressAlg in scikit-sundae)
-MULTIPLIER_ATOL = 1e6
 #: output states on surfaces are projected back when a node is farther than this (relative to l) from its surface
 SURFACE_TOLERANCE = 1e-11
 #: the root functions of the unilateral surfaces (a node joins or leaves): a switch of the active set, no stop
@@ -477,54 +471,9 @@ def _settle_scales(case: Case, mesh: Mesh) -> tuple[float, float, float, float]:
     acc = case.gravity.g + stiffness / (s.density * s.length)
     h = float(np.min(mesh.h))
     roundoff = 10 * np.finfo(float).eps * stiffness / (s.density * h * h)
-    atol_v = case.run.atol * _speed_scale(case)
+    atol_v = case.run.atol * speed_scale(case)
     interval = min(case.run.output_interval, case.run.max_step or math.inf)
     return math.sqrt(acc * s.length), acc, roundoff, 10 * atol_v / interval
-
-
-def step_limit(case: Case) -> int:
-    """The window of the step limit: ``run.max_num_steps``, by default ``max(100000, 100 N)``.
-
-    The limit stops a solver that is stuck, not one that progresses: IDA
-    checks in after every ``step_limit`` step attempts without reaching the
-    next output (its ``max_num_steps`` per call), and the run fails there
-    only if, at the pace of that window, the rest of the run would take more
-    than :data:`STUCK_WINDOWS` windows (the step collapsed for good);
-    otherwise it goes on. The rule does not depend on how often output is
-    written. A release from slack costs steps in proportion to the
-    segments' slack -> taut snaps, so a healthy run's steps grow with N
-    (~9000 per output interval at N = 200 on the benchmark line of
-    ``bench/bench_moordyn.py``); hence the default grows with N too.
-    """
-    return case.run.max_num_steps or max(100_000, 100 * case.mesh.segments)
-
-
-def absolute_tolerances(case: Case, chain: Chain) -> np.ndarray:
-    """Absolute tolerance of every unknown (IDA's and the IMEX scheme's): ``run.atol`` times its scale.
-
-    Positions scale with ``l``, velocities with :func:`_speed_scale`, energies
-    with ``m`` times its square; the redistribution multipliers are kept out of
-    the error test (:data:`MULTIPLIER_ATOL`).
-    """
-    lay = chain.layout
-    scale_v = _speed_scale(case)
-    atol = np.empty((lay.nodes, lay.per_node))
-    a = case.run.atol
-    atol[:, lay.r] = a * case.string.length
-    atol[:, lay.v] = a * scale_v
-    atol[:, [lay.D, lay.W]] = a * case.string.mass * scale_v**2
-    if chain.redistribution:
-        atol[:, [lay.sigma]] = a * case.string.length
-        atol[:, [lay.rho]] = a * scale_v
-        atol[:, [lay.theta, lay.mu]] = MULTIPLIER_ATOL
-    atol[:, lay.surface_slots] = MULTIPLIER_ATOL  # nu, eta: out of the error test as the length's multipliers
-    return atol.ravel()
-
-
-def _speed_scale(case: Case) -> float:
-    """The velocity scale of IDA's absolute tolerances, ``sqrt(g l + SE / lam)``."""
-    return math.sqrt(max(case.gravity.g * case.string.length, 1e-300)
-                     + law_from_case(case).stiffness / case.string.density)
 
 
 def simulate(
@@ -785,7 +734,7 @@ class _Run:
                     raise SolverFailure(
                         f"IDA could not reach the next output time {target:.6g}, it is stuck: {pace} (at t = {res.t:.6g}, last "
                         f"step {st['solver_last_step']:.3g} (mean of the window); steps {st['solver_steps']}; "
-                        f"{_step_note(self.case, chain, st['solver_last_step'])}); "
+                        f"{step_note(self.case, chain, st['solver_last_step'])}); "
                         "the output holds the run up to the last completed output time"
                     )
                 raise SolverFailure(
@@ -917,14 +866,3 @@ def _progress_note(case: Case, chain: Chain, mean: float, collapsed: bool) -> st
         return f"mean step {mean:.2g}"
     wave = float(np.min(chain.h)) * math.sqrt(case.string.density / chain.stiffness)
     return f"mean step {mean:.2g}: collapsed (axial wave time {wave:.2g})"
-
-
-def _step_note(case: Case, chain: Chain, step: float) -> str:
-    """Why a run is slow: its step size against the output interval and the chain's fastest time scale."""
-    interval = case.run.output_interval
-    wave = float(np.min(chain.h)) * math.sqrt(case.string.density / chain.stiffness)
-    if step >= COLLAPSED_STEP * interval:
-        return f"step {step:.2g}"
-    return (f"the step size collapsed to {step:.2g} = {step / interval:.1g} x run.output_interval (the axial "
-            f"wave crosses a segment in {wave:.2g}; IDA resolves time scales the damping does not remove: "
-            "raise damping.internal, lower string.stiffness or mesh.segments, or loosen run.rtol)")

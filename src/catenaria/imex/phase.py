@@ -36,6 +36,7 @@ import math
 import numpy as np
 
 from ..errors import SolverFailure
+from ..stepping import absolute_tolerances, step_limit, step_note
 from . import scheme
 from .forces import rhs_parameters
 
@@ -72,8 +73,6 @@ def run_phase(run, chain, y: np.ndarray, phase_end: float, switch: bool) -> tupl
     Returns the last state and whether the phase still needs IDA from
     ``run.t`` on (``switch`` allowed and the motion became stiff-dominated).
     """
-    from ..integrate import _step_note, absolute_tolerances, step_limit
-
     case, st = run.case, run.stats
     stepper = ImexStepper(chain, case, run.t, absolute_tolerances(case, chain))
     y = np.array(y, dtype=float)
@@ -106,7 +105,7 @@ def run_phase(run, chain, y: np.ndarray, phase_end: float, switch: bool) -> tupl
                     if switch:  # IDA takes over from the last accepted state
                         return y, True
                     raise SolverFailure(
-                        f"{failure} ({_step_note(case, chain, stepper.h)}); the output holds the run up to the "
+                        f"{failure} ({step_note(case, chain, stepper.h)}); the output holds the run up to the "
                         "last completed output time")
             steps = stepper.stats[scheme.STEPS] - before[scheme.STEPS]
             if steps:
