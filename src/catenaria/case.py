@@ -186,6 +186,22 @@ class GravitySpec(_Section):
         return self.g / self.ramp_time
 
 
+def _check_kind_keys(spec: BaseModel, takes: dict[str, set[str]], required: set[str]) -> None:
+    """A ``kind``-tagged table has the keys its kind requires and none that only another kind takes.
+
+    ``takes`` maps every kind to the keys it allows (besides the ones all kinds share).
+    """
+    for key in sorted(required):
+        if getattr(spec, key) is None:
+            raise ValueError(f"kind = '{spec.kind}' needs '{key}'")
+    for key in sorted(set().union(*takes.values()) - takes[spec.kind]):
+        if getattr(spec, key) is not None:
+            kinds = sorted(k for k, keys in takes.items() if key in keys)
+            raise ValueError(
+                f"'{key}' is only allowed with kind = {' or '.join(repr(k) for k in kinds)}, not '{spec.kind}'"
+            )
+
+
 #: the keys each field kind takes (besides 'kind'), and those it requires
 _FIELD_KEYS = {
     "uniform": ({"force"}, {"force"}),
@@ -223,16 +239,7 @@ class FieldSpec(_Section):
 
     @model_validator(mode="after")
     def _kind_fields(self) -> "FieldSpec":
-        allowed, required = _FIELD_KEYS[self.kind]
-        for key in sorted(required):
-            if getattr(self, key) is None:
-                raise ValueError(f"kind = '{self.kind}' needs '{key}'")
-        for key in ("force", "centre", "mu", "point", "axis", "omega"):
-            if key not in allowed and getattr(self, key) is not None:
-                takes = sorted(k for k, (keys, _) in _FIELD_KEYS.items() if key in keys)
-                raise ValueError(
-                    f"'{key}' is only allowed with kind = {' or '.join(repr(k) for k in takes)}, not '{self.kind}'"
-                )
+        _check_kind_keys(self, {kind: keys for kind, (keys, _) in _FIELD_KEYS.items()}, _FIELD_KEYS[self.kind][1])
         for key in ("mu", "omega"):
             value = getattr(self, key)
             if value is not None and not isinstance(value, (int, float)) and value.vector_length() != 1:
@@ -388,16 +395,7 @@ class SurfaceSpec(_Section):
 
     @model_validator(mode="after")
     def _kind_keys(self) -> "SurfaceSpec":
-        required = _SURFACE_KEYS[self.kind]
-        for key in sorted(required):
-            if getattr(self, key) is None:
-                raise ValueError(f"kind = '{self.kind}' needs '{key}'")
-        for key in ("point", "normal", "centre", "radius", "axis", "matrix", "vector", "constant"):
-            if key not in required and getattr(self, key) is not None:
-                takes = sorted(k for k, keys in _SURFACE_KEYS.items() if key in keys)
-                raise ValueError(
-                    f"'{key}' is only allowed with kind = {' or '.join(repr(k) for k in takes)}, not '{self.kind}'"
-                )
+        _check_kind_keys(self, _SURFACE_KEYS, _SURFACE_KEYS[self.kind])
         for key in ("normal", "axis"):
             value = getattr(self, key)
             if value is not None and not any(value):
