@@ -50,7 +50,7 @@ import scipy.sparse.linalg as spla
 from ..errors import SolverFailure
 from ..jit import AVAILABLE, MAXDIM
 from ..jit import jit as _jit
-from ..physics.surfaces import Surface
+from ..physics.surfaces import Surface, reaction_outputs
 from .constraint import length_gradient
 
 #: a node off a unilateral surface joins it when g falls below -CONTACT_SLACK l (the root function's
@@ -421,11 +421,8 @@ class SurfaceRows:
 
     def outputs(self, lay, B: np.ndarray) -> dict:
         """``normal_reaction`` per node (N, positive pushing out along ``grad g``) and ``surface_defect``."""
-        r = B[:, lay.r]
-        G = self.gradients(r)
-        nu = np.stack([np.where(self.active[:, k], B[:, lay.nu(k)], 0.0) for k in range(self.K)], axis=1)
-        return {"normal_reaction": np.sum(nu * np.linalg.norm(G, axis=2), axis=1),
-                "surface_defect": self.defect(r)}
+        nu = np.stack([B[:, lay.nu(k)] for k in range(self.K)], axis=1)
+        return reaction_outputs(self.surfaces, B[:, lay.r], nu, self.active)
 
 
 @_jit
