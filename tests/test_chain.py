@@ -21,6 +21,10 @@ CONFIGS = [
     ("redistribution", "spring", 2, "spring"),
     ("elastic", "fixed", 2, "table"),
     ("elastic", "spring", 3, "table-slack"),
+    # the continuous tension-only law: its four branches (pulling or not, spring stretched or not)
+    ("elastic", "fixed", 2, "tension_only"),
+    ("elastic", "spring", 3, "tension_only"),
+    ("elastic", "force", 2, "table-tension_only"),
 ]
 
 #: a stiffening rope: strain-tension points (slopes 1.5, 2.5, 4)
@@ -40,7 +44,7 @@ def _case(model, kind_b, dim, compression, N=6):
     stiffness = 2.0
     if compression.startswith("table"):
         stiffness = {"table": TABLE}
-        compression = "slack" if compression.endswith("slack") else "spring"
+        compression = compression.partition("-")[2] or "spring"
     return load_case({
         "string": {"model": model, "stiffness": stiffness, "compression": compression},
         "mesh": {"segments": N},

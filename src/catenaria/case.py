@@ -105,11 +105,17 @@ class StringSpec(_Section):
         1.0, description="added-mass coefficient C_a (1): the line carries C_a rho_f A per length on its normal "
                          "acceleration in a [fluid]"
     )
-    compression: Literal["spring", "slack"] = Field(
+    compression: Literal["spring", "slack", "tension_only"] = Field(
         "spring",
         description=(
             "how the elastic string treats compression: 'spring' (the paper's chain, "
-            "springs push back when shorter than rest) or 'slack' (tension-only, as mooring codes)"
+            "springs push back when shorter than rest), 'slack' (tension-only, as mooring codes: "
+            "T = T_el + c lam' on a taut segment, T_el > 0, no force at all on a slack one; the force jumps "
+            "by c lam' where a segment snaps taut) or 'tension_only' (the continuous tension-only "
+            "Kelvin-Voigt law T = max(0, T_el + c lam'): never pushes, no jump; a segment may pull while its "
+            "spring is compressed or go slack while it is stretched). 'slack' and 'tension_only' have the "
+            "same statics and modes. Unlike MoorDyn, neither damps a slack segment (a slack MoorDyn "
+            "segment pushes when it shortens)"
         ),
     )
 
@@ -835,8 +841,8 @@ class Case(BaseModel):
             self._default_shape()
         if self.string.compression != "spring" and not model.tension_only:
             raise ValueError(
-                "string.compression = 'slack' is only for the elastic model; the "
-                "redistribution springs carry compression (use 'spring')"
+                f"string.compression = '{self.string.compression}' is only for the elastic model; the "
+                "redistribution springs carry compression (allowed: 'spring')"
             )
         if model.holds_length:
             if a.kind == "fixed" and b.kind == "fixed":

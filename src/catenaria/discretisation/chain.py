@@ -84,6 +84,10 @@ class SegmentState:
     taut: np.ndarray  # (N,) bool, T_elastic > 0
     viscous: np.ndarray  # (N,) dT/d(stretch rate): the Kelvin-Voigt coefficient
     theta_coefficient: np.ndarray  # (N,) dT/dTheta
+    elastic_slope: np.ndarray  # (N,) d(stored tension)/d(stretch): the transverse lag's
+    dissipation: np.ndarray  # (N,) the law's dissipated power h q (Kelvin-Voigt; the laws' module docstring)
+    dissipation_length: np.ndarray  # (N,) its d/dL
+    dissipation_rate: np.ndarray  # (N,) its d/d(rate)
 
 
 class Chain:
@@ -258,7 +262,8 @@ class Chain:
         law = self.law.evaluate(L / self.h, rate / self.h, theta)
         lag = self.tau_t * np.where(law.taut, law.elastic, 0.0) / L
         return SegmentState(d, L, e, du, rate, du - rate[:, None] * e, law.tension, law.slope, lag,
-                            law.taut, law.rate_coefficient, law.theta_coefficient)
+                            law.taut, law.rate_coefficient, law.theta_coefficient, law.elastic_slope,
+                            self.h * law.dissipation, law.dissipation_stretch, law.dissipation_rate)
 
     def internal_forces(self, seg: SegmentState) -> np.ndarray:
         """Net segment force on every node, ``f_i - f_{i-1}``.
@@ -359,7 +364,7 @@ class Chain:
             ext = ext - G  # the held ends' reactions carry it
         # dissipation: the terms' (drag) on every node, Kelvin-Voigt and transverse lag of segment i at node i
         diss = nodes.dissipation.copy()
-        diss[:-1] += seg.viscous * seg.rate**2 / self.h + seg.lag * np.einsum("ij,ij->i", seg.perp, seg.perp)
+        diss[:-1] += seg.dissipation + seg.lag * np.einsum("ij,ij->i", seg.perp, seg.perp)
         power = nodes.power.copy()  # the terms' external work (a gravity ramp, a varying field, a current)
         if segments is not None:  # booked on the segment's left node
             diss[:-1] += segments.dissipation
@@ -488,7 +493,7 @@ class Chain:
         C = (visc / h)[:, None, None] * ee
         # transverse relaxation f_t = a (I - e e^T) du, a = tau_t T^+ / L
         a = seg.lag
-        da_dL = (self.tau_t * np.where(seg.taut, seg.slope / h, 0.0) - a) / L  # d a / d L
+        da_dL = (self.tau_t * np.where(seg.taut, seg.elastic_slope / h, 0.0) - a) / L  # d a / d L
         K += (Pdu[:, :, None] * (da_dL[:, None] * e)[:, None, :]
               - (a / L)[:, None, None] * (seg.rate[:, None, None] * Pm + e[:, :, None] * Pdu[:, None, :]))
         C = C + a[:, None, None] * Pm
@@ -513,7 +518,7 @@ class Chain:
         J[:, 1, lay.D, lay.D] = cj
         J[:, 1, lay.D, vs] -= nodes.dissipation_dv
         J[:, 1, lay.D, rs] -= nodes.dissipation_dr
-        kv = 2 * visc * seg.rate / h  # d(c_KV rate^2 / h)/d rate
+        kv = seg.dissipation_rate  # d(h q)/d rate of the law's dissipated power (c_KV rate^2 / h: 2 c_KV rate / h)
         J[:-1, 1, lay.D, vs] += kv[:, None] * e
         J[:-1, 2, lay.D, vs] -= kv[:, None] * e
         J[:-1, 2, lay.D, rs] -= (kv / L)[:, None] * Pdu
@@ -522,7 +527,7 @@ class Chain:
         pp = np.einsum("ij,ij->i", Pdu, Pdu)
         J[:-1, 2, lay.D, vs] -= 2 * a[:, None] * Pdu
         J[:-1, 1, lay.D, vs] += 2 * a[:, None] * Pdu
-        dd = (pp * da_dL)[:, None] * e - (2 * a * seg.rate / L)[:, None] * Pdu
+        dd = (pp * da_dL + seg.dissipation_length)[:, None] * e - (2 * a * seg.rate / L)[:, None] * Pdu
         J[:-1, 2, lay.D, rs] -= dd
         J[:-1, 1, lay.D, rs] += dd
         # work rows: W' - (the terms' power) - (end power)

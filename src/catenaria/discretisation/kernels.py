@@ -5,7 +5,7 @@ same expressions segment by segment in one pass, without the temporaries
 (the tests compare the two to 1e-12). They land on the seams of the chain:
 
 * :func:`law_point` -- the one law kernel: a piecewise-linear strain-tension
-  table extrapolated linearly on both sides, the slack flag and the viscous
+  table extrapolated linearly on both sides, the compression mode and the viscous
   coefficient (:meth:`StringLaw.kernel_table`; a :class:`LinearLaw` is the
   two-point table ``[(0, 0), (1, SE)]``, bit for bit);
 * :func:`segment_kinematics` -- lengths, directions, rates and tensions of
@@ -69,12 +69,18 @@ def layout_index(layout) -> np.ndarray:
     ], dtype=np.int64)
 
 
+#: :class:`~catenaria.physics.laws.Compression` as the kernels see it (compile-time constants)
+SPRING, SLACK, TENSION_ONLY = 0, 1, 2
+
+
 @_jit
-def law_point(stretch, stretch_rate, theta, strain_tab, tension_tab, slopes, stiffness, viscous, slack):
-    """One segment's law: ``(tension, elastic, slope, viscous, theta_coefficient, taut)``.
+def law_point(stretch, stretch_rate, theta, strain_tab, tension_tab, slopes, stiffness, viscous, mode):
+    """One segment's law: ``(tension, elastic, slope, viscous, theta_coefficient, taut, elastic_slope, q, dq/dlam, dq/dlam')``.
 
     The same arithmetic as :meth:`StringLaw.evaluate` (table interval by
-    ``searchsorted(side="right") - 1`` clipped to the table).
+    ``searchsorted(side="right") - 1`` clipped to the table; ``mode`` the
+    law's :class:`~catenaria.physics.laws.Compression`; ``q`` the dissipated
+    power per unit rest length).
     """
     strain = stretch - 1.0
     k = 0
@@ -86,23 +92,44 @@ def law_point(stretch, stretch_rate, theta, strain_tab, tension_tab, slopes, sti
     theta_coef = -stiffness
     visc = viscous
     taut = elastic > 0.0
-    if slack and not taut:
+    if mode == SLACK and not taut:
         elastic = 0.0
         slope = 0.0
         visc = 0.0
         theta_coef = 0.0
-    return elastic + visc * stretch_rate, elastic, slope, visc, theta_coef, taut
+    if mode != TENSION_ONLY:
+        return (elastic + visc * stretch_rate, elastic, slope, visc, theta_coef, taut, slope,
+                visc * stretch_rate * stretch_rate, 0.0, 2 * visc * stretch_rate)
+    total = elastic + visc * stretch_rate
+    pulls = total > 0.0
+    stored = elastic if taut else 0.0
+    elastic_slope = slope if taut else 0.0
+    tension = total if pulls else 0.0
+    rc = visc if pulls else 0.0
+    if pulls == taut:  # both pull (c lam'^2, without the cancellation of (T - T_el) lam') or neither
+        q, q_stretch, q_rate = rc * stretch_rate * stretch_rate, 0.0, 2 * rc * stretch_rate
+    elif pulls:  # the spring compressed, lengthening fast: T lam'
+        q, q_stretch, q_rate = (tension - stored) * stretch_rate, slope * stretch_rate, total + visc * stretch_rate
+    else:  # the spring stretched, shortening fast: -T_el lam'
+        q, q_stretch, q_rate = (tension - stored) * stretch_rate, -elastic_slope * stretch_rate, -stored
+    return (tension, stored, slope if pulls else 0.0, rc, theta_coef if pulls else 0.0, taut, elastic_slope,
+            q, q_stretch, q_rate)
 
 
 @_jit
-def segment_kinematics(y, idx, h, tau_t, strain_tab, tension_tab, slopes, stiffness, viscous, slack):
-    """Per segment: ``e, perp (N, dim)`` and ``L, rate, tension, slope, lag, taut, viscous, theta_coef, |perp|^2 (N,)``."""
+def segment_kinematics(y, idx, h, tau_t, strain_tab, tension_tab, slopes, stiffness, viscous, mode):
+    """Per segment: ``e, perp (N, dim)`` and ``sc (13, N)``.
+
+    ``sc`` rows: ``L, rate, tension, slope, lag, taut, viscous, theta_coef,
+    |perp|^2, elastic_slope, q, dq/dlam, dq/dlam'`` (``q`` the law's
+    dissipated power per unit rest length, :func:`law_point`).
+    """
     p, dim, r0, v0 = idx[0], idx[1], idx[2], idx[3]
     th = idx[8]
     N = h.size
     e = np.empty((N, dim))
     perp = np.empty((N, dim))
-    sc = np.empty((9, N))  # L, rate, tension, slope, lag, taut, viscous, theta_coef, |perp|^2
+    sc = np.empty((13, N))
     d = np.empty(dim)
     du = np.empty(dim)
     for j in range(N):
@@ -128,8 +155,8 @@ def segment_kinematics(y, idx, h, tau_t, strain_tab, tension_tab, slopes, stiffn
             perp[j, c] = du[c] - rate * e[j, c]
             pp += perp[j, c] * perp[j, c]
         theta = y[a + th] if th >= 0 else 0.0
-        T, el, slope, visc, tc, taut = law_point(L / h[j], rate / h[j], theta, strain_tab, tension_tab,
-                                                 slopes, stiffness, viscous, slack)
+        T, el, slope, visc, tc, taut, es, q, q_lam, q_rate = law_point(L / h[j], rate / h[j], theta, strain_tab,
+                                                                      tension_tab, slopes, stiffness, viscous, mode)
         sc[0, j] = L
         sc[1, j] = rate
         sc[2, j] = T
@@ -139,6 +166,10 @@ def segment_kinematics(y, idx, h, tau_t, strain_tab, tension_tab, slopes, stiffn
         sc[6, j] = visc
         sc[7, j] = tc
         sc[8, j] = pp
+        sc[9, j] = es
+        sc[10, j] = q
+        sc[11, j] = q_lam
+        sc[12, j] = q_rate
     return e, perp, sc
 
 
@@ -179,7 +210,7 @@ def node_residual(y, yp, res, idx, mass, h, drag, g, grate, e, perp, sc):
     F = internal_forces(e, perp, sc)
     diss = np.zeros(N + 1)
     for j in range(N):
-        diss[j] += sc[6, j] * sc[1, j] ** 2 / h[j] + sc[4, j] * sc[8, j]
+        diss[j] += h[j] * sc[10, j] + sc[4, j] * sc[8, j]
     net = np.empty((N + 1, dim))
     for i in range(N + 1):
         a = i * p
@@ -231,12 +262,12 @@ def constraint_residual(y, res, idx, length, sc):
 
 @_jit
 def residual(y, yp, res, idx, mass, h, drag, tau_t, g, grate, length,
-             strain_tab, tension_tab, slopes, stiffness, viscous, slack):
+             strain_tab, tension_tab, slopes, stiffness, viscous, mode):
     """The residual of every node as if no end were held or loaded (+ the constraint rows).
 
     Returns the net force ``F + ext`` per node (the held ends' reactions need it).
     """
-    e, perp, sc = segment_kinematics(y, idx, h, tau_t, strain_tab, tension_tab, slopes, stiffness, viscous, slack)
+    e, perp, sc = segment_kinematics(y, idx, h, tau_t, strain_tab, tension_tab, slopes, stiffness, viscous, mode)
     net = node_residual(y, yp, res, idx, mass, h, drag, g, grate, e, perp, sc)
     if idx[10]:
         constraint_residual(y, res, idx, length, sc)
@@ -256,7 +287,7 @@ def node_jacobian(J, y, idx, mass, h, drag, tau_t, grate, cj, e, perp, sc):
     for j in range(N):
         L, rate, T, slope, a, taut, visc = sc[0, j], sc[1, j], sc[2, j], sc[3, j], sc[4, j], sc[5, j], sc[6, j]
         hj = h[j]
-        da_dL = (tau_t * (slope / hj if taut > 0.0 else 0.0) - a) / L
+        da_dL = (tau_t * (sc[9, j] / hj if taut > 0.0 else 0.0) - a) / L
         for c in range(MAXDIM):
             if c == dim:
                 break
@@ -284,8 +315,9 @@ def node_jacobian(J, y, idx, mass, h, drag, tau_t, grate, cj, e, perp, sc):
                 J[j, 1, v0 + c, v0 + q] += cc
                 J[j + 1, 1, v0 + c, v0 + q] += cc
                 J[j + 1, 0, v0 + c, v0 + q] -= cc
-        # dissipation of segment j (booked at node j): Kelvin-Voigt and transverse lag
-        kv = 2 * visc * rate / hj
+        # dissipation of segment j (booked at node j): the law's h q(L / h, rate / h) and the transverse lag
+        kv = sc[12, j]  # d(h q)/d rate
+        q_len = sc[11, j]  # d(h q)/dL
         pp = sc[8, j]
         for c in range(MAXDIM):
             if c == dim:
@@ -293,7 +325,7 @@ def node_jacobian(J, y, idx, mass, h, drag, tau_t, grate, cj, e, perp, sc):
             w = kv * e[j, c] + 2 * a * perp[j, c]
             J[j, 1, iD, v0 + c] += w
             J[j, 2, iD, v0 + c] -= w
-            dd = (kv / L) * perp[j, c] + (pp * da_dL) * e[j, c] - (2 * a * rate / L) * perp[j, c]
+            dd = (kv / L) * perp[j, c] + (pp * da_dL + q_len) * e[j, c] - (2 * a * rate / L) * perp[j, c]
             J[j, 2, iD, r0 + c] -= dd
             J[j, 1, iD, r0 + c] += dd
     for i in range(N + 1):
@@ -365,7 +397,7 @@ def constraint_jacobian(J, y, idx, tau_t, e, perp, sc):
 
 
 @_jit
-def jacobian(y, idx, mass, h, drag, tau_t, g, grate, cj, strain_tab, tension_tab, slopes, stiffness, viscous, slack):
+def jacobian(y, idx, mass, h, drag, tau_t, g, grate, cj, strain_tab, tension_tab, slopes, stiffness, viscous, mode):
     """``dF/dy + cj dF/dy'`` blocks ``(N+1, 3, p, p)`` as if no end were held or loaded.
 
     Returns ``J, K, C, net, g_theta`` (the end conditions' rows need the
@@ -373,7 +405,7 @@ def jacobian(y, idx, mass, h, drag, tau_t, g, grate, cj, strain_tab, tension_tab
     """
     p, dim = idx[0], idx[1]
     N = h.size
-    e, perp, sc = segment_kinematics(y, idx, h, tau_t, strain_tab, tension_tab, slopes, stiffness, viscous, slack)
+    e, perp, sc = segment_kinematics(y, idx, h, tau_t, strain_tab, tension_tab, slopes, stiffness, viscous, mode)
     J = np.zeros((N + 1, 3, p, p))
     K, C = node_jacobian(J, y, idx, mass, h, drag, tau_t, grate, cj, e, perp, sc)
     if idx[10]:
@@ -528,7 +560,7 @@ def _warm_up() -> None:
     y = np.zeros((N + 1) * p)
     y[p::p] = np.arange(1, N + 1)  # nodes along x: segments of length 1
     mass, h = np.ones(N + 1), np.ones(N)
-    table = (np.array([0.0, 1.0]), np.array([0.0, 1.0]), np.array([1.0]), 1.0, 0.0, False)
+    table = (np.array([0.0, 1.0]), np.array([0.0, 1.0]), np.array([1.0]), 1.0, 0.0, SPRING)
     residual(y, y.copy(), np.empty_like(y), idx, mass, h, 0.0, 0.0, 1.0, 0.0, math.nan, *table)
     J, K, C, net, gth = jacobian(y, idx, mass, h, 0.0, 0.0, 1.0, 0.0, 1.0, *table)
     held_node_jacobian(J, 0, np.zeros(2), np.zeros(2), idx, mass, 0.0, K, C, net, gth, np.zeros((3, 2, 2)),

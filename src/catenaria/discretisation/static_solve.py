@@ -365,7 +365,7 @@ def discrete_static(case: Case, t: float = 0.0, tol: float = 1e-11, max_iter: in
     chain = Chain.from_case(without_surfaces(case), mesh)  # the surfaces' rows are added here
     lay, dim, N = chain.layout, chain.dim, chain.N
     r, theta = _initial_guess(case, mesh) if start is None else (start[0].copy(), start[1])
-    if case.string.compression == "slack" and start is None:
+    if case.string.compression != "spring" and start is None:  # "slack" or "tension_only": the same statics
         # A tension-only segment shorter than its rest length has no stiffness at all, and the closed
         # form sampled at coarse nodes has chords shorter than its arcs (a stiff line: many of them):
         # Newton's matrix is singular there. The same chain with compression springs has no such hole,

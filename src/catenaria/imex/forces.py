@@ -64,6 +64,7 @@ def _chain_forces2(r, v, mask, P, F, Fd, el, C, K, jac):
     """:func:`chain_forces` in 2-D, in scalars (the common case; ~2.4x faster than the general loops)."""
     mass, h, drag, tau_t, g = P[1], P[2], P[3], P[4], P[5]
     st, tt, sl, stiff, visc = P[7], P[8], P[9], P[10], P[11]
+    continuous = P[12] == _kernels.TENSION_ONLY
     n = r.shape[0]
     for i in range(n):
         m = drag * mass[i]
@@ -75,14 +76,24 @@ def _chain_forces2(r, v, mask, P, F, Fd, el, C, K, jac):
         e0, e1 = d0 / L, d1 / L
         u0, u1 = v[j + 1, 0] - v[j, 0], v[j + 1, 1] - v[j, 1]
         rate = e0 * u0 + e1 * u1
-        _, elastic, slope, vs, _, _ = _kernels.law_point(L / h[j], 0.0, 0.0, st, tt, sl, stiff, visc, False)
+        elastic, slope, vs = _kernels.law_point(L / h[j], 0.0, 0.0, st, tt, sl, stiff, visc, _kernels.SPRING)[1:4]
         el[j] = elastic
         if mask[j] > 0.0:
             kv = vs / h[j]
             a = tau_t * max(elastic, 0.0) / L
-            fd0 = kv * rate * e0 + a * (u0 - rate * e0)
-            fd1 = kv * rate * e1 + a * (u1 - rate * e1)
-            f0, f1 = elastic * e0 + fd0, elastic * e1 + fd1
+            kg = max(elastic, 0.0) / L
+            if continuous:  # max(0, T_el + c lam'): the stored share T_el^+, the dissipating one T - T_el^+
+                T = elastic + kv * rate
+                if T <= 0.0:
+                    T, kv, slope = 0.0, 0.0, 0.0
+                kg = T / L
+                fe = max(elastic, 0.0)
+                fa = T - fe
+            else:
+                fe, fa = elastic, kv * rate
+            fd0 = fa * e0 + a * (u0 - rate * e0)
+            fd1 = fa * e1 + a * (u1 - rate * e1)
+            f0, f1 = fe * e0 + fd0, fe * e1 + fd1
             F[j, 0] += f0
             F[j, 1] += f1
             F[j + 1, 0] -= f0
@@ -92,7 +103,7 @@ def _chain_forces2(r, v, mask, P, F, Fd, el, C, K, jac):
             Fd[j + 1, 0] -= fd0
             Fd[j + 1, 1] -= fd1
             if jac:
-                ks, kg = slope / h[j], max(elastic, 0.0) / L
+                ks = slope / h[j]
                 e00, e01, e11 = e0 * e0, e0 * e1, e1 * e1
                 C[j, 0, 0], C[j, 1, 1] = kv * e00 + a * (1.0 - e00), kv * e11 + a * (1.0 - e11)
                 C[j, 0, 1] = C[j, 1, 0] = (kv - a) * e01
@@ -114,7 +125,11 @@ def chain_forces(r, v, mask, P, F, Fd, el, C, K, jac):
     compression is one branch, all ones). The scheme holds the mode of every segment
     fixed within a step and switches it where the elastic tension crosses
     zero (:data:`el` returns it per segment), so that the forces are smooth
-    inside a step. With ``mask`` equal to the law's own state (``el > 0``)
+    inside a step. ``compression = "tension_only"`` is one branch too: its
+    force ``max(0, T_el + c lam')`` is continuous, so it is taken as it is at
+    every call (each stage on the branch its own state is on; the blocks
+    ``C, K`` of the state they are evaluated at, zero axial parts where the
+    segment does not pull; the step control meets the kink). With ``mask`` equal to the law's own state (``el > 0``)
     these are the forces of :meth:`Chain.residual` (tested).
 
     Fills ``F`` with the net force per node (springs, damping, drag and
@@ -128,6 +143,7 @@ def chain_forces(r, v, mask, P, F, Fd, el, C, K, jac):
     """
     mass, h, drag, tau_t, g = P[1], P[2], P[3], P[4], P[5]
     st, tt, sl, stiff, visc = P[7], P[8], P[9], P[10], P[11]
+    continuous = P[12] == _kernels.TENSION_ONLY
     n, dim = r.shape
     if dim == 2:
         _chain_forces2(r, v, mask, P, F, Fd, el, C, K, jac)
@@ -150,20 +166,30 @@ def chain_forces(r, v, mask, P, F, Fd, el, C, K, jac):
         for c in range(dim):
             e[c] /= L
             rate += e[c] * du[c]
-        _, elastic, slope, vs, _, _ = _kernels.law_point(L / h[j], 0.0, 0.0, st, tt, sl, stiff, visc, False)
+        elastic, slope, vs = _kernels.law_point(L / h[j], 0.0, 0.0, st, tt, sl, stiff, visc, _kernels.SPRING)[1:4]
         el[j] = elastic
         if mask[j] > 0.0:
             kv = vs / h[j]
             a = tau_t * max(elastic, 0.0) / L
+            kg = max(elastic, 0.0) / L
+            if continuous:
+                T = elastic + kv * rate
+                if T <= 0.0:
+                    T, kv, slope = 0.0, 0.0, 0.0
+                kg = T / L
+                fe = max(elastic, 0.0)
+                fa = T - fe
+            else:
+                fe, fa = elastic, kv * rate
             for c in range(dim):
-                fd = kv * rate * e[c] + a * (du[c] - rate * e[c])
-                f = elastic * e[c] + fd
+                fd = fa * e[c] + a * (du[c] - rate * e[c])
+                f = fe * e[c] + fd
                 F[j, c] += f
                 F[j + 1, c] -= f
                 Fd[j, c] += fd
                 Fd[j + 1, c] -= fd
             if jac:
-                ks, kg = slope / h[j], max(elastic, 0.0) / L
+                ks = slope / h[j]
                 for c in range(dim):
                     for q in range(dim):
                         ee = e[c] * e[q]

@@ -294,7 +294,7 @@ def crossing(ra, rb, va, vb, qa, qb, wa, wb, hh, hj, P):
             d = (h00 * (rb[c] - ra[c]) + h10 * hh * (vb[c] - va[c]) + h01 * (qb[c] - qa[c])
                  + h11 * hh * (wb[c] - wa[c]))
             s += d * d
-        side = _kernels.law_point(math.sqrt(s) / hj, 0.0, 0.0, st, tt, sl, stiff, visc, False)[1] > 0.0
+        side = _kernels.law_point(math.sqrt(s) / hj, 0.0, 0.0, st, tt, sl, stiff, visc, _kernels.SPRING)[1] > 0.0
         if it == 0:
             taut = side
         elif side == taut:
@@ -407,7 +407,8 @@ def advance(y, t, t_end, h, rtol, atol, hmax, max_steps, P, idx, mass, free, sta
         b[i], be[i] = B[i], B[i] - BHAT[i]
         for j in range(3):
             alpha[i, j], gam[i, j] = ALPHA[i][j], GAMMAS[i][j]
-    slack = P[12]  # a law that carries compression has one branch: nothing to switch
+    slack = P[12] == _kernels.SLACK  # the one law with a jump: a law that carries compression has one branch,
+    # so has the continuous tension-only law (the step control meets its kink): nothing to switch
     if mask[0] < 0.0:
         chain_forces(r, v, mask, P, F, Fd, el0, C, K, False)
         for j in range(N):
@@ -566,7 +567,7 @@ def _warm_up() -> None:
         y[p::p] = 1.1 * np.arange(1, N + 1)  # nodes along x, segments stretched by 10 %
         mass, h = np.ones(N + 1), np.ones(N)
         P = (idx, mass, h, 0.0, 0.0, 1.0, 2.0, np.array([0.0, 1.0]), np.array([0.0, 1.0]), np.array([1.0]), 1.0,
-             0.1, True)
+             0.1, _kernels.SLACK)
         free = np.array([0.0, 1.0, 1.0])
         advance(y, 0.0, 1e-3, 0.0, 1e-6, np.full(y.size, 1e-9), math.inf, 10, P, idx, mass, free, np.zeros(4),
                 np.full(N, -1.0))

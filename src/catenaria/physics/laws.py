@@ -24,22 +24,77 @@ Two laws:
 Damping. Kelvin-Voigt internal damping adds ``c d(lam)/dt`` with
 ``c = tau * stiffness`` (``stiffness`` the law's nominal axial stiffness).
 
-Compression. A fully flexible string cannot carry compression (the paper:
-compressed states are unstable). ``slack = False`` is the paper's spring
-chain (a segment shorter than its rest length pushes back, with the first
-slope); ``slack = True`` is tension-only, as mooring codes do: a slack
-segment (``lam - 1 - Theta <= 0``) transmits **no force at all**, neither
-elastic nor viscous, so a fully slack line falls freely.
+Compression (:class:`Compression`, ``string.compression``). A fully
+flexible string cannot carry compression (the paper: compressed states are
+unstable). Three laws of the segment force, with ``T_el(lam)`` the springs'
+tension (extrapolated below zero strain with the first slope) and ``c`` the
+Kelvin-Voigt coefficient:
+
+* ``SPRING`` -- the paper's spring chain: ``T = T_el + c lam'`` always (a
+  segment shorter than its rest length pushes back);
+* ``SLACK`` -- tension-only as mooring codes do it: ``T = T_el + c lam'`` on
+  a taut segment (``T_el > 0``), **no force at all** on a slack one, neither
+  elastic nor viscous, so a fully slack line falls freely. The force jumps
+  by ``c lam'`` where a segment snaps taut or goes slack while stretching;
+* ``TENSION_ONLY`` -- the continuous tension-only Kelvin-Voigt law
+  ``T = max(0, T_el + c lam')``: never pushes and has no jump (a kink where
+  ``T_el + c lam' = 0``). A taut segment that shortens fast goes slack
+  before its spring is back at rest length (``T_el > 0``, ``T = 0``); a
+  slack one that lengthens fast pulls while its spring is still compressed
+  (``T_el < 0``, ``T > 0``).
+
+``SLACK`` and ``TENSION_ONLY`` store the same energy (``integral of
+T_el^+``) and have the same statics (at rest ``lam' = 0``: both are
+``T_el^+``). MoorDyn (``source/Line.cpp``) is a fourth law: its elastic
+tension is tension-only but its internal damping acts on slack segments
+too, so a slack MoorDyn segment pushes when it shortens.
+
+Dissipation. Each law also gives its dissipated power per unit rest length,
+``q = (T - E) lam'`` with ``E`` the tension whose integral is the stored
+energy (``T_el`` for ``SPRING``, ``T_el^+`` otherwise), and its derivatives
+(the chain's ``D`` rows and their Jacobian). ``q >= 0`` in every branch:
+
+* ``T_el + c lam'`` with ``E = T_el`` (``SPRING``, and a taut segment of
+  ``SLACK`` or ``TENSION_ONLY`` while it pulls): ``q = c lam'^2``;
+* ``SLACK`` on a slack segment: ``T = E = 0``, ``q = 0``;
+* ``TENSION_ONLY``, pulling with the spring compressed (``T > 0``,
+  ``T_el <= 0``, ``E = 0``): ``q = T lam'``, and ``T > 0`` needs
+  ``c lam' > -T_el >= 0``, so ``lam' > 0``;
+* ``TENSION_ONLY``, slack with the spring stretched (``T = 0``,
+  ``T_el > 0``, ``E = T_el``): ``q = -T_el lam'``, and ``T = 0`` needs
+  ``c lam' <= -T_el < 0``, so ``lam' < 0``;
+* ``TENSION_ONLY``, slack with the spring compressed: ``T = E = 0``, ``q = 0``.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from enum import IntEnum
 from typing import NamedTuple
 
 import numpy as np
 
 from .damping import resolve_damping
+
+
+class Compression(IntEnum):
+    """How a law treats compression (``string.compression``; the module docstring has the three laws).
+
+    An int for the compiled kernels (:attr:`LawTable.mode`).
+    """
+
+    SPRING = 0
+    SLACK = 1
+    TENSION_ONLY = 2
+
+    @classmethod
+    def of(cls, value: "Compression | bool | str") -> "Compression":
+        """A mode from its name (``string.compression``), itself, or a bool (the former ``slack`` flag)."""
+        if isinstance(value, str):
+            return cls[value.upper()]
+        if isinstance(value, bool):
+            return cls.SLACK if value else cls.SPRING
+        return cls(value)
 
 
 @dataclass
@@ -60,6 +115,14 @@ class LawState:
         ``dT / dTheta``.
     taut : ndarray of bool
         ``elastic > 0``.
+    elastic_slope : ndarray
+        ``d elastic / d lam`` (differs from ``slope`` only where a
+        ``TENSION_ONLY`` segment is slack with its spring stretched).
+    dissipation : ndarray
+        Dissipated power per unit rest length ``q = (T - elastic) d lam/dt``
+        (``>= 0``; the module docstring).
+    dissipation_stretch, dissipation_rate : ndarray
+        ``dq / d lam`` and ``dq / d(d lam/dt)``.
     """
 
     tension: np.ndarray
@@ -68,6 +131,10 @@ class LawState:
     rate_coefficient: np.ndarray
     theta_coefficient: np.ndarray
     taut: np.ndarray
+    elastic_slope: np.ndarray
+    dissipation: np.ndarray
+    dissipation_stretch: np.ndarray
+    dissipation_rate: np.ndarray
 
 
 class LawTable(NamedTuple):
@@ -76,8 +143,7 @@ class LawTable(NamedTuple):
     One piecewise-linear strain-tension table, extrapolated linearly on both
     sides with the first and the last slope, plus the scalars of
     :meth:`StringLaw.evaluate`: ``T = tension[k] + slopes[k] (strain - strain[k])
-    - stiffness Theta + viscous d(lam)/dt``, all of it zero on a slack segment
-    of a tension-only law.
+    - stiffness Theta + viscous d(lam)/dt``, cut as :attr:`mode` says.
     """
 
     strain: np.ndarray
@@ -87,7 +153,13 @@ class LawTable(NamedTuple):
     stiffness: float
     #: ``dT/d(d lam/dt)`` on a taut segment
     viscous: float
-    slack: bool
+    #: ``int(Compression)``
+    mode: int
+
+    @property
+    def slack(self) -> bool:
+        """Tension-only (``SLACK`` or ``TENSION_ONLY``): no force in a segment at rest shorter than its rest length."""
+        return self.mode != Compression.SPRING
 
 
 class StringLaw:
@@ -102,8 +174,8 @@ class StringLaw:
     stiffness: float
     #: Kelvin-Voigt time constant tau
     internal: float
-    #: tension-only (no force at all in a slack segment)
-    slack: bool
+    #: how compression is treated
+    compression: Compression
     #: whether T = stiffness (lam - 1) (the paper's closed forms apply)
     is_linear: bool = False
 
@@ -119,7 +191,15 @@ class StringLaw:
         # copies: writable, contiguous arrays (a read-only table would be a second compiled signature)
         strain, tension = (np.array(a, dtype=float) for a in self._table())
         return LawTable(strain, tension, np.diff(tension) / np.diff(strain), float(self.stiffness),
-                        float(self.stiffness * self.internal), bool(self.slack))
+                        float(self.stiffness * self.internal), int(self.compression))
+
+    @property
+    def slack(self) -> bool:
+        """Tension-only (``SLACK`` or ``TENSION_ONLY``): what the statics see (at rest both are ``T_el^+``)."""
+        return self.compression != Compression.SPRING
+
+    def _compression(self) -> None:
+        object.__setattr__(self, "compression", Compression.of(self.compression))
 
     def evaluate(self, stretch: np.ndarray, stretch_rate: np.ndarray,
                  theta: np.ndarray | float = 0.0) -> LawState:
@@ -134,12 +214,29 @@ class StringLaw:
         theta_coef = np.full_like(stretch, -self.stiffness)
         viscous = np.full_like(stretch, self.stiffness * self.internal)
         taut = elastic > 0.0
-        if self.slack:
+        mode = self.compression
+        if mode == Compression.SLACK:
             elastic = np.where(taut, elastic, 0.0)
             slope = np.where(taut, slope, 0.0)
             viscous = np.where(taut, viscous, 0.0)
             theta_coef = np.where(taut, theta_coef, 0.0)
-        return LawState(elastic + viscous * stretch_rate, elastic, slope, viscous, theta_coef, taut)
+        if mode != Compression.TENSION_ONLY:
+            tension = elastic + viscous * stretch_rate
+            return LawState(tension, elastic, slope, viscous, theta_coef, taut, slope,
+                            viscous * stretch_rate * stretch_rate, np.zeros_like(tension), 2 * viscous * stretch_rate)
+        total = elastic + viscous * stretch_rate
+        pulls = total > 0.0
+        stored = np.where(taut, elastic, 0.0)
+        elastic_slope = np.where(taut, slope, 0.0)
+        tension = np.where(pulls, total, 0.0)
+        rate_coef = np.where(pulls, viscous, 0.0)
+        # q = (T - T_el^+) lam' by branch (module docstring); c lam'^2 where both pull, without the cancellation
+        q = np.where(pulls == taut, rate_coef * stretch_rate * stretch_rate, (tension - stored) * stretch_rate)
+        q_rate = np.where(pulls == taut, 2 * rate_coef * stretch_rate, np.where(pulls, total + viscous * stretch_rate,
+                                                                                 -stored))
+        q_stretch = np.where(pulls == taut, 0.0, np.where(pulls, slope, -elastic_slope) * stretch_rate)
+        return LawState(tension, stored, np.where(pulls, slope, 0.0), rate_coef, np.where(pulls, theta_coef, 0.0),
+                        taut, elastic_slope, q, q_stretch, q_rate)
 
     def elastic_tension(self, stretch: np.ndarray) -> np.ndarray:
         """Static tension ``T_el(lam)`` (0 in a slack segment of a tension-only law)."""
@@ -173,14 +270,17 @@ class LinearLaw(StringLaw):
         ``SE`` (EA).
     internal : float
         Kelvin-Voigt time constant ``tau``.
-    slack : bool
-        Tension-only.
+    compression : Compression, str or bool
+        How compression is treated (a bool: ``True`` is ``SLACK``).
     """
 
     stiffness: float
     internal: float = 0.0
-    slack: bool = False
+    compression: Compression = Compression.SPRING
     is_linear: bool = field(default=True, init=False)
+
+    def __post_init__(self) -> None:
+        self._compression()
 
     def _elastic(self, strain):
         return self.stiffness * strain, np.full_like(strain, self.stiffness)
@@ -211,20 +311,21 @@ class TabulatedLaw(StringLaw):
     strain, tension : array_like
         Table points ``(lam - 1, T)``, starting at ``(0, 0)``, both strictly
         increasing. Beyond the last point the last slope continues; below
-        zero strain a spring chain (``slack = False``) pushes back with the
+        zero strain a spring chain (``SPRING``) pushes back with the
         first slope.
     internal : float
         Kelvin-Voigt time constant (viscous coefficient ``internal * stiffness``).
-    slack : bool
-        Tension-only.
+    compression : Compression, str or bool
+        How compression is treated (a bool: ``True`` is ``SLACK``).
     """
 
     strain: np.ndarray
     tension: np.ndarray
     internal: float = 0.0
-    slack: bool = False
+    compression: Compression = Compression.SPRING
 
     def __post_init__(self) -> None:
+        self._compression()
         e = np.asarray(self.strain, float)
         T = np.asarray(self.tension, float)
         if e.ndim != 1 or e.shape != T.shape or e.size < 2:
@@ -278,9 +379,9 @@ def law_from_case(case) -> StringLaw:
     """The tension law of a validated case (``string.stiffness`` a number or ``{table = ...}``)."""
     s = case.string
     tau = resolve_damping(case).internal
-    slack = s.compression == "slack"
+    mode = Compression.of(s.compression)
     table = s.table
     if table is not None:
         pts = np.asarray(table, float)
-        return TabulatedLaw(pts[:, 0], pts[:, 1], tau, slack)
-    return LinearLaw(s.stiffness, tau, slack)
+        return TabulatedLaw(pts[:, 0], pts[:, 1], tau, mode)
+    return LinearLaw(s.stiffness, tau, mode)
