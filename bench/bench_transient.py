@@ -165,13 +165,13 @@ def print_row(r: dict) -> None:
           f"{r['steps']:>8} {work}  {r['ran']}", flush=True)
 
 
-def print_pairs(N: int, cat_row: dict, md_row: dict, pairs: int, workdir: Path) -> None:
+def print_pairs(N: int, cat_row: dict, md_row: dict, pairs: int, workdir: Path, compression: str) -> None:
     """``pairs`` runs of catenaria's and MoorDyn's cheapest settings, alternating; the median of the ratios."""
     method, _, rtol = cat_row["setting"].split()
     factor = float(md_row["setting"].split()[2])
     ratios = []
     for _ in range(pairs):
-        wc = run_catenaria(N, method, float(rtol))["wall"]
+        wc = run_catenaria(N, method, float(rtol), compression)["wall"]
         wm = run_moordyn(N, factor, workdir)["wall"]
         ratios.append(wm / wc)
     print(f"{N:>5} | {cat_row['setting']} vs MoorDyn {md_row['setting']}: MoorDyn / catenaria median "
@@ -183,7 +183,8 @@ def main(argv=None) -> int:
     ap.add_argument("--quick", action="store_true", help="N = 100, 200")
     ap.add_argument("--sizes", type=int, nargs="+", help="the N to measure")
     ap.add_argument("--repeats", type=int, default=3, help="repeats per setting (median wall)")
-    ap.add_argument("--compression", default="slack", help="string.compression of catenaria's line")
+    ap.add_argument("--compression", default="slack", choices=("slack", "tension_only"),
+                    help="string.compression of catenaria's line (MoorDyn's law is its own either way)")
     ap.add_argument("--check-ref", action="store_true", help="check the reference against IDA at every N")
     ap.add_argument("--ida-up-to", type=int, default=400, help="largest N with the IDA rows (slow)")
     ap.add_argument("--pairs", type=int, default=0,
@@ -225,7 +226,7 @@ def main(argv=None) -> int:
                 c = cheapest([r for r in rows if r["tool"] == "catenaria"])
                 m = cheapest([r for r in rows if r["tool"] == "MoorDyn"])
                 if c and m:
-                    print_pairs(N, c, m, args.pairs, Path(tmp))
+                    print_pairs(N, c, m, args.pairs, Path(tmp), args.compression)
     print(f"\ntotal benchmark time: {time.perf_counter() - start:.1f} s")
     return 0
 
