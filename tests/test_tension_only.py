@@ -114,7 +114,12 @@ def test_the_jacobian_tests_meet_every_branch():
 
 @pytest.mark.parametrize("dim", [2, 3])
 def test_imex_forces_are_the_chains_forces(dim):
-    """The IMEX force kernel on the one branch of the law: the chain's forces, and its damping part dissipates D'."""
+    """The IMEX force kernel, each segment on the law's own branch: the chain's forces; its damping part dissipates D'.
+
+    The branch of the continuous law is "pulls" (``T_el + c lam' > 0``: the
+    kernel's switch function ``el``) or not; off, the stretched spring's
+    stored share is cancelled by a dissipating one (power ``-T_el lam'``).
+    """
     from catenaria.imex.forces import chain_forces, rhs_parameters
 
     L, LAM, EA = 100.0, 500.0 / 9.81, 5e7
@@ -143,7 +148,9 @@ def test_imex_forces_are_the_chains_forces(dim):
     P = rhs_parameters(chain, case.gravity, 0.0)
     F, Fd = np.zeros(r.shape), np.zeros(r.shape)
     el, C, K = np.zeros(chain.N), np.zeros((chain.N, dim, dim)), np.zeros((chain.N, dim, dim))
-    chain_forces(r, v, np.ones(chain.N), P, F, Fd, el, C, K, True)
+    pulls = (seg.tension > 0.0).astype(float)
+    chain_forces(r, v, pulls, P, F, Fd, el, C, K, True)
+    assert np.array_equal(el > 0.0, pulls > 0.0)
     free = chain.free_nodes.astype(bool)
     scale = EA / 100
     assert np.allclose(F[free], -lay.blocks(res)[:, lay.v][free], rtol=1e-12, atol=1e-9 * scale)
@@ -312,7 +319,7 @@ def ida_reference():
 @pytest.mark.parametrize("rtol", [1e-4, 1e-6])
 def test_imex_agrees_with_ida_on_the_release(ida_reference, rtol):
     result = simulate(line(method="imex", rtol=rtol, atol=min(1e-9, 1e-2 * rtol)), None, progress=False)
-    assert result.stats["solver_imex_steps"] > 0 and result.stats["solver_imex_switches"] == 0  # one branch
+    assert result.stats["solver_imex_steps"] > 0 and result.stats["solver_imex_switches"] > 0  # kinks located
     error = float(np.max(np.linalg.norm(positions(result.dataset()) - ida_reference, axis=-1))) / L
     assert error <= 10 * rtol
 

@@ -60,11 +60,38 @@ def rhs_parameters(chain, gravity, t: float) -> tuple:
 
 
 @_jit
+def _branch(elastic, slope, visc, rate, L, hj, tau_t, on, mode):
+    """One segment on its branch: ``fe, fa, a, kv, ks, kg, switch``.
+
+    The axial force ``fe + fa`` (``fe`` the stored share, ``fa`` the
+    dissipating one), the transverse lag ``a``, the blocks' coefficients
+    (``C = kv e e^T + a (I - e e^T)``, ``K = ks e e^T + kg (I - e e^T)``)
+    and the function whose sign change switches the branch. ``on``: the
+    taut (pulling) branch. A tension-only law (``"slack"``): the elastic
+    tension switches; off, no force. The continuous tension-only law: the
+    total tension ``T_el + c lam'`` switches; on, it is that total
+    (extrapolated), off it is zero (the stored share cancelled by the
+    dissipating one, whose power is ``-T_el^+ lam'``), the lag
+    ``tau_t T_el^+`` on both.
+    """
+    kv = visc / hj
+    if mode == _kernels.TENSION_ONLY:
+        stored = max(elastic, 0.0)
+        total = elastic + kv * rate
+        a = tau_t * stored / L
+        if on:
+            return stored, total - stored, a, kv, slope / hj, stored / L, total
+        return stored, -stored, a, 0.0, 0.0, 0.0, total
+    if on:
+        return elastic, kv * rate, tau_t * max(elastic, 0.0) / L, kv, slope / hj, max(elastic, 0.0) / L, elastic
+    return 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, elastic
+
+
+@_jit
 def _chain_forces2(r, v, mask, P, F, Fd, el, C, K, jac):
     """:func:`chain_forces` in 2-D, in scalars (the common case; ~2.4x faster than the general loops)."""
     mass, h, drag, tau_t, g = P[1], P[2], P[3], P[4], P[5]
-    st, tt, sl, stiff, visc = P[7], P[8], P[9], P[10], P[11]
-    continuous = P[12] == _kernels.TENSION_ONLY
+    st, tt, sl, stiff, visc, mode = P[7], P[8], P[9], P[10], P[11], P[12]
     n = r.shape[0]
     for i in range(n):
         m = drag * mass[i]
@@ -77,20 +104,8 @@ def _chain_forces2(r, v, mask, P, F, Fd, el, C, K, jac):
         u0, u1 = v[j + 1, 0] - v[j, 0], v[j + 1, 1] - v[j, 1]
         rate = e0 * u0 + e1 * u1
         elastic, slope, vs = _kernels.law_point(L / h[j], 0.0, 0.0, st, tt, sl, stiff, visc, _kernels.SPRING)[1:4]
-        el[j] = elastic
-        if mask[j] > 0.0:
-            kv = vs / h[j]
-            a = tau_t * max(elastic, 0.0) / L
-            kg = max(elastic, 0.0) / L
-            if continuous:  # max(0, T_el + c lam'): the stored share T_el^+, the dissipating one T - T_el^+
-                T = elastic + kv * rate
-                if T <= 0.0:
-                    T, kv, slope = 0.0, 0.0, 0.0
-                kg = T / L
-                fe = max(elastic, 0.0)
-                fa = T - fe
-            else:
-                fe, fa = elastic, kv * rate
+        fe, fa, a, kv, ks, kg, el[j] = _branch(elastic, slope, vs, rate, L, h[j], tau_t, mask[j] > 0.0, mode)
+        if mask[j] > 0.0 or mode == _kernels.TENSION_ONLY:
             fd0 = fa * e0 + a * (u0 - rate * e0)
             fd1 = fa * e1 + a * (u1 - rate * e1)
             f0, f1 = fe * e0 + fd0, fe * e1 + fd1
@@ -103,7 +118,6 @@ def _chain_forces2(r, v, mask, P, F, Fd, el, C, K, jac):
             Fd[j + 1, 0] -= fd0
             Fd[j + 1, 1] -= fd1
             if jac:
-                ks = slope / h[j]
                 e00, e01, e11 = e0 * e0, e0 * e1, e1 * e1
                 C[j, 0, 0], C[j, 1, 1] = kv * e00 + a * (1.0 - e00), kv * e11 + a * (1.0 - e11)
                 C[j, 0, 1] = C[j, 1, 0] = (kv - a) * e01
@@ -125,11 +139,10 @@ def chain_forces(r, v, mask, P, F, Fd, el, C, K, jac):
     compression is one branch, all ones). The scheme holds the mode of every segment
     fixed within a step and switches it where the elastic tension crosses
     zero (:data:`el` returns it per segment), so that the forces are smooth
-    inside a step. ``compression = "tension_only"`` is one branch too: its
-    force ``max(0, T_el + c lam')`` is continuous, so it is taken as it is at
-    every call (each stage on the branch its own state is on; the blocks
-    ``C, K`` of the state they are evaluated at, zero axial parts where the
-    segment does not pull; the step control meets the kink). With ``mask`` equal to the law's own state (``el > 0``)
+    inside a step. ``compression = "tension_only"`` switches where its total
+    tension ``T_el + c lam'`` crosses zero (``el`` returns that): on, the
+    total (extrapolated); off, no axial force; the transverse lag on both
+    (:func:`_branch`). With ``mask`` equal to the law's own state (``el > 0``)
     these are the forces of :meth:`Chain.residual` (tested).
 
     Fills ``F`` with the net force per node (springs, damping, drag and
@@ -142,8 +155,7 @@ def chain_forces(r, v, mask, P, F, Fd, el, C, K, jac):
     terms are left out, which the W-method's order allows).
     """
     mass, h, drag, tau_t, g = P[1], P[2], P[3], P[4], P[5]
-    st, tt, sl, stiff, visc = P[7], P[8], P[9], P[10], P[11]
-    continuous = P[12] == _kernels.TENSION_ONLY
+    st, tt, sl, stiff, visc, mode = P[7], P[8], P[9], P[10], P[11], P[12]
     n, dim = r.shape
     if dim == 2:
         _chain_forces2(r, v, mask, P, F, Fd, el, C, K, jac)
@@ -167,20 +179,8 @@ def chain_forces(r, v, mask, P, F, Fd, el, C, K, jac):
             e[c] /= L
             rate += e[c] * du[c]
         elastic, slope, vs = _kernels.law_point(L / h[j], 0.0, 0.0, st, tt, sl, stiff, visc, _kernels.SPRING)[1:4]
-        el[j] = elastic
-        if mask[j] > 0.0:
-            kv = vs / h[j]
-            a = tau_t * max(elastic, 0.0) / L
-            kg = max(elastic, 0.0) / L
-            if continuous:
-                T = elastic + kv * rate
-                if T <= 0.0:
-                    T, kv, slope = 0.0, 0.0, 0.0
-                kg = T / L
-                fe = max(elastic, 0.0)
-                fa = T - fe
-            else:
-                fe, fa = elastic, kv * rate
+        fe, fa, a, kv, ks, kg, el[j] = _branch(elastic, slope, vs, rate, L, h[j], tau_t, mask[j] > 0.0, mode)
+        if mask[j] > 0.0 or mode == _kernels.TENSION_ONLY:
             for c in range(dim):
                 fd = fa * e[c] + a * (du[c] - rate * e[c])
                 f = fe * e[c] + fd
@@ -189,7 +189,6 @@ def chain_forces(r, v, mask, P, F, Fd, el, C, K, jac):
                 Fd[j, c] += fd
                 Fd[j + 1, c] -= fd
             if jac:
-                ks = slope / h[j]
                 for c in range(dim):
                     for q in range(dim):
                         ee = e[c] * e[q]

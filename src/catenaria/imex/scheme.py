@@ -273,7 +273,7 @@ def laplacian(Kb, x, out, add):
 
 @_jit
 def crossing(ra, rb, va, vb, qa, qb, wa, wb, hh, hj, P):
-    """First fraction of the step where the segment's elastic tension changes sign (bisection).
+    """First fraction of the step where the segment's elastic tension (``"tension_only"``: ``T_el + c lam'``) changes sign (bisection).
 
     The segment joins nodes a and b, at ``ra, rb`` with velocities ``va, vb``
     at the step's start and ``qa, qb``, ``wa, wb`` at its end; its length
@@ -282,6 +282,7 @@ def crossing(ra, rb, va, vb, qa, qb, wa, wb, hh, hj, P):
     rest length ``hj``).
     """
     st, tt, sl, stiff, visc = P[7], P[8], P[9], P[10], P[11]
+    total = P[12] == _kernels.TENSION_ONLY  # the switch of the continuous law: T_el + c lam' (lam' of the interpolant)
     dim = ra.size
     lo, hi = 0.0, 1.0
     taut = True
@@ -289,12 +290,20 @@ def crossing(ra, rb, va, vb, qa, qb, wa, wb, hh, hj, P):
         th = 0.0 if it == 0 else 0.5 * (lo + hi)
         h00, h10 = 2 * th**3 - 3 * th**2 + 1, th**3 - 2 * th**2 + th
         h01, h11 = -2 * th**3 + 3 * th**2, th**3 - th**2
+        g00, g10, g01, g11 = 6 * th**2 - 6 * th, 3 * th**2 - 4 * th + 1, -6 * th**2 + 6 * th, 3 * th**2 - 2 * th
         s = 0.0
+        sd = 0.0
         for c in range(dim):
             d = (h00 * (rb[c] - ra[c]) + h10 * hh * (vb[c] - va[c]) + h01 * (qb[c] - qa[c])
                  + h11 * hh * (wb[c] - wa[c]))
+            dd = (g00 * (rb[c] - ra[c]) + g10 * hh * (vb[c] - va[c]) + g01 * (qb[c] - qa[c])
+                  + g11 * hh * (wb[c] - wa[c])) / hh
             s += d * d
-        side = _kernels.law_point(math.sqrt(s) / hj, 0.0, 0.0, st, tt, sl, stiff, visc, _kernels.SPRING)[1] > 0.0
+            sd += d * dd
+        switch = _kernels.law_point(math.sqrt(s) / hj, 0.0, 0.0, st, tt, sl, stiff, visc, _kernels.SPRING)[1]
+        if total:
+            switch += visc / hj * sd / math.sqrt(s)
+        side = switch > 0.0
         if it == 0:
             taut = side
         elif side == taut:
@@ -407,8 +416,8 @@ def advance(y, t, t_end, h, rtol, atol, hmax, max_steps, P, idx, mass, free, sta
         b[i], be[i] = B[i], B[i] - BHAT[i]
         for j in range(3):
             alpha[i, j], gam[i, j] = ALPHA[i][j], GAMMAS[i][j]
-    slack = P[12] == _kernels.SLACK  # the one law with a jump: a law that carries compression has one branch,
-    # so has the continuous tension-only law (the step control meets its kink): nothing to switch
+    slack = P[12] != _kernels.SPRING  # a law that carries compression has one branch: nothing to switch
+    impacts = P[12] == _kernels.SLACK  # a snap of "slack" is an impact; "tension_only"'s switch is a kink
     if mask[0] < 0.0:
         chain_forces(r, v, mask, P, F, Fd, el0, C, K, False)
         for j in range(N):
@@ -510,9 +519,9 @@ def advance(y, t, t_end, h, rtol, atol, hmax, max_steps, P, idx, mass, free, sta
             if slack and ((el1[j] > 0.0) != (mask[j] > 0.0) or j == located):
                 mask[j] = 1.0 - mask[j]
                 switched = True
-                if mask[j] > 0.0:
+                if mask[j] > 0.0 and impacts:
                     impact = IMPACT_STEPS
-                if j == located and mask[j] > 0.0:  # a snap: the impact's time, (visc / h) (1/m_j + 1/m_j+1)
+                if j == located and mask[j] > 0.0 and impacts:  # a snap: the impact's time, (visc / h) (1/m_j + 1/m_j+1)
                     rate = P[11] / P[2][j] * (free[j] / mass[j] + free[j + 1] / mass[j + 1])
                     h_impact = min(h_impact, 1.0 / rate) if rate > 0.0 else h_impact
         for i_ in range(n):
