@@ -36,6 +36,7 @@ Run::
     .venv/bin/python bench/bench_transient.py --quick    # N = 100, 200
     .venv/bin/python bench/bench_transient.py --sizes 400 --repeats 1
     .venv/bin/python bench/bench_transient.py --quick --compression tension_only
+    .venv/bin/python bench/bench_transient.py --quick --compression slack tension_only   # both laws, one process
     .venv/bin/python bench/bench_transient.py --quick --pairs 5   # + interleaved runs of the cheapest settings
 """
 
@@ -121,7 +122,24 @@ def cheapest(rows: list[dict]) -> dict | None:
 
 
 def measure(N: int, args, workdir: Path) -> dict:
-    comp = args.compression
+    rows = []
+    for comp in args.compression:
+        rows += measure_catenaria(N, args, comp)
+    md_ref_factor = 0.7 / (16 if N <= 200 else 4)
+    t0 = time.perf_counter()
+    mref = run_moordyn(N, md_ref_factor, workdir)
+    print(f"  reference MoorDyn: RK4 dt = {md_ref_factor:.4g} dl/c ({time.perf_counter() - t0:.1f} s)", flush=True)
+    for f in MD_FACTORS:
+        r = median_of(lambda: run_moordyn(N, f, workdir), args.repeats)
+        r.update(tool="MoorDyn", setting=f"dt = {f:g} dl/c", rtol=math.nan, err=error(r, mref), perr=peak_error(r, mref))
+        rows.append(r)
+        print_row(r)
+    return dict(rows=rows)
+
+
+def measure_catenaria(N: int, args, comp: str) -> list[dict]:
+    """catenaria's rows at one ``string.compression``, each law against its own reference."""
+    print(f"  catenaria, string.compression = '{comp}'", flush=True)
     t0 = time.perf_counter()
     imex_ref = run_catenaria(N, "imex", 1e-8, comp) if N > 200 or N == 100 or args.check_ref else None
     if imex_ref is not None:
@@ -136,10 +154,6 @@ def measure(N: int, args, workdir: Path) -> dict:
     else:
         cref = imex_ref
         print("  reference catenaria: IMEX rtol 1e-8 atol 1e-10", flush=True)
-    md_ref_factor = 0.7 / (16 if N <= 200 else 4)
-    t0 = time.perf_counter()
-    mref = run_moordyn(N, md_ref_factor, workdir)
-    print(f"  reference MoorDyn: RK4 dt = {md_ref_factor:.4g} dl/c ({time.perf_counter() - t0:.1f} s)", flush=True)
     rows = []
     for method, rtols in CAT_SETTINGS.items():
         if method == "ida" and N > args.ida_up_to:
@@ -147,34 +161,29 @@ def measure(N: int, args, workdir: Path) -> dict:
         for rtol in rtols:
             r = median_of(lambda: run_catenaria(N, method, rtol, comp), args.repeats)
             r.update(tool="catenaria", setting=f"{method} rtol {rtol:g}", rtol=rtol, err=error(r, cref),
-                     perr=peak_error(r, cref))
+                     perr=peak_error(r, cref), comp=comp)
             rows.append(r)
             print_row(r)
-    for f in MD_FACTORS:
-        r = median_of(lambda: run_moordyn(N, f, workdir), args.repeats)
-        r.update(tool="MoorDyn", setting=f"dt = {f:g} dl/c", rtol=math.nan, err=error(r, mref), perr=peak_error(r, mref))
-        rows.append(r)
-        print_row(r)
-    return dict(rows=rows)
+    return rows
 
 
 def print_row(r: dict) -> None:
     per_rtol = f"{r['err'] / r['rtol']:>8.2f}" if r["rtol"] == r["rtol"] else f"{'':>8}"
     work = f"{r['rhs']:>8}" if r.get("rhs") else f"{'':>8}"
     print(f"  {r['tool']:<9} {r['setting']:<20} {r['wall']:>8.3f} {r['err']:>9.2e} {per_rtol} {r['perr']:>9.1e} "
-          f"{r['steps']:>8} {work}  {r['ran']}", flush=True)
+          f"{r['steps']:>8} {work}  {r['ran']}" + (f" ({r['comp']})" if "comp" in r else ""), flush=True)
 
 
-def print_pairs(N: int, cat_row: dict, md_row: dict, pairs: int, workdir: Path, compression: str) -> None:
+def print_pairs(N: int, cat_row: dict, md_row: dict, pairs: int, workdir: Path) -> None:
     """``pairs`` runs of catenaria's and MoorDyn's cheapest settings, alternating; the median of the ratios."""
     method, _, rtol = cat_row["setting"].split()
     factor = float(md_row["setting"].split()[2])
     ratios = []
     for _ in range(pairs):
-        wc = run_catenaria(N, method, float(rtol), compression)["wall"]
+        wc = run_catenaria(N, method, float(rtol), cat_row["comp"])["wall"]
         wm = run_moordyn(N, factor, workdir)["wall"]
         ratios.append(wm / wc)
-    print(f"{N:>5} | {cat_row['setting']} vs MoorDyn {md_row['setting']}: MoorDyn / catenaria median "
+    print(f"{N:>5} | {cat_row['setting']} ({cat_row['comp']}) vs MoorDyn {md_row['setting']}: MoorDyn / catenaria median "
           f"{statistics.median(ratios):.2f} (range {min(ratios):.2f}-{max(ratios):.2f}, {pairs} pairs)", flush=True)
 
 
@@ -183,8 +192,8 @@ def main(argv=None) -> int:
     ap.add_argument("--quick", action="store_true", help="N = 100, 200")
     ap.add_argument("--sizes", type=int, nargs="+", help="the N to measure")
     ap.add_argument("--repeats", type=int, default=3, help="repeats per setting (median wall)")
-    ap.add_argument("--compression", default="slack", choices=("slack", "tension_only"),
-                    help="string.compression of catenaria's line (MoorDyn's law is its own either way)")
+    ap.add_argument("--compression", nargs="+", default=["slack"], choices=("slack", "tension_only"),
+                    help="string.compression of catenaria's line, one or both (MoorDyn's law is its own either way)")
     ap.add_argument("--check-ref", action="store_true", help="check the reference against IDA at every N")
     ap.add_argument("--ida-up-to", type=int, default=400, help="largest N with the IDA rows (slow)")
     ap.add_argument("--pairs", type=int, default=0,
@@ -193,7 +202,7 @@ def main(argv=None) -> int:
     sizes = args.sizes or ((100, 200) if args.quick else (100, 200, 400, 800))
     header(args, "bench_transient: work-precision of the release transient, catenaria vs MoorDyn v2 (RK4)", [
         f"released from the straight slack start, {T_END:g} s of motion; catenaria string.compression = "
-        f"'{args.compression}'",
+        f"{', '.join(repr(c) for c in args.compression)}",
         f"samples every {SAMPLE:g} s; error = max over nodes and t = {SAMPLE * ERROR_EVERY:g}, "
         f"{2 * SAMPLE * ERROR_EVERY:g}, ... of |r - r_ref| / l",
         "peak err = relative error of the largest end tension sampled; each tool against its own reference"])
@@ -210,23 +219,24 @@ def main(argv=None) -> int:
                 print_row(r)
             summary[N] = res["rows"]
     print(f"\n--- equal accuracy (error <= {ACCURACY:g} l): cheapest setting of each tool ---")
-    print(f"{'N':>5} | {'catenaria':<22} {'wall s':>8} {'error/l':>9} | {'MoorDyn':<16} {'wall s':>8} {'error/l':>9} | "
+    print(f"{'N':>5} | {'catenaria':<22} {'wall s':>8} {'error/l':>9} {'compression':<12} | {'MoorDyn':<16} {'wall s':>8} {'error/l':>9} | "
           f"{'MoorDyn / catenaria':>19}")
-    for N, rows in summary.items():
-        c = cheapest([r for r in rows if r["tool"] == "catenaria"])
+    for (N, rows), comp in ((item, comp) for item in summary.items() for comp in args.compression):
+        c = cheapest([r for r in rows if r["tool"] == "catenaria" and r["comp"] == comp])
         m = cheapest([r for r in rows if r["tool"] == "MoorDyn"])
         cs = f"{c['setting']:<22} {c['wall']:>8.3f} {c['err']:>9.2e}" if c else f"{'none':<22} {'':>8} {'':>9}"
+        cs += f" {comp:<12}"
         ms = f"{m['setting']:<16} {m['wall']:>8.3f} {m['err']:>9.2e}" if m else f"{'none':<16} {'':>8} {'':>9}"
         ratio = f"{m['wall'] / c['wall']:>19.2f}" if c and m else f"{'n/a':>19}"
         print(f"{N:>5} | {cs} | {ms} | {ratio}")
     if args.pairs:
         print("\n--- interleaved pairs of the cheapest settings (back to back: a change of load hits both) ---")
         with tempfile.TemporaryDirectory(prefix="bench_transient_") as tmp:
-            for N, rows in summary.items():
-                c = cheapest([r for r in rows if r["tool"] == "catenaria"])
+            for (N, rows), comp in ((item, comp) for item in summary.items() for comp in args.compression):
+                c = cheapest([r for r in rows if r["tool"] == "catenaria" and r["comp"] == comp])
                 m = cheapest([r for r in rows if r["tool"] == "MoorDyn"])
                 if c and m:
-                    print_pairs(N, c, m, args.pairs, Path(tmp), args.compression)
+                    print_pairs(N, c, m, args.pairs, Path(tmp))
     print(f"\ntotal benchmark time: {time.perf_counter() - start:.1f} s")
     return 0
 

@@ -357,3 +357,16 @@ def test_an_unknown_compression_names_the_allowed_values():
     assert "string.compression" in message
     for allowed in ("spring", "slack", "tension_only"):
         assert allowed in message
+
+
+def test_statics_and_modes_are_the_slack_ones():
+    """At rest lam' = 0: "tension_only"'s static state and natural modes are "slack"'s (a consistency check: a taut
+    static state is the same for every law, so this cannot tell the laws apart; the law-level test does)."""
+    import catenaria as cat
+
+    base = line(N=30, compression="slack")
+    other = base.updated({"string.compression": "tension_only"})
+    a, b = cat.discrete_static(base), cat.discrete_static(other)
+    np.testing.assert_array_equal(a.position, b.position)
+    ma, mb = cat.modes(base, 4), cat.modes(other, 4)
+    np.testing.assert_array_equal(ma.frequency.values, mb.frequency.values)
