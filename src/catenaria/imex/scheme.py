@@ -31,7 +31,12 @@ time scale ``1 / ((visc / h) (1 / m_j + 1 / m_j+1))``; its first
 :data:`IMPACT_UNCHECKED` steps skip the error test (the embedded solution is
 not L-stable: there it measures the impact's decaying stiff mode) unless the
 estimate exceeds :data:`IMPACT_ERR_MAX`. (A crossing and back within one
-step is not seen.)
+step is not seen.) The continuous tension-only law (``compression =
+"tension_only"``) is switched the same way where its total tension
+``T_el + c lam'`` crosses zero (a kink, not a jump: no impact follows, so
+none of the impact treatment); measured against letting the step control
+meet the kinks (each stage on its own state's branch), the location takes
+1.6-2.3x fewer attempts at equal error (formulation.md).
 
 Dissipated energy ``D``, per node: the stages' quadrature of the
 dissipated power (weights ``b``; third order for smooth motion), except in

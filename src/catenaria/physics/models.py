@@ -31,7 +31,7 @@ class StringModel:
     tabulated_laws : bool
         Takes a strain-tension table (else linear springs only).
     tension_only : bool
-        May be tension-only (``string.compression = "slack"``).
+        May be tension-only (``string.compression = "slack"`` or ``"tension_only"``).
     """
 
     name: str
