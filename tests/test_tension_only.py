@@ -21,6 +21,7 @@ from catenaria.integrate import simulate
 from catenaria.physics.laws import Compression, LinearLaw, TabulatedLaw
 
 from test_chain import TABLE, _case, _random_state
+from test_imex import EA as SE, G as G_LINE, L, LAM, line as imex_line, positions
 
 needs_numba = pytest.mark.skipif(not kernels.AVAILABLE, reason="numba is not installed")
 
@@ -122,10 +123,9 @@ def test_imex_forces_are_the_chains_forces(dim):
     """
     from catenaria.imex.forces import chain_forces, rhs_parameters
 
-    L, LAM, EA = 100.0, 500.0 / 9.81, 5e7
     end_b = [80.0, 0.0] if dim == 2 else [80.0, 5.0, 0.0]
     case = load_case({
-        "string": {"length": L, "density": LAM, "stiffness": EA, "compression": "tension_only"},
+        "string": {"length": L, "density": LAM, "stiffness": SE, "compression": "tension_only"},
         "gravity": {"g": 9.81}, "mesh": {"segments": 40},
         "ends": {"a": {"kind": "fixed", "position": [0.0] * dim}, "b": {"kind": "fixed", "position": end_b}},
         "damping": {"transverse_ratio": 0.05}, "initial": {"shape": "straight"},
@@ -144,7 +144,7 @@ def test_imex_forces_are_the_chains_forces(dim):
     res = np.zeros(lay.size)
     chain.residual(0.0, y, np.zeros(lay.size), res)
     seg = chain.segments(r, v)
-    assert min(_branches(seg.tension, EA * (seg.length / chain.h - 1.0))) > 0
+    assert min(_branches(seg.tension, SE * (seg.length / chain.h - 1.0))) > 0
     P = rhs_parameters(chain, case.gravity, 0.0)
     F, Fd = np.zeros(r.shape), np.zeros(r.shape)
     el, C, K = np.zeros(chain.N), np.zeros((chain.N, dim, dim)), np.zeros((chain.N, dim, dim))
@@ -152,7 +152,7 @@ def test_imex_forces_are_the_chains_forces(dim):
     chain_forces(r, v, pulls, P, F, Fd, el, C, K, True)
     assert np.array_equal(el > 0.0, pulls > 0.0)
     free = chain.free_nodes.astype(bool)
-    scale = EA / 100
+    scale = SE / 100
     assert np.allclose(F[free], -lay.blocks(res)[:, lay.v][free], rtol=1e-12, atol=1e-9 * scale)
     # the power of the damping part is the chain's dissipation rows (sum over every node: D' = diss)
     diss = -np.sum(lay.blocks(res)[:, lay.D])
@@ -282,22 +282,9 @@ def test_bouncing_limit_of_no_damping_is_slack():
 
 
 # -------------------------------------------------------------------------- the release of a stiff line
-L, CHORD, LAM, SE, G_LINE = 100.0, 80.0, 500.0 / 9.81, 5e7, 9.81
-
-
 def line(N=20, compression="tension_only", **run):
-    return load_case({
-        "string": {"length": L, "density": LAM, "stiffness": SE, "compression": compression},
-        "gravity": {"g": G_LINE},
-        "ends": {"a": {"kind": "fixed", "position": [0.0, 0.0]}, "b": {"kind": "fixed", "position": [CHORD, 0.0]}},
-        "mesh": {"segments": N},
-        "initial": {"shape": "straight"},
-        "run": {"t_end": 3.0, "output_interval": 0.25, **run},
-    })
-
-
-def positions(ds):
-    return np.stack([ds.x.values, ds.z.values], axis=-1)
+    """test_imex's stiff benchmark line (released from the straight slack start), with this law."""
+    return imex_line(N, **run).updated({"string.compression": compression})
 
 
 @pytest.mark.parametrize("method", ["ida", "imex"])
