@@ -75,7 +75,10 @@ SPRING, SLACK, TENSION_ONLY = 0, 1, 2
 
 @_jit
 def law_point(stretch, stretch_rate, theta, strain_tab, tension_tab, slopes, stiffness, viscous, mode):
-    """One segment's law: ``(tension, elastic, slope, viscous, theta_coefficient, taut, elastic_slope, q, dq/dlam, dq/dlam')``.
+    """One segment's law, the fields of :class:`~catenaria.physics.laws.LawState` in their order.
+
+    ``(tension, elastic, slope, viscous, theta_coefficient, taut,
+    elastic_slope, q, dq/dlam, dq/dlam')``.
 
     The same arithmetic as :meth:`StringLaw.evaluate` (table interval by
     ``searchsorted(side="right") - 1`` clipped to the table; ``mode`` the

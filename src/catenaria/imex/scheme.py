@@ -278,16 +278,17 @@ def laplacian(Kb, x, out, add):
 
 @_jit
 def crossing(ra, rb, va, vb, qa, qb, wa, wb, hh, hj, P):
-    """First fraction of the step where the segment's elastic tension (``"tension_only"``: ``T_el + c lam'``) changes sign (bisection).
+    """First fraction of the step where the segment's switch function changes sign (bisection).
 
     The segment joins nodes a and b, at ``ra, rb`` with velocities ``va, vb``
     at the step's start and ``qa, qb``, ``wa, wb`` at its end; its length
     inside the step is that of the cubic Hermite interpolants, its elastic
     tension the law's (:func:`~catenaria.discretisation.kernels.law_point`,
-    rest length ``hj``).
+    rest length ``hj``): its elastic tension, or for ``"tension_only"``
+    ``T_el + c lam'`` with ``lam'`` from the interpolants' derivatives.
     """
     st, tt, sl, stiff, visc = P[7], P[8], P[9], P[10], P[11]
-    total = P[12] == _kernels.TENSION_ONLY  # the switch of the continuous law: T_el + c lam' (lam' of the interpolant)
+    total = P[12] == _kernels.TENSION_ONLY
     dim = ra.size
     lo, hi = 0.0, 1.0
     taut = True
@@ -526,7 +527,7 @@ def advance(y, t, t_end, h, rtol, atol, hmax, max_steps, P, idx, mass, free, sta
                 switched = True
                 if mask[j] > 0.0 and impacts:
                     impact = IMPACT_STEPS
-                if j == located and mask[j] > 0.0 and impacts:  # a snap: the impact's time, (visc / h) (1/m_j + 1/m_j+1)
+                if j == located and mask[j] > 0.0 and impacts:  # a snap: the impact's time, (visc/h)(1/m_j + 1/m_j+1)
                     rate = P[11] / P[2][j] * (free[j] / mass[j] + free[j + 1] / mass[j + 1])
                     h_impact = min(h_impact, 1.0 / rate) if rate > 0.0 else h_impact
         for i_ in range(n):
