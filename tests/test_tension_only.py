@@ -272,7 +272,7 @@ def test_a_bouncing_mass_follows_its_closed_form(method):
 
 
 def test_bouncing_limit_of_no_damping_is_slack():
-    """c -> 0: the tension-only run converges to the slack run (first order in tau)."""
+    """c -> 0: the tension-only run converges to the slack run (at least first order in tau; measured second)."""
     gaps = []
     for tau in (1e-3, 1e-4):
         runs = [simulate(bouncer(comp, tau=tau, t_end=0.6, rtol=1e-9), None, progress=False).dataset()
