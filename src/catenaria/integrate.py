@@ -492,9 +492,10 @@ def simulate(
         The validated case (``string.stiffness`` must be finite).
     path : path-like or None
         Output netCDF file (written as a temporary file, moved into place at
-        the end whatever the outcome). ``None``: run into a temporary file
-        and keep the output in memory only (``result.dataset()``; for
-        notebooks); if the run raises, the temporary file is kept and its
+        the end whatever the outcome). ``None``: keep the output in memory
+        only (``result.dataset()``, the dataset :func:`open_output` would
+        read from the file; for notebooks and sweeps of small runs); if the
+        run raises, what it computed is saved to a temporary file whose
         path is noted on the exception.
     overwrite : bool
         Allow replacing an existing ``path``.
@@ -618,11 +619,13 @@ class _Run:
                               settle_time=self.settle.start if settled else float("nan"))
 
     # ----------------------------------------------------------- running
-    def execute(self, path: str | Path, *, overwrite: bool, progress: bool) -> RunResult:
-        from .output import RunWriter
+    def execute(self, path: str | Path | None, *, overwrite: bool, progress: bool) -> RunResult:
+        """Run, writing to ``path`` (None: keep the output in memory, :class:`~.output.MemoryRunWriter`)."""
+        from .output import MemoryRunWriter, RunWriter
 
         case = self.case
-        self.writer = RunWriter(path, case, self.mesh.s, case.dimension, overwrite=overwrite)
+        self.writer = (MemoryRunWriter(case, self.mesh.s, case.dimension) if path is None
+                       else RunWriter(path, case, self.mesh.s, case.dimension, overwrite=overwrite))
         self.wall0 = _time.perf_counter()
         with self.writer, self.interrupts.installed():
             if self.notes:
@@ -641,8 +644,9 @@ class _Run:
             self._record()
             self.writer.set_status(self.status, self.message)
         st = self.status
-        return RunResult(Path(self.writer.path), st, self.message, st == "settled",
-                         self.settle.start if st == "settled" else None, self.t, self.stats)
+        return RunResult(None if path is None else Path(self.writer.path), st, self.message, st == "settled",
+                         self.settle.start if st == "settled" else None, self.t, self.stats,
+                         _loaded=self.writer.dataset() if path is None else None)
 
     def _phases(self) -> None:
         y = None
@@ -803,23 +807,22 @@ class _Run:
 
 
 def _simulate_in_memory(case: Case, *, progress: bool, restart: str | Path | None) -> RunResult:
-    """``simulate(case, None)``: run into a temporary file, return the output loaded in memory."""
-    import shutil
+    """``simulate(case, None)``: the output kept in memory; a run that raises saves it to a temporary file."""
     import tempfile
 
-    tmpdir = Path(tempfile.mkdtemp(prefix="catenaria-"))
+    run = _Run(case, restart)
     try:
-        result = simulate(case, tmpdir / "run.nc", progress=progress, restart=restart)
+        return run.execute(None, overwrite=False, progress=progress)
     except BaseException as err:
-        if (tmpdir / "run.nc").exists() and hasattr(err, "add_note"):
-            err.add_note(f"the output up to the stop is in {tmpdir / 'run.nc'}")
-        else:
-            shutil.rmtree(tmpdir, ignore_errors=True)
+        if getattr(run, "writer", None) is not None and hasattr(err, "add_note"):
+            path = Path(tempfile.mkdtemp(prefix="catenaria-")) / "run.nc"
+            try:
+                run.writer.save(path)
+            except Exception as save_err:  # noqa: BLE001 - never hide the run's own error behind this one
+                err.add_note(f"saving the output up to the stop to {path} failed ({save_err})")
+            else:
+                err.add_note(f"the output up to the stop is in {path}")
         raise
-    result._loaded = result.dataset()
-    result.path = None
-    shutil.rmtree(tmpdir, ignore_errors=True)
-    return result
 
 
 def _event_message(case: Case, chain: Chain, t: float, y: np.ndarray, names: list[str]) -> str:

@@ -118,6 +118,13 @@ def _global_attrs(case: Case, *, kind: str, configuration: str, method: str) -> 
     }
 
 
+def _run_attrs(case: Case, method: str) -> dict[str, Any]:
+    """The global attributes a run output starts with (``status = "running"``)."""
+    attrs = _global_attrs(case, kind="run", configuration=configuration(*ends_from_case(case)), method=method)
+    attrs.update(status="running", status_reason="", settled=0, settle_time=math.nan, events="")
+    return attrs
+
+
 def _finalize(tmp: Path, path: Path) -> None:
     try:
         os.replace(tmp, path)
@@ -367,24 +374,9 @@ class RunWriter:
     ) -> None:
         self.path = check_writable(path, overwrite)
         self.tmp_path = partial_path(self.path)
-        self.dimension = int(dimension)
-        self.components = components(self.dimension)
-        s = np.asarray(s, dtype=float)
-        if s.ndim != 1 or s.size < 2:
-            raise ValueError(f"s must be a 1-D array of at least 2 node positions, got shape {s.shape}")
-        self.n_nodes = s.size
+        s = self._start(s, dimension)
         self.sync_every = 1 if sync_every is None else max(1, int(sync_every))  # None: set by _define
         self.sync_seconds = float(sync_seconds)
-        self.status = "running"
-        self._count = 0
-        self._written = 0
-        self._pending: list[dict[str, Any]] = []
-        self._last_time = -math.inf
-        self._closed = False
-        self._broken: str | None = None  # why the file can take no more data
-        self._synced_time = self._written_time = math.nan
-        self._schema = [v for v in schema.variables("run", self.dimension)]
-        self._sizes = {"s": self.n_nodes, "s_mid": self.n_nodes - 1}
 
         self.tmp_path.unlink(missing_ok=True)  # a stale leftover of a killed run
         try:
@@ -405,6 +397,26 @@ class RunWriter:
             self._abandon()
             raise
         self._last_sync = _time.monotonic()
+
+    def _start(self, s: Any, dimension: int) -> np.ndarray:
+        """The bookkeeping every writer shares (the file and the memory one); returns ``s`` checked."""
+        self.dimension = int(dimension)
+        self.components = components(self.dimension)
+        s = np.asarray(s, dtype=float)
+        if s.ndim != 1 or s.size < 2:
+            raise ValueError(f"s must be a 1-D array of at least 2 node positions, got shape {s.shape}")
+        self.n_nodes = s.size
+        self.status = "running"
+        self._count = 0
+        self._written = 0
+        self._pending: list[dict[str, Any]] = []
+        self._last_time = -math.inf
+        self._closed = False
+        self._broken: str | None = None  # why the file can take no more data
+        self._synced_time = self._written_time = math.nan
+        self._schema = [v for v in schema.variables("run", self.dimension)]
+        self._sizes = {"s": self.n_nodes, "s_mid": self.n_nodes - 1}
+        return s
 
     def _abandon(self) -> None:
         try:
@@ -453,9 +465,7 @@ class RunWriter:
             self.sync_every = ct
         nc["s"][:] = s
         nc["s_mid"][:] = 0.5 * (s[1:] + s[:-1])
-        attrs = _global_attrs(case, kind="run", configuration=configuration(*ends_from_case(case)), method=method)
-        attrs.update(status="running", status_reason="", settled=0, settle_time=math.nan, events="")
-        nc.setncatts(attrs)
+        nc.setncatts(_run_attrs(case, method))
 
     # ------------------------------------------------------------ writing
     @property
@@ -715,6 +725,91 @@ class RunWriter:
     def __repr__(self) -> str:
         state = "closed" if self._closed else "open"
         return f"RunWriter({str(self.path)!r}, {self._count} times, status={self.status!r}, {state})"
+
+
+def _as_read(value: Any) -> Any:
+    """A global attribute as netCDF4 reads it back (what :func:`open_output` gives)."""
+    if isinstance(value, str):
+        return value
+    if isinstance(value, np.ndarray):
+        return value.astype(float) if value.size != 1 else np.float64(value.ravel()[0])
+    if isinstance(value, (int, np.integer)):
+        return np.int64(value)
+    return np.float64(value)
+
+
+class MemoryRunWriter(RunWriter):
+    """A :class:`RunWriter` that keeps its records in memory: ``simulate(case, None)``.
+
+    Takes the same records and attributes, checked the same way, and at the
+    end gives the :class:`xarray.Dataset` that :func:`open_output` reads from
+    a :class:`RunWriter`'s file of the same run (tested): a run kept in
+    memory skips the file's header, flushes and read-back (~25 ms of a
+    0.2 s release at N = 100). :meth:`save` writes the records to a file
+    through a :class:`RunWriter` (an in-memory run that raises keeps its
+    output that way).
+
+    Parameters
+    ----------
+    case : Case
+    s : array_like, shape (N+1,)
+    dimension : {2, 3}
+    method : str, default "ida"
+    """
+
+    def __init__(self, case: Case, s: Any, dimension: int, *, method: str = "ida") -> None:
+        self.path = None
+        self.case = case
+        self.s = self._start(s, dimension)
+        self.sync_every = self.sync_seconds = math.inf  # nothing to flush
+        self._last_sync = _time.monotonic()
+        self._attrs = _run_attrs(case, method)
+
+    def append(self, t: float, state: Mapping[str, Any]) -> None:
+        # the records are kept for the whole run: copies, so that no caller's array can change them later
+        super().append(t, {k: np.array(v, dtype=float) if isinstance(v, np.ndarray) else v
+                           for k, v in state.items()})
+
+    def sync(self) -> None:
+        """Nothing to flush: the records stay in memory."""
+
+    def _set(self, attrs: dict[str, Any]) -> None:
+        self._attrs.update(attrs)
+
+    def close(self) -> None:
+        """Mark the writer closed (a run still ``running`` is recorded as ``interrupted``; idempotent)."""
+        if not self._closed and self.status == "running":
+            self.set_status("interrupted", "the writer was closed before the run reported an end status")
+        self._closed = True
+
+    def dataset(self) -> xr.Dataset:
+        """The records and attributes as :func:`open_output` reads them from the file of the same run."""
+        recs, dim = self._pending, self.dimension
+        time_var = schema.BY_NAME["time"]
+        coords = {
+            "s": ("s", self.s, schema.BY_NAME["s"].attrs()),
+            "s_mid": ("s_mid", 0.5 * (self.s[1:] + self.s[:-1]), schema.BY_NAME["s_mid"].attrs()),
+            "time": ("time", np.array([r["time"] for r in recs], dtype=float), {**time_var.attrs(), "units": "s"}),
+        }
+        data = {}
+        for var in self._schema:
+            if var.coordinate:
+                continue
+            shape = tuple(self._sizes[d] for d in var.dims) + ((dim,) if var.component is not None else ())
+            stacked = np.stack([r[var.key] for r in recs]) if recs else np.empty((0, *shape))
+            data[var.name] = (var.file_dims("run"), _record_value(var, stacked, dim), var.attrs())
+        return xr.Dataset(data, coords, {k: _as_read(v) for k, v in self._attrs.items()})
+
+    def save(self, path: str | os.PathLike[str]) -> Path:
+        """Write the records and attributes to a run file at ``path`` (through :class:`RunWriter`)."""
+        attrs = dict(self._attrs)
+        with RunWriter(path, self.case, self.s, self.dimension, method=str(attrs["method"])) as w:
+            for rec in self._pending:
+                w.append(rec["time"], rec)
+            w.set_attrs(**{k: v for k, v in attrs.items()
+                           if k not in {"status", "status_reason", "kind", "case", "Conventions"}})
+            w.set_status(self.status, str(attrs["status_reason"]))
+        return w.path
 
 
 # ---------------------------------------------------------------------- reading
