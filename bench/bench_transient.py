@@ -13,7 +13,7 @@ reference:
   ``run.atol = min(1e-9, 1e-2 rtol)``) against IDA at rtol 1e-10,
   atol 1e-12 (N <= 200; above, the IMEX scheme at rtol 1e-8, atol 1e-10,
   checked against IDA where ``--check-ref`` asks and always at N = 100);
-* MoorDyn (RK4 at dt = 0.7 and 0.35 dl/c, BA damping ratio 0.5 of the grid
+* MoorDyn (RK4 at dt = 1.3, 1.0, 0.7 and 0.35 dl/c, BA damping ratio 0.5 of the grid
   mode (ratio 1 makes RK4 at 0.7 dl/c unstable at N = 200: error 4e-2 l, measured), drag
   kd = 3 kg/m^2 in air as ``bench_moordyn.py``) against its
   own run at dt / 16 (N <= 200; dt / 4 above).
@@ -63,7 +63,10 @@ ERROR_EVERY = 10  # position error at every 10th sample: t = 0.5, 1.0, ...
 ACCURACY = 1e-5  # equal accuracy: error / l at most this
 ZETA, KD = 0.5, 3.0  # MoorDyn: drag of bench_moordyn's line, BA ratio 0.5 (1 is unstable at dt = 0.7 dl/c, N = 200)
 CAT_SETTINGS = {"auto": (3e-3, 1e-3, 3e-4, 1e-4, 3e-5, 1e-5, 1e-6), "ida": (1e-3, 1e-5, 1e-6, 1e-8)}
-MD_FACTORS = (0.7, 0.35)
+#: MoorDyn's steps, in dl/c: up to 1.3, where it still meets 1e-5 l at N = 100..400 (1.5e-6 .. 2.3e-6 l, measured;
+#: RK4's limit on the undamped grid mode is sqrt(2) dl/c: 1.35 gives 2.6e-3 l at N = 400, 1.4 gives 5e-3 l at
+#: N = 100). Until round 5 the grid stopped at 0.7, and every ratio printed was ~1.8x too kind to catenaria.
+MD_FACTORS = (1.3, 1.0, 0.7, 0.35)
 
 
 def atol_of(rtol: float) -> float:
@@ -151,7 +154,11 @@ def measure(N: int, args, workdir: Path) -> dict:
             rows.append(r)
             print_row(r)
     for f in MD_FACTORS:
-        r = median_of(lambda: run_moordyn(N, f, workdir), args.repeats)
+        try:
+            r = median_of(lambda: run_moordyn(N, f, workdir), args.repeats)
+        except Exception as err:  # MoorDyn stops on NaN positions: that step is past its stability limit
+            print(f"  MoorDyn   dt = {f:g} dl/c: failed ({err})", flush=True)
+            continue
         r.update(tool="MoorDyn", setting=f"dt = {f:g} dl/c", rtol=math.nan, err=error(r, mref), perr=peak_error(r, mref))
         rows.append(r)
         print_row(r)
