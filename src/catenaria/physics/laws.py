@@ -106,7 +106,9 @@ class LawState:
     tension : ndarray
         Total tension ``T`` (elastic, ``Theta`` and damping shares).
     elastic : ndarray
-        ``T`` without the damping share (the static tension).
+        The stored tension, whose integral is the stored energy: ``T``
+        without the damping share (the static tension; ``T_el^+`` for the
+        tension-only laws, where ``T - elastic`` is the dissipating share).
     slope : ndarray
         ``dT / d lam``.
     rate_coefficient : ndarray
@@ -117,7 +119,8 @@ class LawState:
         ``elastic > 0``.
     elastic_slope : ndarray
         ``d elastic / d lam`` (differs from ``slope`` only where a
-        ``TENSION_ONLY`` segment is slack with its spring stretched).
+        ``TENSION_ONLY`` segment pulls with its spring compressed or is slack
+        with it stretched).
     dissipation : ndarray
         Dissipated power per unit rest length ``q = (T - elastic) d lam/dt``
         (``>= 0``; the module docstring).
