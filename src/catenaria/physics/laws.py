@@ -35,7 +35,7 @@ Kelvin-Voigt coefficient:
 * ``SLACK`` -- tension-only as mooring codes do it: ``T = T_el + c lam'`` on
   a taut segment (``T_el > 0``), **no force at all** on a slack one, neither
   elastic nor viscous, so a fully slack line falls freely. The force jumps
-  by ``c lam'`` where a segment snaps taut or goes slack while stretching;
+  by ``c lam'`` where a segment snaps taut or goes slack with ``lam' != 0``;
 * ``TENSION_ONLY`` -- the continuous tension-only Kelvin-Voigt law
   ``T = max(0, T_el + c lam')``: never pushes and has no jump (a kink where
   ``T_el + c lam' = 0``). A taut segment that shortens fast goes slack
