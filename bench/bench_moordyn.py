@@ -26,18 +26,25 @@ straight slack segment between the supports, tension-only
   parameter rho Cd d is tuned. The tuning scan at N = 50 is printed and the
   fastest-settling stable setting is used for every N. Settled when the
   node speeds stay below 1e-5 sqrt(g l) and the end tension changes by less
-  than 1e-4 (relative) over five chunks.
+  than 1e-4 (relative) over five chunks. Also measured: the time MoorDyn takes
+  to come within ``NEAR`` = 1e-4 l of its own final state (every node, and
+  for good: the first chunk from which every later one is that close), and
+  its wall time to get there: the settle target of issue #19 compares
+  catenaria's settle with that.
 
 Per N: wall seconds to settle, the settled shape's largest node distance to
 the closed form (``catenaria.solve_static``, same nodes) / l, steps, the
 ratio MoorDyn / catenaria; the parabola-start rows; redistribution vs
 elastic cost at equal N; wall-time exponents over N = 400..3200; peak
 memory (child processes); the band / sparse linear-solver crossover.
+``--anatomy N`` splits one catenaria run by integrator (simulated span,
+steps, wall of each) and by time window.
 
 Run::
 
     .venv/bin/python bench/bench_moordyn.py                 # everything (long)
     .venv/bin/python bench/bench_moordyn.py --quick         # MoorDyn N = 50, catenaria up to 800
+    .venv/bin/python bench/bench_moordyn.py --sizes 400 800 1600 3200 --md-sizes --no-parabola  # the settle only
     .venv/bin/python bench/bench_moordyn.py --profile 200   # cProfile of one catenaria run
     .venv/bin/python bench/bench_moordyn.py --anatomy 200   # where its steps go: time windows, snaps
 """
@@ -69,6 +76,7 @@ from moordyn_driver import CHORD, EA, G, L, LAM, W, moordyn_dt, open_line  # noq
 CHUNK = 0.15 * math.sqrt(L / G)
 V_SETTLE = 1e-5 * math.sqrt(G * L)
 T_MAX = 600.0  # simulated seconds before a run counts as not settled
+NEAR = 1e-4  # MoorDyn's 'near its final state': every node within NEAR l of it
 MD_SIZES, CAT_SIZES = (50, 100, 200), (50, 100, 200, 400, 800, 1600, 3200)
 FIT_FROM = 400
 MD_SCAN = [(1.0, 1.0), (1.0, 3.0), (0.5, 5.0), (1.0, 5.0), (1.0, 10.0)]  # (zeta, rho Cd d [kg/m^2])
@@ -108,7 +116,9 @@ def run_catenaria(N: int, shape: str = "straight", model: str = "elastic", **run
     ds = res.dataset()
     xz = np.column_stack([ds.x.values[-1], ds.z.values[-1]])
     return dict(wall=wall, cpu=cpu, steps=int(res.stats["solver_steps"]), res_calls=int(res.stats["solver_residual_calls"]),
-                status=res.status, t=res.t_final, dist=shape_distance(xz, N))
+                status=res.status, t=res.t_final, dist=shape_distance(xz, N),
+                settle_t=res.settle_time if res.settle_time is not None else math.nan,
+                spans=res.stats.get("solver_method_spans", ""))
 
 
 def run_child(N: int, shape: str, model: str = "elastic", **run) -> dict:
@@ -124,10 +134,12 @@ def run_moordyn(N: int, zeta: float, kd: float, workdir: Path, t_max: float | No
     dt = moordyn_dt(N)
     t0, c0 = time.perf_counter(), time.process_time()
     speeds, tensions, status, xz = [], [], "not settled", None
+    history = []  # (t, wall, positions) per chunk: when did it come near its own final state
     with open_line(N, zeta, kd, workdir) as md:
         try:
             while md.t < t_max:
                 md.step(CHUNK)
+                history.append((md.t, time.perf_counter() - t0, md.positions_xz()))
                 speeds.append(md.max_speed())
                 tensions.append(md.end_tension())
                 if len(speeds) > 5 and max(speeds[-6:]) < V_SETTLE and \
@@ -140,8 +152,13 @@ def run_moordyn(N: int, zeta: float, kd: float, workdir: Path, t_max: float | No
         t = md.t
         if not status.startswith("failed"):
             xz = md.positions_xz()
+    t_near = wall_near = math.nan
+    if xz is not None and history:
+        far = [float(np.max(np.linalg.norm(p - xz, axis=1))) > NEAR * L for _, _, p in history]
+        k = len(far) - next((i for i, f in enumerate(reversed(far)) if f), len(far))  # first of the last run of near
+        t_near, wall_near = history[k][0], history[k][1]
     return dict(wall=wall, cpu=cpu, steps=int(round(t / dt)), status=status, t=t,
-                dist=shape_distance(xz, N) if xz is not None else math.nan)
+                dist=shape_distance(xz, N) if xz is not None else math.nan, t_near=t_near, wall_near=wall_near)
 
 
 # ------------------------------------------------------------------- helpers
@@ -208,8 +225,11 @@ def compare(args, workdir: Path, md_sizes, cat_sizes) -> dict:
     run_catenaria(50)  # warm-up: imports, netCDF, caches
     rows = {}
     print("--- straight (slack) start ---")
-    print(f"{'N':>5} | {'MoorDyn s':>9} {'status':>11} {'t':>6} {'steps':>8} {'dist/l':>8} | {'catenaria s':>11} "
-          f"{'status':>8} {'t':>6} {'steps':>6} {'dist/l':>8} {'peak MB':>8} | {'MD/cat':>7}")
+    print(f"{'N':>5} | {'MoorDyn s':>9} {'status':>11} {'t':>6} {'steps':>8} {'dist/l':>8} {'near s':>7} {'t near':>6} "
+          f"| {'catenaria s':>11} {'status':>8} {'t':>6} {'settle':>6} {'steps':>6} {'dist/l':>8} {'peak MB':>8} | "
+          f"{'MD/cat':>7} {'near/cat':>8}")
+    print(f"{'':>5}   ('near s', 't near': MoorDyn's wall and simulated time to come within {NEAR:g} l of its own "
+          "final state for good; 'near/cat' = that wall / catenaria's wall to settle)")
     for N in cat_sizes:
         reps = args.repeats or (3 if N <= 200 else 1)
         if N >= args.child_from:
@@ -218,13 +238,17 @@ def compare(args, workdir: Path, md_sizes, cat_sizes) -> dict:
             c = median_run(lambda: run_catenaria(N), reps)
         m = median_run(lambda: run_moordyn(N, zeta, kd, workdir), args.md_repeats) if N in md_sizes else None
         rows[N] = (m, c)
-        md = (f"{m['wall']:>9.2f} {m['status'][:11]:>11} {m['t']:>6.1f} {m['steps']:>8} {m['dist']:>8.1e}" if m
-              else f"{'':>9} {'':>11} {'':>6} {'':>8} {'':>8}")
+        md = (f"{m['wall']:>9.2f} {m['status'][:11]:>11} {m['t']:>6.1f} {m['steps']:>8} {m['dist']:>8.1e} "
+              f"{m['wall_near']:>7.2f} {m['t_near']:>6.1f}" if m
+              else f"{'':>9} {'':>11} {'':>6} {'':>8} {'':>8} {'':>7} {'':>6}")
         # a MoorDyn run that did not settle by T_MAX gives a lower bound of the ratio
         ratio = (('' if m['status'] == 'settled' else '>') + f"{m['wall'] / c['wall']:.1f}").rjust(7) if m else " " * 7
+        # not settled and never near its last state before t_max: a lower bound as well
+        near = ((">" if m["status"] != "settled" and m["t_near"] >= m["t"] - 1e-9 else "")
+                + f"{m['wall_near'] / c['wall']:.1f}").rjust(8) if m else " " * 8
         peak = f"{c['peak_mb']:>8.0f}" if "peak_mb" in c else f"{'-':>8}"
-        print(f"{N:>5} | {md} | {c['wall']:>11.2f} {c['status']:>8} {c['t']:>6.1f} {c['steps']:>6} {c['dist']:>8.1e} "
-              f"{peak} | {ratio}", flush=True)
+        print(f"{N:>5} | {md} | {c['wall']:>11.2f} {c['status']:>8} {c['t']:>6.1f} {c.get('settle_t', math.nan):>6.1f} "
+              f"{c['steps']:>6} {c['dist']:>8.1e} {peak} | {ratio} {near}   [{c.get('spans', '')}]", flush=True)
     return rows
 
 
@@ -252,7 +276,10 @@ def exponents(rows: dict, par: dict) -> None:
     if len(big) < 2:
         return
     print(f"\nwall-time exponent in N over N = {big[0]}..{big[-1]} (least squares of log wall vs log N):")
-    print(f"  straight start: {slope(big, [rows[N][1]['wall'] for N in big]):.2f}   (target <= 1.3)")
+    print(f"  straight start: {slope(big, [rows[N][1]['wall'] for N in big]):.2f}   (target <= 1.5, issue #19)")
+    for a, b in zip(big[:-1], big[1:]):
+        print(f"    {a}..{b}: {slope([a, b], [rows[a][1]['wall'], rows[b][1]['wall']]):.2f} (wall), "
+              f"{slope([a, b], [rows[a][1]['steps'], rows[b][1]['steps']]):.2f} (steps)")
     pb = [N for N in par if N >= FIT_FROM]
     if len(pb) >= 2:
         print(f"  parabola start: {slope(pb, [par[N]['wall'] for N in pb]):.2f}   (target <= 1.1)")
@@ -297,7 +324,36 @@ def anatomy(N: int) -> None:
     accepted times (times that pass every earlier one), so retried attempts
     are not counted as snaps.
     """
+    from catenaria import integrate
     from catenaria.discretisation.chain import Chain
+    from catenaria.imex import phase, scheme
+
+    walls = {"imex": 0.0, "ida": 0.0, "outputs": 0.0, "settle checks": 0.0}
+    windows = []  # imex: (t from, t to, accepted, rejected, switches, wall) per call of the compiled stepper
+    originals = (phase.run_phase, integrate._Run._phase, integrate._Run._emit, integrate.SettleTracker.update,
+                 phase.ImexStepper.advance)
+
+    def timed(fn, key):
+        def call(*a, **k):
+            w0 = time.perf_counter()
+            try:
+                return fn(*a, **k)
+            finally:
+                walls[key] += time.perf_counter() - w0
+        return call
+
+    def advance(self, y, t, target, max_steps):
+        before, w0 = self.stats.copy(), time.perf_counter()
+        out = originals[4](self, y, t, target, max_steps)
+        d = self.stats - before
+        windows.append((t, out[0], d[scheme.STEPS], d[scheme.REJECTED], d[scheme.SWITCHES], time.perf_counter() - w0))
+        return out
+
+    phase.run_phase = timed(originals[0], "imex")
+    integrate._Run._phase = timed(originals[1], "ida")
+    integrate._Run._emit = timed(originals[2], "outputs")
+    integrate.SettleTracker.update = timed(originals[3], "settle checks")
+    phase.ImexStepper.advance = advance
 
     times, slack = [], []
     inner = Chain.residual
@@ -315,6 +371,26 @@ def anatomy(N: int) -> None:
         r = run_catenaria(N)
     finally:
         Chain.residual = inner
+        (phase.run_phase, integrate._Run._phase, integrate._Run._emit, integrate.SettleTracker.update,
+         phase.ImexStepper.advance) = originals
+    print(f"--- integrators of the straight-start run at N = {N}: {r['spans']}; settled at t = {r['settle_t']:.2f}, "
+          f"wall {r['wall']:.2f} s ---")
+    print("  wall: " + ", ".join(f"{k} {v:.3f} s" for k, v in walls.items())
+          + "  (outputs and settle checks inside both integrators' walls)")
+    if windows:
+        W = np.array(windows)
+        print(f"  imex ({W[:, 2].sum():.0f} accepted, {W[:, 3].sum():.0f} rejected steps, {W[:, 4].sum():.0f} located "
+              f"switches; {1e6 * W[:, 5].sum() / max(W[:, 2].sum() + W[:, 3].sum(), 1):.0f} us per attempt):")
+        print(f"  {'window':>12} {'attempts':>9} {'per s':>8} {'switches':>8} {'wall s':>7} {'share':>6}")
+        edges = [0.0, 0.5, 1.0, 2.0, 3.0, 4.0, 8.0, max(8.0, float(W[-1, 1])) + 1.0]
+        for a, b in zip(edges[:-1], edges[1:]):
+            m = (W[:, 0] >= a) & (W[:, 0] < b)
+            if m.any():
+                n = W[m, 2].sum() + W[m, 3].sum()
+                print(f"  {f'[{a:g}, {b:.3g})':>12} {n:>9.0f} {n / (b - a):>8.0f} {W[m, 4].sum():>8.0f} "
+                      f"{W[m, 5].sum():>7.3f} {W[m, 5].sum() / W[:, 5].sum():>6.1%}")
+    if not times or not r["spans"].startswith("ida"):  # the snap table below is for runs IDA takes from the release
+        return
     t, S = np.array(times), np.array(slack)
     accepted = t >= np.maximum.accumulate(t)
     snaps = np.count_nonzero(S[accepted][:-1] & ~S[accepted][1:], axis=1)  # slack before, taut after
@@ -345,6 +421,11 @@ def child(spec: str) -> int:
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--quick", action="store_true", help="MoorDyn N = 50, catenaria N = 50..800")
+    ap.add_argument("--sizes", type=int, nargs="+", help="catenaria sizes (default 50..3200; --quick 50..800)")
+    ap.add_argument("--md-sizes", type=int, nargs="*",
+                    help="MoorDyn sizes (default 50 100 200; --quick 50); none: catenaria only")
+    ap.add_argument("--no-parabola", action="store_true",
+                    help="skip the parabola / redistribution rows and the linear-solver section")
     ap.add_argument("--repeats", type=int, default=0, help="catenaria repeats (default 3 for N <= 200, 1 above)")
     ap.add_argument("--md-repeats", type=int, default=1, help="MoorDyn repeats (default 1: tens of seconds each)")
     ap.add_argument("--child-from", type=int, default=800, help="run catenaria in a child process from this N on")
@@ -362,13 +443,20 @@ def main(argv=None) -> int:
         anatomy(args.anatomy)
         return 0
     md_sizes, cat_sizes = ((50,), (50, 100, 200, 400, 800)) if args.quick else (MD_SIZES, CAT_SIZES)
+    if args.sizes:
+        cat_sizes = tuple(args.sizes)
+    if args.md_sizes is not None:
+        md_sizes = tuple(args.md_sizes)
     header(args)
     start = time.perf_counter()
     with tempfile.TemporaryDirectory(prefix="bench_moordyn_") as tmp:
         rows = compare(args, Path(tmp), md_sizes, cat_sizes)
-    par, _ = parabola_and_models(args, cat_sizes)
+    par = {}
+    if not args.no_parabola:
+        par, _ = parabola_and_models(args, cat_sizes)
     exponents(rows, par)
-    linsolver_crossover()
+    if not args.no_parabola:
+        linsolver_crossover()
     print(f"\ntotal benchmark time: {time.perf_counter() - start:.1f} s")
     return 0
 
