@@ -705,7 +705,7 @@ class RunSpec(_Section):
     settle_dwell: NonNegativeFloat = Field(
         1.0, description="the settle criteria must hold this long (s) before the run stops"
     )
-    method: Literal["auto", "ida", "imex"] = Field(
+    method: Literal["auto", "ida", "imex", "settle"] = Field(
         "auto",
         description=(
             "time integration: 'ida' (SUNDIALS IDA, implicit BDF, every phase), 'imex' (compiled "
@@ -713,7 +713,9 @@ class RunSpec(_Section):
             "switches located; elastic string with still or free ends and constant gravity), 'auto' = "
             "imex while the line moves, IDA once it is nearly at rest or in a phase imex "
             "does not take; the redistribution model always runs on IDA; the file's 'method' "
-            "attribute says what ran"
+            "attribute says what ran; 'settle' = 'auto' that starts each phase on backward Euler with the "
+            "slack/taut snaps captured at the steps' ends (not located; steps independent of N): the "
+            "fastest way to the settled shape, a first-order transient (see docs/guide/performance.md)"
         ),
     )
     kernels: Literal["compiled", "numpy"] = Field(

@@ -659,7 +659,8 @@ class _Run:
             if self._imex(chain, phase_end):
                 from .imex.phase import run_phase
 
-                y, needs_ida = run_phase(self, chain, y, phase_end, switch=self.case.run.method == "auto")
+                y, needs_ida = run_phase(self, chain, y, phase_end, switch=self.case.run.method in ("auto", "settle"),
+                                         capture=self.case.run.method == "settle")
                 if not needs_ida:
                     if self.status == "settled":
                         break

@@ -27,6 +27,12 @@ smooth end of the benchmark release to IDA: N = 100, rtol 1e-3, t = 2.8 s,
 
 Unlike LSODA this does not switch back inside the phase (a release starts
 a new phase, which starts on this scheme again).
+
+``run.method = "settle"`` starts the phase on :mod:`.capture` instead
+(backward Euler, the snaps captured at the steps' ends, not located: a
+number of steps independent of N) and goes on with the scheme above, as
+``"auto"``, from the first output after a whole output interval in which
+no segment changed branch.
 """
 
 from __future__ import annotations
@@ -37,6 +43,8 @@ import numpy as np
 
 from ..errors import SolverFailure
 from ..stepping import absolute_tolerances, step_limit, step_note
+from ..physics.damping import case_time_scale
+from . import capture as _capture
 from . import scheme
 from .forces import rhs_parameters
 
@@ -67,11 +75,14 @@ class ImexStepper:
         return t, status
 
 
-def run_phase(run, chain, y: np.ndarray, phase_end: float, switch: bool) -> tuple[np.ndarray, bool]:
+def run_phase(run, chain, y: np.ndarray, phase_end: float, switch: bool,
+              capture: bool = False) -> tuple[np.ndarray, bool]:
     """Step one phase of ``run`` (a :class:`catenaria.integrate._Run`) with the ``imex`` scheme.
 
     Returns the last state and whether the phase still needs IDA from
     ``run.t`` on (``switch`` allowed and the motion became stiff-dominated).
+    ``capture``: start on :mod:`.capture` until an output interval passes
+    without a change of branch (``run.method = "settle"``).
     """
     case, st = run.case, run.stats
     stepper = ImexStepper(chain, case, run.t, absolute_tolerances(case, chain))
@@ -83,10 +94,31 @@ def run_phase(run, chain, y: np.ndarray, phase_end: float, switch: bool) -> tupl
     for key in ("solver_imex_steps", "solver_imex_rejected", "solver_imex_force_calls", "solver_imex_switches"):
         st.setdefault(key, 0)
     needs_ida = False
+    cstats = np.zeros(4)
+    capture_step = _capture.CAPTURE_STEP * case_time_scale(case)
+    if capture:
+        for key in ("solver_capture_steps", "solver_capture_iterations", "solver_capture_halvings"):
+            st.setdefault(key, 0)
     try:
         while run.t < phase_end * (1 - 1e-14) - 1e-300:
             target = min(run.next_out, phase_end)
             before, interval_start = stepper.stats.copy(), run.t
+            switching_before = cstats[_capture.SWITCHING]
+            while capture and run.t < target:
+                t0 = run.t
+                run.t, status = _capture.advance(y, run.t, target, capture_step, stepper.rtol, stepper.atol,
+                                                 int(call_steps), stepper.P, stepper.idx, stepper.mass, stepper.free,
+                                                 cstats, stepper.mask)
+                run.interrupts.check()
+                run.bar.update(run.t - t0)
+                if status == _capture.TOO_SMALL:  # the Newton iteration failed: the located scheme goes on
+                    capture = False
+                    run.spans.append(("capture", t_start, run.t))
+                    t_start = run.t
+            if capture and cstats[_capture.SWITCHING] == switching_before and run.t > interval_start:
+                capture = False  # a whole interval without a snap: the resolved scheme from here
+                run.spans.append(("capture", t_start, run.t))
+                t_start = run.t
             while run.t < target:
                 done = stepper.stats[scheme.STEPS] + stepper.stats[scheme.REJECTED] - before[scheme.STEPS] \
                     - before[scheme.REJECTED]
@@ -121,11 +153,20 @@ def run_phase(run, chain, y: np.ndarray, phase_end: float, switch: bool) -> tupl
                 needs_ida = True
                 break
     finally:
+        if cstats[_capture.STEPS]:
+            st["solver_steps"] += int(cstats[_capture.STEPS])
+            st["solver_capture_steps"] += int(cstats[_capture.STEPS])
+            st["solver_capture_iterations"] += int(cstats[_capture.ITERATIONS])
+            st["solver_capture_halvings"] += int(cstats[_capture.HALVINGS])
+            if capture:  # still capturing when the phase ended
+                run.spans.append(("capture", t_start, run.t))
+                t_start = run.t
         s = stepper.stats
         st["solver_steps"] += int(s[scheme.STEPS] + s[scheme.REJECTED])
         st["solver_imex_steps"] += int(s[scheme.STEPS])
         st["solver_imex_rejected"] += int(s[scheme.REJECTED])
         st["solver_imex_force_calls"] += int(s[scheme.RHS_CALLS])
         st["solver_imex_switches"] += int(s[scheme.SWITCHES])
-        run.spans.append(("imex", t_start, run.t))
+        if not cstats[_capture.STEPS] or run.t > t_start:
+            run.spans.append(("imex", t_start, run.t))
     return y, needs_ida
