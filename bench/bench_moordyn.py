@@ -12,7 +12,10 @@ straight slack segment between the supports, tension-only
 
 * catenaria: the public API (``load_case`` with a dict, ``simulate``), default
   damping (relative to the case), ``run.stop_when_settled``, outputs (= settle
-  checks) every 0.15 sqrt(l/g).
+  checks) every 0.15 sqrt(l/g); the straight-start table runs
+  ``run.method = "settle"`` (``--method``; the snaps captured by backward
+  Euler, issue #19) and, up to ``--auto-up-to`` N, ``"auto"`` beside it (the
+  snaps located and resolved to the tolerance) with the ratio of the two.
 * MoorDyn (PyPI ``moordyn``, the ``bench`` extra): the same line in air, created
   at 0.999 x chord and lengthened to l with ``SetLineUnstretchedLength``, RK4
   at dt = 0.7 dl / c (c = sqrt(EA / lam)), stepped in chunks of
@@ -118,7 +121,7 @@ def run_catenaria(N: int, shape: str = "straight", model: str = "elastic", **run
     return dict(wall=wall, cpu=cpu, steps=int(res.stats["solver_steps"]), res_calls=int(res.stats["solver_residual_calls"]),
                 status=res.status, t=res.t_final, dist=shape_distance(xz, N),
                 settle_t=res.settle_time if res.settle_time is not None else math.nan,
-                spans=res.stats.get("solver_method_spans", ""))
+                spans=res.stats.get("solver_method_spans", ""), xz=xz.tolist())
 
 
 def run_child(N: int, shape: str, model: str = "elastic", **run) -> dict:
@@ -222,9 +225,11 @@ def tune_moordyn(workdir: Path) -> tuple[float, float]:
 
 def compare(args, workdir: Path, md_sizes, cat_sizes) -> dict:
     zeta, kd = tune_moordyn(workdir) if md_sizes else (None, None)
-    run_catenaria(50)  # warm-up: imports, netCDF, caches
+    method = args.method
+    run_catenaria(50, method=method)  # warm-up: imports, netCDF, caches
+    run_catenaria(50)
     rows = {}
-    print("--- straight (slack) start ---")
+    print(f"--- straight (slack) start: catenaria run.method = {method!r} ---")
     print(f"{'N':>5} | {'MoorDyn s':>9} {'status':>11} {'t':>6} {'steps':>8} {'dist/l':>8} {'near s':>7} {'t near':>6} "
           f"| {'catenaria s':>11} {'status':>8} {'t':>6} {'settle':>6} {'steps':>6} {'dist/l':>8} {'peak MB':>8} | "
           f"{'MD/cat':>7} {'near/cat':>8}")
@@ -233,9 +238,12 @@ def compare(args, workdir: Path, md_sizes, cat_sizes) -> dict:
     for N in cat_sizes:
         reps = args.repeats or (3 if N <= 200 else 1)
         if N >= args.child_from:
-            c = run_child(N, "straight")
+            c = run_child(N, "straight", method=method)
         else:
-            c = median_run(lambda: run_catenaria(N), reps)
+            c = median_run(lambda: run_catenaria(N, method=method), reps)
+        if method != "auto" and N <= args.auto_up_to:
+            a = run_child(N, "straight") if N >= args.child_from else median_run(lambda: run_catenaria(N), reps)
+            c["auto"] = a
         m = median_run(lambda: run_moordyn(N, zeta, kd, workdir), args.md_repeats) if N in md_sizes else None
         rows[N] = (m, c)
         md = (f"{m['wall']:>9.2f} {m['status'][:11]:>11} {m['t']:>6.1f} {m['steps']:>8} {m['dist']:>8.1e} "
@@ -249,6 +257,11 @@ def compare(args, workdir: Path, md_sizes, cat_sizes) -> dict:
         peak = f"{c['peak_mb']:>8.0f}" if "peak_mb" in c else f"{'-':>8}"
         print(f"{N:>5} | {md} | {c['wall']:>11.2f} {c['status']:>8} {c['t']:>6.1f} {c.get('settle_t', math.nan):>6.1f} "
               f"{c['steps']:>6} {c['dist']:>8.1e} {peak} | {ratio} {near}   [{c.get('spans', '')}]", flush=True)
+        if "auto" in c:
+            a = c["auto"]
+            print(f"{'':>5}   'auto' (resolved): {a['wall']:.2f} s, {a['status']}, settle {a['settle_t']:.1f}, {a['steps']} steps, "
+                  f"dist/l {a['dist']:.1e}, same shape to {float(np.max(np.abs(np.subtract(a['xz'], c['xz'])))) / L:.1e} l; "
+                  f"auto / {method} = {a['wall'] / c['wall']:.1f}", flush=True)
     return rows
 
 
@@ -424,6 +437,10 @@ def main(argv=None) -> int:
     ap.add_argument("--sizes", type=int, nargs="+", help="catenaria sizes (default 50..3200; --quick 50..800)")
     ap.add_argument("--md-sizes", type=int, nargs="*",
                     help="MoorDyn sizes (default 50 100 200; --quick 50); none: catenaria only")
+    ap.add_argument("--method", default="settle", choices=("settle", "auto", "imex", "ida"),
+                    help="catenaria's run.method in the straight-start table (default 'settle')")
+    ap.add_argument("--auto-up-to", type=int, default=800,
+                    help="also run 'auto' (the resolved snaps) beside it up to this N (default 800)")
     ap.add_argument("--no-parabola", action="store_true",
                     help="skip the parabola / redistribution rows and the linear-solver section")
     ap.add_argument("--repeats", type=int, default=0, help="catenaria repeats (default 3 for N <= 200, 1 above)")

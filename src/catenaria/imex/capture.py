@@ -36,8 +36,9 @@ dissipation is not in it, so the energy balance of this phase holds only to
 first order.
 
 :func:`catenaria.imex.phase.run_phase` runs this stepper from the release
-until a whole output interval passes with no segment changing branch, then
-hands over to :mod:`.scheme` and, as ``"auto"`` does, to IDA.
+until a whole output interval passes with no segment changing branch and
+every segment taut at its end, then hands over to :mod:`.scheme` and, as
+``"auto"`` does, to IDA.
 """
 
 from __future__ import annotations

@@ -32,7 +32,8 @@ a new phase, which starts on this scheme again).
 (backward Euler, the snaps captured at the steps' ends, not located: a
 number of steps independent of N) and goes on with the scheme above, as
 ``"auto"``, from the first output after a whole output interval in which
-no segment changed branch.
+no segment changed branch and at whose end every segment is taut (a line
+still falling slack has not snapped yet).
 """
 
 from __future__ import annotations
@@ -115,8 +116,9 @@ def run_phase(run, chain, y: np.ndarray, phase_end: float, switch: bool,
                     capture = False
                     run.spans.append(("capture", t_start, run.t))
                     t_start = run.t
-            if capture and cstats[_capture.SWITCHING] == switching_before and run.t > interval_start:
-                capture = False  # a whole interval without a snap: the resolved scheme from here
+            if capture and cstats[_capture.SWITCHING] == switching_before and run.t > interval_start \
+                    and bool(np.all(stepper.mask > 0.0)):
+                capture = False  # a whole interval taut, without a snap: the resolved scheme from here
                 run.spans.append(("capture", t_start, run.t))
                 t_start = run.t
             while run.t < target:

@@ -1,0 +1,106 @@
+"""``run.method = "settle"`` (catenaria.imex.capture): snaps captured by backward Euler, against independent truths.
+
+The line is the stiff benchmark line of ``bench/bench_moordyn.py`` (l = 100 m,
+EA = 5e7 N, tension-only), released from the straight slack start on coarse
+meshes: every segment snaps taut, several times. The truths: the closed-form
+elastic catenary (``solve_static``) and its O(h^2) convergence in N, a
+settle that takes the same simulated time on every mesh, and the same time
+step on every mesh.
+"""
+
+import numpy as np
+import pytest
+import xarray as xr
+
+from catenaria.case import load_case
+from catenaria.integrate import simulate
+from catenaria.statics import solve_static
+
+L, CHORD, LAM, EA, G = 100.0, 80.0, 500.0 / 9.81, 5e7, 9.81
+
+
+def line(N, dim=2, **run):
+    a, b = [0.0, 0.0], [CHORD, 0.0]
+    if dim == 3:  # the same line along the plane y = 0 of 3-D space
+        a, b = [0.0, 0.0, 0.0], [CHORD, 0.0, 0.0]
+    return load_case({
+        "string": {"length": L, "density": LAM, "stiffness": EA, "compression": "slack"},
+        "gravity": {"g": G},
+        "ends": {"a": {"kind": "fixed", "position": a}, "b": {"kind": "fixed", "position": b}},
+        "mesh": {"segments": N},
+        "initial": {"shape": "straight"},
+        "run": {"t_end": 200.0, "output_interval": 0.5, "stop_when_settled": True, "method": "settle", **run},
+    })
+
+
+def settle(case, tmp_path, name):
+    result = simulate(case, tmp_path / name, progress=False)
+    return result, xr.open_dataset(result.path)
+
+
+def distance(ds, case):
+    """Largest node distance of the last state to the closed-form catenary on the same nodes, / l."""
+    coords = [ds.x.values[-1]] + ([ds.y.values[-1]] if "y" in ds else []) + [ds.z.values[-1]]
+    return float(np.max(np.linalg.norm(np.stack(coords, axis=-1) - solve_static(case).position, axis=1))) / L
+
+
+@pytest.fixture(scope="module")
+def runs(tmp_path_factory):
+    tmp = tmp_path_factory.mktemp("settle")
+    out = {}
+    for N in (10, 20, 40):
+        case = line(N)
+        result, ds = settle(case, tmp, f"n{N}.nc")
+        out[N] = (case, result, ds)
+    return out
+
+
+def test_settles_to_the_closed_form_at_second_order(runs):
+    """Every mesh settles, on the closed-form catenary to the chain's own O(h^2): the error quarters per doubling."""
+    d = {}
+    for N, (case, result, ds) in runs.items():
+        assert result.status == "settled" and bool(ds.attrs["settled"])
+        assert ds.attrs["method"] == "capture+imex+ida"
+        assert result.stats["solver_capture_steps"] > 0 and result.stats["solver_imex_switches"] == 0
+        d[N] = distance(ds, case)
+    for N in (10, 20):
+        assert 3.5 < d[N] / d[2 * N] < 4.5, d
+
+
+def test_the_settle_takes_the_same_time_on_every_mesh(runs):
+    """The damping defaults are properties of the line, the step of the mesh-free time scale: so is the settle."""
+    times = [result.settle_time for _, result, _ in runs.values()]
+    assert max(times) <= 1.15 * min(times), times
+
+
+def test_the_capture_steps_do_not_grow_with_the_mesh(runs):
+    """~2.5 N snaps, but steps and Newton iterations that do not grow with N (a scheme that locates the snaps
+    takes steps in proportion to N: 4x from N = 10 to 40). The capture span ends at an output time, so the
+    step counts differ by whole output intervals (500 steps here)."""
+    steps = {N: result.stats["solver_capture_steps"] for N, (_, result, _) in runs.items()}
+    iterations = {N: result.stats["solver_capture_iterations"] for N, (_, result, _) in runs.items()}
+    spans = {N: ds.attrs["solver_method_spans"] for N, (_, _, ds) in runs.items()}
+    assert steps[40] <= 1.2 * steps[10], steps
+    assert all(iterations[N] <= 10 * steps[N] for N in steps), (iterations, steps)
+    assert all(s.startswith("capture 0..") for s in spans.values()), spans
+
+
+def test_settles_where_the_resolved_run_settles(runs, tmp_path):
+    """The same settled state as 'auto' (the snaps located and resolved to rtol): the static state does not
+    depend on the path to it."""
+    case, _, ds = runs[20]
+    auto, ds_auto = settle(case.model_copy(update={"run": case.run.model_copy(update={"method": "auto"})}),
+                           tmp_path, "auto.nc")
+    assert auto.status == "settled"
+    a = np.stack([ds.x.values[-1], ds.z.values[-1]], axis=-1)
+    b = np.stack([ds_auto.x.values[-1], ds_auto.z.values[-1]], axis=-1)
+    assert np.max(np.abs(a - b)) <= 1e-6 * L
+
+
+def test_three_dimensional_line_settles_in_its_plane(runs, tmp_path):
+    """The general (3-D) kernels: the same line in 3-D space settles in its plane, on the 2-D run's shape."""
+    case = line(20, dim=3)
+    result, ds = settle(case, tmp_path, "n20_3d.nc")
+    assert result.status == "settled"
+    assert float(np.max(np.abs(ds.y.values[-1]))) <= 1e-9 * L
+    assert abs(distance(ds, case) - distance(runs[20][2], runs[20][0])) <= 1e-3 * distance(ds, case)
