@@ -10,7 +10,10 @@ the step is now linearly implicit in every force.
   L-stable, one block-tridiagonal factorisation per step, an embedded error
   estimate and step control, the slack/taut switches located, all in one
   numba call per output interval;
+* :mod:`.capture` -- backward Euler with the slack/taut snaps captured at
+  the steps' ends (semismooth Newton), a step count independent of N: the
+  snap phase of ``run.method = "settle"``;
 * :mod:`.phase` -- the driver :func:`catenaria.integrate.simulate` calls for
-  ``run.method = "imex"`` or ``"auto"``: outputs, settling and the switch
-  to IDA once the line is nearly at rest.
+  ``run.method = "imex"``, ``"auto"`` or ``"settle"``: outputs, settling and
+  the switch to IDA once the line is nearly at rest.
 """
