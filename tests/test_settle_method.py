@@ -75,8 +75,8 @@ def test_the_settle_takes_the_same_time_on_every_mesh(runs):
 
 def test_the_capture_steps_do_not_grow_with_the_mesh(runs):
     """~2.5 N snaps, but steps and Newton iterations that do not grow with N (a scheme that locates the snaps
-    takes steps in proportion to N: 4x from N = 10 to 40). The capture span ends at an output time, so the
-    step counts differ by whole output intervals (500 steps here)."""
+    takes steps in proportion to N: 4x from N = 10 to 40). The capture span ends at a quiet check (every
+    0.0375 sqrt(l / g), 120 steps), so the step counts differ by a few of those."""
     steps = {N: result.stats["solver_capture_steps"] for N, (_, result, _) in runs.items()}
     iterations = {N: result.stats["solver_capture_iterations"] for N, (_, result, _) in runs.items()}
     spans = {N: ds.attrs["solver_method_spans"] for N, (_, _, ds) in runs.items()}

@@ -36,8 +36,9 @@ dissipation is not in it, so the energy balance of this phase holds only to
 first order.
 
 :func:`catenaria.imex.phase.run_phase` runs this stepper from the release
-until a whole output interval passes with no segment changing branch and
-every segment taut at its end, then hands over to :mod:`.scheme` and, as
+until :data:`HANDOVER_QUIET` x ``sqrt(l / g)`` pass with no segment changing
+branch and every segment taut at its end (checked every quarter of that,
+whatever the output interval), then hands over to :mod:`.scheme` and, as
 ``"auto"`` does, to IDA.
 """
 
@@ -62,6 +63,9 @@ MAX_FLIPS = 1
 NEWTON_TOLERANCE = 0.1
 #: the step is halved at most this many times in a row (then the stepper gives up: IDA takes over)
 MAX_HALVINGS = 20
+#: the resolved scheme takes over once this long (in units of sqrt(l / g); 0.48 s on the benchmark line) has
+#: passed with every segment taut and no change of branch: the snaps are over
+HANDOVER_QUIET = 0.15
 
 #: statuses of :func:`advance` (as :mod:`.scheme`'s)
 REACHED, BUDGET, TOO_SMALL = 0, 1, 2

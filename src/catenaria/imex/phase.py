@@ -31,9 +31,10 @@ a new phase, which starts on this scheme again).
 ``run.method = "settle"`` starts the phase on :mod:`.capture` instead
 (backward Euler, the snaps captured at the steps' ends, not located: a
 number of steps independent of N) and goes on with the scheme above, as
-``"auto"``, from the first output after a whole output interval in which
-no segment changed branch and at whose end every segment is taut (a line
-still falling slack has not snapped yet).
+``"auto"``, once :data:`.capture.HANDOVER_QUIET` x ``sqrt(l / g)`` have
+passed with no segment changing branch and every segment taut (a line still
+falling slack has not snapped yet); the rule does not depend on the output
+interval.
 """
 
 from __future__ import annotations
@@ -97,6 +98,8 @@ def run_phase(run, chain, y: np.ndarray, phase_end: float, switch: bool,
     needs_ida = False
     cstats = np.zeros(4)
     capture_step = _capture.CAPTURE_STEP * case_time_scale(case)
+    quiet_span = _capture.HANDOVER_QUIET * case_time_scale(case)
+    quiet_since = run.t  # the end of the last stretch of capture steps in which a segment changed branch
     if capture:
         for key in ("solver_capture_steps", "solver_capture_iterations", "solver_capture_halvings"):
             st.setdefault(key, 0)
@@ -104,23 +107,20 @@ def run_phase(run, chain, y: np.ndarray, phase_end: float, switch: bool,
         while run.t < phase_end * (1 - 1e-14) - 1e-300:
             target = min(run.next_out, phase_end)
             before, interval_start = stepper.stats.copy(), run.t
-            switching_before = cstats[_capture.SWITCHING]
             while capture and run.t < target:
-                t0 = run.t
-                run.t, status = _capture.advance(y, run.t, target, capture_step, stepper.rtol, stepper.atol,
-                                                 int(call_steps), stepper.P, stepper.idx, stepper.mass, stepper.free,
-                                                 cstats, stepper.mask)
+                t0, switching = run.t, cstats[_capture.SWITCHING]
+                run.t, status = _capture.advance(y, run.t, min(target, run.t + 0.25 * quiet_span), capture_step,
+                                                 stepper.rtol, stepper.atol, int(call_steps), stepper.P, stepper.idx,
+                                                 stepper.mass, stepper.free, cstats, stepper.mask)
                 run.interrupts.check()
                 run.bar.update(run.t - t0)
-                if status == _capture.TOO_SMALL:  # the Newton iteration failed: the located scheme goes on
+                if cstats[_capture.SWITCHING] != switching or not np.all(stepper.mask > 0.0):
+                    quiet_since = run.t
+                # the Newton iteration failed, or the snaps are over: the located scheme goes on from here
+                if status == _capture.TOO_SMALL or run.t - quiet_since >= quiet_span * (1 - 1e-9):
                     capture = False
                     run.spans.append(("capture", t_start, run.t))
                     t_start = run.t
-            if capture and cstats[_capture.SWITCHING] == switching_before and run.t > interval_start \
-                    and bool(np.all(stepper.mask > 0.0)):
-                capture = False  # a whole interval taut, without a snap: the resolved scheme from here
-                run.spans.append(("capture", t_start, run.t))
-                t_start = run.t
             while run.t < target:
                 done = stepper.stats[scheme.STEPS] + stepper.stats[scheme.REJECTED] - before[scheme.STEPS] \
                     - before[scheme.REJECTED]
