@@ -425,6 +425,9 @@ def anatomy(N: int) -> None:
 
 def child(spec: str) -> int:
     d = json.loads(spec)
+    # warm-up as in the parent: the first run of a process loads the compiled kernels from numba's cache
+    # (~1-2 s, measured: N = 800 took 3.4 s in a child against 0.63 s for N = 400 in the warm parent)
+    run_catenaria(50, d["shape"], d["model"], **d["run"])
     r = run_catenaria(d["N"], d["shape"], d["model"], **d["run"])
     r["peak_mb"] = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024  # kB on Linux
     print(json.dumps(r))
