@@ -14,9 +14,12 @@ chain's Laplacian; one factorisation per step).
 Scheme: ROS34PW2 (Rang & Angermann 2005, BIT 45, 761-787): four stages,
 third order, a W-method (the velocity-dependent rotation terms of the
 Jacobian may be left out), L-stable and stiffly accurate, with an embedded
-second-order solution for the error estimate (max norm over positions and
-velocities, IDA's own ``rtol`` and per-unknown ``atol``; step factor
-``0.9 err^(-1/3)`` within [0.2, 5]).
+second-order solution for the error estimate (IDA's own norm: the root mean
+square over the free positions and velocities, each over IDA's ``rtol`` and
+per-unknown ``atol``; step factor ``0.9 err^(-1/3)`` within [0.2, 5]). (The
+max norm of the first version held the step to the velocity error of the
+nodes next to the supports, whose relative tolerance is tight because they
+barely move: N = 100, 1e-5 l at 1.2-1.8x the attempts; measured.)
 
 Snaps: the tension-only law has a kink at zero strain and Kelvin-Voigt
 switches on there (a segment drawing taut is a near-inelastic impact). A
@@ -445,7 +448,8 @@ def advance(y, t, t_end, h, rtol, atol, hmax, max_steps, P, idx, mass, free, sta
             _stage(i, kr, kv, Fsum, Gsum, Psum, r, v, hh, mask, P, mass, free, Cs, Ks, Bk, Dinv, Lf, Yr, Yv, gr, gv,
                    F, Fd, w1, w2, elx, alpha, gam, b)
         stats[RHS_CALLS] += 4
-        err = 0.0
+        err = 0.0  # IDA's norm: root mean square over the free unknowns, each over its tolerance
+        nq = 0
         for i_ in range(n):
             for c in range(dim):
                 sr, sv, er, ev = r[i_, c], v[i_, c], 0.0, 0.0
@@ -456,12 +460,13 @@ def advance(y, t, t_end, h, rtol, atol, hmax, max_steps, P, idx, mass, free, sta
                     ev += be[i] * kv[i, i_, c]
                 rn[i_, c], vn[i_, c] = sr, sv
                 if free[i_] > 0.0:
-                    q = abs(er) / (atol[i_ * p + r0 + c] + rtol * max(abs(r[i_, c]), abs(sr)))
-                    if q > err or q != q:
-                        err = q if q == q else math.inf
-                    q = abs(ev) / (atol[i_ * p + v0 + c] + rtol * max(abs(v[i_, c]), abs(sv)))
-                    if q > err or q != q:
-                        err = q if q == q else math.inf
+                    q = er / (atol[i_ * p + r0 + c] + rtol * max(abs(r[i_, c]), abs(sr)))
+                    q2 = ev / (atol[i_ * p + v0 + c] + rtol * max(abs(v[i_, c]), abs(sv)))
+                    err += q * q + q2 * q2
+                    nq += 2
+        err = math.sqrt(err / max(nq, 1))
+        if err != err:
+            err = math.inf
         if unchecked > 0 and err <= IMPACT_ERR_MAX:
             err = min(err, 0.5)
         if err > 1.0:
