@@ -27,8 +27,12 @@ step across that switch is only first order, whatever the scheme
 (measured), so every segment's branch of the law is held fixed within a
 step and switched where its elastic tension crosses zero: after an
 accepted step the first crossing is located on the cubic Hermite
-interpolant of the positions, the step is redone up to it and the segment
-switched there. The impact after a snap is then the stiff, L-stable start
+interpolant of the positions, the step ends there (its state from the
+cubic Hermite interpolants of the positions, the velocities and ``D``:
+third order, as the step; the step is not redone) and the segment is
+switched, with every other segment that crosses within
+:data:`SWITCH_WINDOW` impact times of it (the mirror segment of a
+symmetric line). The impact after a snap is then the stiff, L-stable start
 of the next step, which starts at :data:`IMPACT_START` times the impact's
 time scale ``1 / ((visc / h) (1 / m_j + 1 / m_j+1))``; its first
 :data:`IMPACT_UNCHECKED` steps skip the error test (the embedded solution is
@@ -81,6 +85,13 @@ IMPACT_UNCHECKED = 3
 #: L-stable step leaves R(5 gamma ...) of it, which a tight tolerance does not allow; rtol 1e-7 broke the
 #: energy balance of test_imex without it)
 IMPACT_ERR_MAX = 1e3
+
+#: crossings within this many impact times of the located one are switched with it (segments j and N-1-j of a
+#: symmetric line cross ~2e-9 s apart, 1e-4 impact times: one step and one switch for both; N = 100: 6 % fewer
+#: force evaluations, the same error with 1e-4 .. 1e-2; a window of a fraction of the step instead does not
+#: work: switching 1e-4 of a step late raised the error 10x, the impact's impulse is that sensitive to the
+#: switch time)
+SWITCH_WINDOW = 1e-3
 
 #: statuses of :func:`advance`
 REACHED, BUDGET, TOO_SMALL = 0, 1, 2
@@ -308,6 +319,22 @@ def crossing(ra, rb, va, vb, qa, qb, wa, wb, hh, hj, P):
 
 
 @_jit
+def _impact_rate(P, mass, free, j):
+    """``1 /`` the impact time of segment ``j`` drawing taut: ``(visc / h) (1 / m_j + 1 / m_j+1)``."""
+    return P[11] / P[2][j] * (free[j] / mass[j] + free[j + 1] / mass[j + 1])
+
+
+@_jit
+def _start_rates(F, Fd, v, mass, free, A, Pw):
+    """The nodes' accelerations ``A`` and dissipated power ``Pw`` from the forces ``F, Fd`` at velocities ``v``."""
+    for i in range(mass.size):
+        Pw[i] = 0.0
+        for c in range(F.shape[1]):
+            A[i, c] = F[i, c] * free[i] / mass[i]
+            Pw[i] -= Fd[i, c] * v[i, c]
+
+
+@_jit
 def _state(y, idx, r, v, D):
     p, dim, r0, v0, iD = idx[0], idx[1], idx[2], idx[3], idx[4]
     for i in range(r.shape[0]):
@@ -417,6 +444,9 @@ def advance(y, t, t_end, h, rtol, atol, hmax, max_steps, P, idx, mass, free, sta
             mask[j] = 1.0 if el0[j] > 0.0 or not slack else 0.0
     chain_forces(r, v, mask, P, F, Fd, el0, Cs, Ks, True)
     stats[RHS_CALLS] += 1
+    grp, ths = np.zeros(N), np.empty(N)  # segments switched together with the located one; crossings
+    A0, P0, dD = np.empty((n, dim)), np.empty(n), np.empty(n)  # accelerations, dissipated power, step's D
+    _start_rates(F, Fd, v, mass, free, A0, P0)
     if h <= 0.0:
         h = min(hmax, t_end - t, 1e-4)
     hmin = 16.0 * 2.2e-16 * max(abs(t), abs(t_end))
@@ -473,6 +503,8 @@ def advance(y, t, t_end, h, rtol, atol, hmax, max_steps, P, idx, mass, free, sta
             stats[REJECTED] += 1
             rejected = True
             located = -1
+            for j in range(N):
+                grp[j] = 0.0
             h = hh * max(0.2, 0.9 / err ** (1.0 / 3.0)) if err < math.inf else 0.2 * hh
             if h < hmin:
                 _store(y, r, v, D, idx)
@@ -480,45 +512,74 @@ def advance(y, t, t_end, h, rtol, atol, hmax, max_steps, P, idx, mass, free, sta
             continue
         chain_forces(rn, vn, mask, P, F, Fd, el1, C, K, True)
         stats[RHS_CALLS] += 1
-        if located < 0 and slack:  # the first switch inside the step: redo the step up to it
-            first, jmin = 2.0, -1
-            for j in range(N):
-                if (el1[j] > 0.0) != (mask[j] > 0.0) and (el0[j] > 0.0) == (mask[j] > 0.0):
-                    th = crossing(r[j], r[j + 1], v[j], v[j + 1], rn[j], rn[j + 1], vn[j], vn[j + 1], hh, P[2][j], P)
-                    if th < first:
-                        first, jmin = th, j
-            if jmin >= 0 and first < 0.999:
-                stats[SWITCHES] += 1
-                theta = max(first, 1e-6)
-                hh *= theta
-                located = jmin
-                last = False
-                continue
-        stats[STEPS] += 1
-        if unchecked > 0 and located < 0:
-            unchecked -= 1
         if impact > 0:  # an impact: the work of the step's damping impulse, Fsum - (L(C) + drag M) Gsum
             laplacian(Cs, Gsum, w1, False)
             for i_ in range(n):
-                if free[i_] > 0.0:
-                    for c in range(dim):
-                        D[i_] -= (Fsum[i_, c] - w1[i_, c] - P[3] * mass[i_] * Gsum[i_, c]) * 0.5 * (v[i_, c] + vn[i_, c])
-            impact -= 1
+                dD[i_] = 0.0
+                for c in range(dim):
+                    dD[i_] -= (Fsum[i_, c] - w1[i_, c] - P[3] * mass[i_] * Gsum[i_, c]) * 0.5 * (v[i_, c] + vn[i_, c])
         else:  # smooth: the stages' quadrature of the dissipated power (third order)
             for i_ in range(n):
-                if free[i_] > 0.0:
-                    D[i_] += Psum[i_]
+                dD[i_] = Psum[i_]
+        if located < 0 and slack:  # the first switch inside the step: the step ends there
+            first, jmin = 2.0, -1
+            for j in range(N):
+                ths[j] = 2.0
+                if (el1[j] > 0.0) != (mask[j] > 0.0) and (el0[j] > 0.0) == (mask[j] > 0.0):
+                    ths[j] = crossing(r[j], r[j + 1], v[j], v[j + 1], rn[j], rn[j + 1], vn[j], vn[j + 1], hh,
+                                      P[2][j], P)
+                    if ths[j] < first:
+                        first, jmin = ths[j], j
+            if jmin >= 0 and first < 0.999:
+                for j in range(N):  # the crossings within a small fraction of an impact time switch together
+                    if ths[j] < 1.0 and (ths[j] - first) * hh * _impact_rate(P, mass, free, j) <= SWITCH_WINDOW:
+                        grp[j] = 1.0
+                grp[jmin] = 1.0
+                stats[SWITCHES] += 1
+                theta = max(first, 1e-6)
+                located = jmin
+                last = False
+                # the state at the switch from the step's cubic Hermite interpolants (positions from the
+                # velocities, velocities from the accelerations, D from the dissipated power): the step is
+                # not redone (N = 100: 6 % fewer force evaluations, the same error)
+                th = theta
+                h00, h10 = 2 * th**3 - 3 * th**2 + 1, th**3 - 2 * th**2 + th
+                h01, h11 = -2 * th**3 + 3 * th**2, th**3 - th**2
+                for i_ in range(n):
+                    pw = 0.0
+                    for c in range(dim):
+                        a1 = F[i_, c] * free[i_] / mass[i_]
+                        pw -= Fd[i_, c] * vn[i_, c]
+                        rq = h00 * r[i_, c] + h10 * hh * v[i_, c] + h01 * rn[i_, c] + h11 * hh * vn[i_, c]
+                        vn[i_, c] = h00 * v[i_, c] + h10 * hh * A0[i_, c] + h01 * vn[i_, c] + h11 * hh * a1
+                        rn[i_, c] = rq
+                    if impact > 0:
+                        dD[i_] *= th
+                    else:
+                        dD[i_] = h01 * dD[i_] + hh * (h10 * P0[i_] + h11 * pw)
+                hh *= th
+                chain_forces(rn, vn, mask, P, F, Fd, el1, C, K, True)
+                stats[RHS_CALLS] += 1
+        stats[STEPS] += 1
+        if unchecked > 0 and located < 0:
+            unchecked -= 1
+        if impact > 0:
+            impact -= 1
+        for i_ in range(n):
+            if free[i_] > 0.0:
+                D[i_] += dD[i_]
         switched = False
         h_impact = math.inf
         for j in range(N):
-            if slack and ((el1[j] > 0.0) != (mask[j] > 0.0) or j == located):
+            if slack and ((el1[j] > 0.0) != (mask[j] > 0.0) or grp[j] > 0.0):
                 mask[j] = 1.0 - mask[j]
                 switched = True
                 if mask[j] > 0.0:
                     impact = IMPACT_STEPS
-                if j == located and mask[j] > 0.0:  # a snap: the impact's time, (visc / h) (1/m_j + 1/m_j+1)
-                    rate = P[11] / P[2][j] * (free[j] / mass[j] + free[j + 1] / mass[j + 1])
+                if grp[j] > 0.0 and mask[j] > 0.0:  # a located snap: the step restarts at the impact's time
+                    rate = _impact_rate(P, mass, free, j)
                     h_impact = min(h_impact, 1.0 / rate) if rate > 0.0 else h_impact
+            grp[j] = 0.0
         for i_ in range(n):
             for c in range(dim):
                 r[i_, c], v[i_, c] = rn[i_, c], vn[i_, c]
@@ -531,6 +592,7 @@ def advance(y, t, t_end, h, rtol, atol, hmax, max_steps, P, idx, mass, free, sta
                 for c in range(dim):
                     for q in range(dim):
                         Cs[j, c, q], Ks[j, c, q] = C[j, c, q], K[j, c, q]
+        _start_rates(F, Fd, v, mass, free, A0, P0)
         t = t_end if last else t + hh
         fac = min(5.0, max(0.2, 0.9 / err ** (1.0 / 3.0))) if err > 0.0 else 5.0
         if rejected:  # no growth right after a rejection (Hairer, Norsett & Wanner II.4)
