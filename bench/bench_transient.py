@@ -62,7 +62,9 @@ SAMPLE = 0.05  # output / sampling interval of both tools
 ERROR_EVERY = 10  # position error at every 10th sample: t = 0.5, 1.0, ...
 ACCURACY = 1e-5  # equal accuracy: error / l at most this
 ZETA, KD = 0.5, 3.0  # MoorDyn: drag of bench_moordyn's line, BA ratio 0.5 (1 is unstable at dt = 0.7 dl/c, N = 200)
-CAT_SETTINGS = {"auto": (3e-3, 1e-3, 3e-4, 1e-4, 3e-5, 1e-5, 1e-6), "ida": (1e-3, 1e-5, 1e-6, 1e-8)}
+#: the rtol grid is finer between 3e-4 and 3e-5 (2e-4, 5e-5 added): the cheapest setting meeting ACCURACY is picked
+#: from it, and a decade between settings would hide up to 3x of work (N = 100: 1e-4 misses 1e-5 l by 37 %)
+CAT_SETTINGS = {"auto": (3e-3, 1e-3, 3e-4, 2e-4, 1e-4, 5e-5, 3e-5, 1e-5, 1e-6), "ida": (1e-3, 1e-5, 1e-6, 1e-8)}
 MD_FACTORS = (0.7, 0.35)
 
 
