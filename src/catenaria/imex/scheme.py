@@ -14,12 +14,16 @@ chain's Laplacian; one factorisation per step).
 Scheme: ROS34PW2 (Rang & Angermann 2005, BIT 45, 761-787): four stages,
 third order, a W-method (the velocity-dependent rotation terms of the
 Jacobian may be left out), L-stable and stiffly accurate, with an embedded
-second-order solution for the error estimate (IDA's own norm: the root mean
-square over the free positions and velocities, each over IDA's ``rtol`` and
-per-unknown ``atol``; step factor ``0.9 err^(-1/3)`` within [0.2, 5]). (The
-max norm of the first version held the step to the velocity error of the
-nodes next to the supports, whose relative tolerance is tight because they
-barely move: N = 100, 1e-5 l at 1.2-1.8x the attempts; measured.)
+second-order solution for the error estimate (max norm over the free
+positions and velocities with IDA's ``rtol`` and per-unknown ``atol``, the
+velocities' relative part taken of the line's largest speed; step factor
+``0.9 err^(-1/3)`` within [0.2, 5]). The speed scale is the line's, not
+the node's: the nodes next to a support barely move, and a tolerance
+relative to their own speed held every step to their velocity error
+(N = 100: 1e-5 l at ~1.6x the attempts, measured). IDA's root-mean-square
+norm instead gained as much but let the error at a snap, a few unknowns,
+grow to ~sqrt(n) tolerances: error / rtol 7 and 18 at rtol 1e-7 and 1e-8
+(this norm: 1.7, 2.9).
 
 Snaps: the tension-only law has a kink at zero strain and Kelvin-Voigt
 switches on there (a segment drawing taut is a near-inelastic impact). A
@@ -86,11 +90,12 @@ IMPACT_UNCHECKED = 3
 #: energy balance of test_imex without it)
 IMPACT_ERR_MAX = 1e3
 
-#: crossings within this many impact times of the located one are switched with it (segments j and N-1-j of a
-#: symmetric line cross ~2e-9 s apart, 1e-4 impact times: one step and one switch for both; N = 100: 6 % fewer
-#: force evaluations, the same error with 1e-4 .. 1e-2; a window of a fraction of the step instead does not
-#: work: switching 1e-4 of a step late raised the error 10x, the impact's impulse is that sensitive to the
-#: switch time)
+#: crossings within this many impact times of the located one, and within ``10 rtol`` of them, are switched with
+#: it (segments j and N-1-j of a symmetric line cross ~2e-9 s apart, 1e-4 impact times: one step and one switch
+#: for both; N = 100, rtol 5e-5: 6 % fewer force evaluations, the same error). Switching a segment early by
+#: ``dt`` changes its impact's impulse by ``dt`` / impact time, relatively: bounded by ``10 rtol`` (at rtol 1e-8
+#: a fixed 1e-3 doubled the error, 2.9e-8 -> 5.8e-8 l). A window of a fraction of the step does not work:
+#: switching 1e-4 of a step late raised the error 10x.
 SWITCH_WINDOW = 1e-3
 
 #: statuses of :func:`advance`
@@ -455,6 +460,7 @@ def advance(y, t, t_end, h, rtol, atol, hmax, max_steps, P, idx, mass, free, sta
     located = -1  # the segment whose switch the current (shortened) step ends at
     theta = 1.0
     unchecked = 0  # accepted steps after a snap that still skip the error test
+    window = min(SWITCH_WINDOW, 10.0 * rtol)
     while t < t_end:
         if attempts >= max_steps:
             _store(y, r, v, D, idx)
@@ -478,8 +484,7 @@ def advance(y, t, t_end, h, rtol, atol, hmax, max_steps, P, idx, mass, free, sta
             _stage(i, kr, kv, Fsum, Gsum, Psum, r, v, hh, mask, P, mass, free, Cs, Ks, Bk, Dinv, Lf, Yr, Yv, gr, gv,
                    F, Fd, w1, w2, elx, alpha, gam, b)
         stats[RHS_CALLS] += 4
-        err = 0.0  # IDA's norm: root mean square over the free unknowns, each over its tolerance
-        nq = 0
+        vmax = 0.0  # the line's largest speed at either end of the step: the scale of the velocities' error
         for i_ in range(n):
             for c in range(dim):
                 sr, sv, er, ev = r[i_, c], v[i_, c], 0.0, 0.0
@@ -489,14 +494,18 @@ def advance(y, t, t_end, h, rtol, atol, hmax, max_steps, P, idx, mass, free, sta
                     er += be[i] * kr[i, i_, c]
                     ev += be[i] * kv[i, i_, c]
                 rn[i_, c], vn[i_, c] = sr, sv
-                if free[i_] > 0.0:
-                    q = er / (atol[i_ * p + r0 + c] + rtol * max(abs(r[i_, c]), abs(sr)))
-                    q2 = ev / (atol[i_ * p + v0 + c] + rtol * max(abs(v[i_, c]), abs(sv)))
-                    err += q * q + q2 * q2
-                    nq += 2
-        err = math.sqrt(err / max(nq, 1))
-        if err != err:
-            err = math.inf
+                w1[i_, c], w2[i_, c] = er, ev
+                vmax = max(vmax, abs(v[i_, c]), abs(sv))
+        err = 0.0
+        for i_ in range(n):
+            if free[i_] > 0.0:
+                for c in range(dim):
+                    q = abs(w1[i_, c]) / (atol[i_ * p + r0 + c] + rtol * max(abs(r[i_, c]), abs(rn[i_, c])))
+                    if q > err or q != q:
+                        err = q if q == q else math.inf
+                    q = abs(w2[i_, c]) / (atol[i_ * p + v0 + c] + rtol * vmax)
+                    if q > err or q != q:
+                        err = q if q == q else math.inf
         if unchecked > 0 and err <= IMPACT_ERR_MAX:
             err = min(err, 0.5)
         if err > 1.0:
@@ -532,7 +541,7 @@ def advance(y, t, t_end, h, rtol, atol, hmax, max_steps, P, idx, mass, free, sta
                         first, jmin = ths[j], j
             if jmin >= 0 and first < 0.999:
                 for j in range(N):  # the crossings within a small fraction of an impact time switch together
-                    if ths[j] < 1.0 and (ths[j] - first) * hh * _impact_rate(P, mass, free, j) <= SWITCH_WINDOW:
+                    if ths[j] < 1.0 and (ths[j] - first) * hh * _impact_rate(P, mass, free, j) <= window:
                         grp[j] = 1.0
                 grp[jmin] = 1.0
                 stats[SWITCHES] += 1
