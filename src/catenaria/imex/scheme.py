@@ -330,11 +330,13 @@ def _impact_rate(P, mass, free, j):
 
 
 @_jit
-def _start_rates(F, Fd, v, mass, free, A, Pw):
-    """The nodes' accelerations ``A`` and dissipated power ``Pw`` from the forces ``F, Fd`` at velocities ``v``."""
+def _start_rates(F, Fd, v, mass, free, A, Pw, F0, Fd0):
+    """At the step's start: the forces ``F0, Fd0`` (copies of ``F, Fd``, the first stage's), the nodes'
+    accelerations ``A`` and dissipated power ``Pw`` (for the interpolants of a step cut at a switch)."""
     for i in range(mass.size):
         Pw[i] = 0.0
         for c in range(F.shape[1]):
+            F0[i, c], Fd0[i, c] = F[i, c], Fd[i, c]
             A[i, c] = F[i, c] * free[i] / mass[i]
             Pw[i] -= Fd[i, c] * v[i, c]
 
@@ -360,15 +362,9 @@ def _store(y, r, v, D, idx):
 
 
 @_jit
-def _stage(i, kr, kv, Fsum, Gsum, Psum, r, v, hh, mask, P, mass, free, C, K, Bk, Dinv, Lf, Yr, Yv, gr, gv, F, Fd,
-           w1, w2, el, alpha, gam, wb):
-    """Stage ``i``: ``kr, kv`` of ``(I - gamma h J) k_i = h f(Y_i) + h J sum_j gamma_ij k_j``.
-
-    Adds the stage's share of the step's damping impulse to ``Fsum, Gsum``
-    (the impulse is ``Fsum - (L(C) + drag M) Gsum``).
-    """
+def _stage_point(i, kr, kv, r, v, alpha, gam, Yr, Yv, gr, gv):
+    """Stage ``i``'s point ``Y_i = y + sum_j alpha_ij k_j`` and ``g = sum_j gamma_ij k_j``."""
     n, dim = r.shape
-    drag = P[3]
     for p in range(n):
         for c in range(dim):
             sr, sv, tr, tv = r[p, c], v[p, c], 0.0, 0.0
@@ -378,7 +374,48 @@ def _stage(i, kr, kv, Fsum, Gsum, Psum, r, v, hh, mask, P, mass, free, C, K, Bk,
                 tr += gam[i, j] * kr[j, p, c]
                 tv += gam[i, j] * kv[j, p, c]
             Yr[p, c], Yv[p, c], gr[p, c], gv[p, c] = sr, sv, tr, tv
-    chain_forces(Yr, Yv, mask, P, F, Fd, el, C, K, False)
+
+
+@_jit
+def _stage_rhs(K, C, x, g, F, hh, drag, mass, free, out):
+    """``out = h F - L(K) x - h (L(C) + drag M) g`` (held rows 0): one pass over the segments."""
+    n, dim = x.shape
+    for p in range(n):
+        for c in range(dim):
+            out[p, c] = hh * (F[p, c] - drag * mass[p] * g[p, c])
+    if dim == 2:
+        for j in range(n - 1):
+            x0, x1 = x[j + 1, 0] - x[j, 0], x[j + 1, 1] - x[j, 1]
+            g0, g1 = hh * (g[j + 1, 0] - g[j, 0]), hh * (g[j + 1, 1] - g[j, 1])
+            f0 = K[j, 0, 0] * x0 + K[j, 0, 1] * x1 + C[j, 0, 0] * g0 + C[j, 0, 1] * g1
+            f1 = K[j, 1, 0] * x0 + K[j, 1, 1] * x1 + C[j, 1, 0] * g0 + C[j, 1, 1] * g1
+            out[j, 0] += f0
+            out[j, 1] += f1
+            out[j + 1, 0] -= f0
+            out[j + 1, 1] -= f1
+    else:
+        for j in range(n - 1):
+            for c in range(dim):
+                f = 0.0
+                for q in range(dim):
+                    f += K[j, c, q] * (x[j + 1, q] - x[j, q]) + hh * C[j, c, q] * (g[j + 1, q] - g[j, q])
+                out[j, c] += f
+                out[j + 1, c] -= f
+    for p in range(n):
+        if free[p] <= 0.0:
+            for c in range(dim):
+                out[p, c] = 0.0
+
+
+@_jit
+def _stage(i, kr, kv, Fsum, Gsum, Psum, hh, P, mass, free, C, K, Bk, Dinv, Lf, Yr, Yv, gr, gv, F, Fd, w1, w2, wb):
+    """Stage ``i``: ``kr, kv`` of ``(I - gamma h J) k_i = h f(Y_i) + h J sum_j gamma_ij k_j``, ``F, Fd = f(Y_i)``.
+
+    Adds the stage's share of the step's damping impulse to ``Fsum, Gsum``
+    (the impulse is ``Fsum - (L(C) + drag M) Gsum``).
+    """
+    n, dim = Yr.shape
+    drag = P[3]
     for p in range(n):
         pw = 0.0
         for c in range(dim):
@@ -391,12 +428,7 @@ def _stage(i, kr, kv, Fsum, Gsum, Psum, r, v, hh, mask, P, mass, free, C, K, Bk,
             rho = hh * (Yv[p, c] + gv[p, c])
             w1[p, c] = hh * gr[p, c] + k * rho
             Yr[p, c] = rho
-    laplacian(K, w1, w2, False)
-    laplacian(C, gv, w1, False)
-    for p in range(n):
-        for c in range(dim):
-            damp = w1[p, c] + drag * mass[p] * gv[p, c]  # (L(C) + drag M) g_v
-            w2[p, c] = (hh * F[p, c] - w2[p, c] - hh * damp) if free[p] > 0.0 else 0.0
+    _stage_rhs(K, C, w1, gv, F, hh, drag, mass, free, w2)
     solve(Bk, free, k, Dinv, Lf, w2, w1)
     bi = wb[i]
     for p in range(n):
@@ -451,7 +483,8 @@ def advance(y, t, t_end, h, rtol, atol, hmax, max_steps, P, idx, mass, free, sta
     stats[RHS_CALLS] += 1
     grp, ths = np.zeros(N), np.empty(N)  # segments switched together with the located one; crossings
     A0, P0, dD = np.empty((n, dim)), np.empty(n), np.empty(n)  # accelerations, dissipated power, step's D
-    _start_rates(F, Fd, v, mass, free, A0, P0)
+    F0, Fd0 = np.empty((n, dim)), np.empty((n, dim))  # the forces at the step's start
+    _start_rates(F, Fd, v, mass, free, A0, P0, F0, Fd0)
     if h <= 0.0:
         h = min(hmax, t_end - t, 1e-4)
     hmin = 16.0 * 2.2e-16 * max(abs(t), abs(t_end))
@@ -481,9 +514,15 @@ def advance(y, t, t_end, h, rtol, atol, hmax, max_steps, P, idx, mass, free, sta
                 Gsum[p_, c] = 0.0
             Psum[p_] = 0.0
         for i in range(4):
-            _stage(i, kr, kv, Fsum, Gsum, Psum, r, v, hh, mask, P, mass, free, Cs, Ks, Bk, Dinv, Lf, Yr, Yv, gr, gv,
-                   F, Fd, w1, w2, elx, alpha, gam, b)
-        stats[RHS_CALLS] += 4
+            _stage_point(i, kr, kv, r, v, alpha, gam, Yr, Yv, gr, gv)
+            if i == 0:  # the step's start, whose forces the last accepted step left
+                _stage(i, kr, kv, Fsum, Gsum, Psum, hh, P, mass, free, Cs, Ks, Bk, Dinv, Lf, Yr, Yv, gr, gv, F0, Fd0,
+                       w1, w2, b)
+            else:
+                chain_forces(Yr, Yv, mask, P, F, Fd, elx, C, K, False)
+                _stage(i, kr, kv, Fsum, Gsum, Psum, hh, P, mass, free, Cs, Ks, Bk, Dinv, Lf, Yr, Yv, gr, gv, F, Fd,
+                       w1, w2, b)
+        stats[RHS_CALLS] += 3
         vmax = 0.0  # the line's largest speed at either end of the step: the scale of the velocities' error
         for i_ in range(n):
             for c in range(dim):
@@ -601,7 +640,7 @@ def advance(y, t, t_end, h, rtol, atol, hmax, max_steps, P, idx, mass, free, sta
                 for c in range(dim):
                     for q in range(dim):
                         Cs[j, c, q], Ks[j, c, q] = C[j, c, q], K[j, c, q]
-        _start_rates(F, Fd, v, mass, free, A0, P0)
+        _start_rates(F, Fd, v, mass, free, A0, P0, F0, Fd0)
         t = t_end if last else t + hh
         fac = min(5.0, max(0.2, 0.9 / err ** (1.0 / 3.0))) if err > 0.0 else 5.0
         if rejected:  # no growth right after a rejection (Hairer, Norsett & Wanner II.4)
