@@ -38,10 +38,11 @@ switched, with every other segment that crosses within
 :data:`SWITCH_WINDOW` impact times of it (the mirror segment of a
 symmetric line). The impact after a snap is then the stiff, L-stable start
 of the next step, which starts at :data:`IMPACT_START` times the impact's
-time scale ``1 / ((visc / h) (1 / m_j + 1 / m_j+1))``; its first
-:data:`IMPACT_UNCHECKED` steps skip the error test (the embedded solution is
-not L-stable: there it measures the impact's decaying stiff mode) unless the
-estimate exceeds :data:`IMPACT_ERR_MAX`. (A crossing and back within one
+time scale ``1 / ((visc / h) (1 / m_j + 1 / m_j+1))`` and doubles, for at
+most :data:`IMPACT_UNCHECKED` steps without the error test (the embedded
+solution is not L-stable: there it measures the impact's decaying stiff
+mode), back to the step the snap cut, unless the estimate exceeds
+:data:`IMPACT_ERR_MAX`. (A crossing and back within one
 step is not seen.)
 
 Dissipated energy ``D``, per node: the stages' quadrature of the
@@ -79,12 +80,18 @@ IMPACT_STEPS = 8
 
 #: after a snap the step starts at this many impact times (the L-stable step damps the impact's stiff mode) ...
 IMPACT_START = 5.0
-#: ... and this many accepted steps skip the error test: the embedded second-order solution is not L-stable
-#: (its stability function tends to -0.478 at infinity), so there its estimate measures the decaying stiff
-#: mode of the impact, not the error of the solution (~0.48 x that mode's amplitude at any step size); the
-#: step resolved that mode instead, ~30 steps per snap growing 15 % a step (N = 100, rtol 3e-4: 5 984 ->
-#: 4 203 attempts, error 6.05e-6 -> 6.0e-6 l against rtol 1e-8)
-IMPACT_UNCHECKED = 3
+#: ... and up to this many accepted steps skip the error test, each step twice the last, until the step is back
+#: at the one the snap cut: the embedded second-order solution is not L-stable (its stability function tends to
+#: -0.478 at infinity; no other second-order combination of the four stages is: they are b + s (bhat - b), with
+#: R(inf) = -0.478 s), so after a snap its estimate measures the decaying stiff mode of the impact, not the
+#: error of the solution (~0.48 x that mode's amplitude at any step size), and the step resolved that mode:
+#: ~30 steps per snap growing 15 % a step. N = 100, rtol 5e-5: 3 unchecked steps at the controller's growth
+#: 2 689 attempts, these 2 044, error 7.84e-6 -> 7.48e-6 l; up to 8 such steps lost the accuracy (rtol 5e-5:
+#: 2.9e-5 l); filtering the estimate through (I - gamma h J)^-1, once or twice, after every snap or always,
+#: instead of skipping it: 1.3-1.6x the attempts.
+IMPACT_UNCHECKED = 5
+#: ... the factor between the step sizes of two unchecked steps
+IMPACT_GROWTH = 2.0
 #: ... unless the estimate exceeds this many tolerances (a stiff mode of more than ~2000 tolerances: the
 #: L-stable step leaves R(5 gamma ...) of it, which a tight tolerance does not allow; rtol 1e-7 broke the
 #: energy balance of test_imex without it)
@@ -492,7 +499,8 @@ def advance(y, t, t_end, h, rtol, atol, hmax, max_steps, P, idx, mass, free, sta
     rejected = False
     located = -1  # the segment whose switch the current (shortened) step ends at
     theta = 1.0
-    unchecked = 0  # accepted steps after a snap that still skip the error test
+    unchecked = 0  # accepted steps after a snap that may still skip the error test ...
+    h_resume = 0.0  # ... until the step is back at the one the snap cut
     window = min(SWITCH_WINDOW, 10.0 * rtol)
     while t < t_end:
         if attempts >= max_steps:
@@ -545,8 +553,9 @@ def advance(y, t, t_end, h, rtol, atol, hmax, max_steps, P, idx, mass, free, sta
                     q = abs(w2[i_, c]) / (atol[i_ * p + v0 + c] + rtol * vmax)
                     if q > err or q != q:
                         err = q if q == q else math.inf
-        if unchecked > 0 and err <= IMPACT_ERR_MAX:
-            err = min(err, 0.5)
+        bypass = unchecked > 0 and located < 0 and err <= IMPACT_ERR_MAX
+        if bypass:
+            err = 0.0
         if err > 1.0:
             stats[REJECTED] += 1
             rejected = True
@@ -609,7 +618,7 @@ def advance(y, t, t_end, h, rtol, atol, hmax, max_steps, P, idx, mass, free, sta
                 chain_forces(rn, vn, mask, P, F, Fd, el1, C, K, True)
                 stats[RHS_CALLS] += 1
         stats[STEPS] += 1
-        if unchecked > 0 and located < 0:
+        if bypass:
             unchecked -= 1
         if impact > 0:
             impact -= 1
@@ -652,8 +661,13 @@ def advance(y, t, t_end, h, rtol, atol, hmax, max_steps, P, idx, mass, free, sta
             # after a snap, from the impact's time scale: the controller grows the step from there in a few
             # steps instead of finding it by rejections (N = 100: 650 -> 230 rejections, rtol 1e-2)
             if h_impact < math.inf:
+                h_resume = max(h, h_resume) if unchecked > 0 else h  # a snap during the growth: the same target
                 h = min(h, IMPACT_START * h_impact)
                 unchecked = IMPACT_UNCHECKED
+        elif bypass:  # back to the step the snap cut, doubling
+            h = min(IMPACT_GROWTH * hh, max(h_resume, hh))
+            if h >= h_resume:
+                unchecked = 0
         elif last:
             h = max(h, fac * hh)
         else:
