@@ -303,3 +303,41 @@ def test_a_law_that_carries_compression_is_one_branch(tmp_path):
             assert float(ds.segment_stretch.min()) < 1.0  # some segments are compressed: the case tests them
             assert result.stats["solver_imex_switches"] == 0
     assert np.max(np.abs(out["imex"] - out["ida"])) < 1e-7
+
+
+@pytest.mark.parametrize("apart, located", [(1e-8, 1), (1e-5, 2)])
+def test_crossings_within_a_fraction_of_an_impact_time_switch_together(apart, located):
+    """Two slack segments draw taut ``apart`` seconds apart: one located switch for both, or one each.
+
+    Weightless, undamped except Kelvin-Voigt, the middle node of a two-segment
+    line flies straight until the first snap, so the crossing times are the
+    closed form ``t_j = sqrt(h^2 - x_j^2) / V`` (``x_j`` the node's distance
+    along the chord from end j). The impact time is ``m h / (EA tau)`` =
+    0.01 s; at rtol 1e-6 the scheme switches together what crosses within
+    1e-5 of it, 1e-7 s: 1e-8 s apart is one switch, 1e-5 s apart two.
+    """
+    from catenaria.imex import scheme
+    from catenaria.imex.forces import rhs_parameters
+
+    h, x, V = 1.0, 0.8, 1.0  # segment length, the node's distance from either end at the middle, its speed
+    dx = apart / (x / (V * math.sqrt(h * h - x * x)) * 2)  # the node off the middle by dx: d(t1 - t0)/d(dx)
+    t0, t1 = (math.sqrt(h * h - (x + dx) ** 2) / V, math.sqrt(h * h - (x - dx) ** 2) / V)
+    assert t1 - t0 == pytest.approx(apart, rel=1e-3)
+    case = load_case({
+        "string": {"length": 2 * h, "density": 1.0, "stiffness": 1e4, "compression": "slack"},
+        "gravity": {"g": 0.0}, "mesh": {"segments": 2},
+        "damping": {"drag": 0.0, "internal": 0.01, "transverse": 0.0},
+        "ends": {"a": {"kind": "fixed", "position": [0.0, 0.0]}, "b": {"kind": "fixed", "position": [2 * x, 0.0]}},
+        "initial": {"shape": "straight"}, "run": {"method": "imex"},
+    })
+    chain = Chain.from_case(case)
+    r = np.array([[0.0, 0.0], [x + dx, 0.0], [2 * x, 0.0]])
+    y, _ = chain.consistent_state(0.0, r, np.array([[0.0, 0.0], [0.0, -V], [0.0, 0.0]]))
+    stats, mask = np.zeros(4), np.full(2, -1.0)
+    rtol = 1e-6
+    t, _, status = scheme.advance(y, 0.0, t1 + 0.005, 0.0, rtol, absolute_tolerances(case, chain), math.inf, 10**5,
+                                  rhs_parameters(chain, case.gravity, 0.0), chain._kidx, chain._kmass,
+                                  np.asarray(chain.free_nodes, float), stats, mask)
+    assert status == scheme.REACHED
+    assert list(mask) == [1.0, 1.0]  # both taut
+    assert stats[scheme.SWITCHES] == located

@@ -86,10 +86,11 @@ IMPACT_START = 5.0
 #: R(inf) = -0.478 s), so after a snap its estimate measures the decaying stiff mode of the impact, not the
 #: error of the solution (~0.48 x that mode's amplitude at any step size), and the step resolved that mode:
 #: ~30 steps per snap growing 15 % a step. N = 100, rtol 5e-5: 3 unchecked steps at the controller's growth
-#: 2 689 attempts, these 2 044, error 7.84e-6 -> 7.48e-6 l; up to 8 such steps lost the accuracy (rtol 5e-5:
-#: 2.9e-5 l); filtering the estimate through (I - gamma h J)^-1, once or twice, after every snap or always,
-#: instead of skipping it: 1.3-1.6x the attempts.
-IMPACT_UNCHECKED = 5
+#: (1.13) 2 689 attempts, doubling 2 517, error 7.84e-6 -> 7.82e-6 l. More unchecked steps lose accuracy
+#: somewhere: 5 (2 044 attempts at N = 100) gave 7.8 rtol at N = 20, rtol 1e-4 (3 steps: 0.25). Filtering the
+#: estimate through (I - gamma h J)^-1, once or twice, after every snap or always, instead of skipping it:
+#: 1.3-1.6x the attempts.
+IMPACT_UNCHECKED = 3
 #: ... the factor between the step sizes of two unchecked steps
 IMPACT_GROWTH = 2.0
 #: ... unless the estimate exceeds this many tolerances (a stiff mode of more than ~2000 tolerances: the
