@@ -42,7 +42,9 @@ time scale ``1 / ((visc / h) (1 / m_j + 1 / m_j+1))`` and doubles, for at
 most :data:`IMPACT_UNCHECKED` steps without the error test (the embedded
 solution is not L-stable: there it measures the impact's decaying stiff
 mode), back to the step the snap cut, unless the estimate exceeds
-:data:`IMPACT_ERR_MAX`. (A crossing and back within one
+:data:`IMPACT_ERR_MAX`; in the :data:`IMPACT_STEPS` steps after a snap the
+estimate is Shampine's filtered one, ``(I - gamma h J)^-1 e``, which damps
+what is left of that mode in it. (A crossing and back within one
 step is not seen.)
 
 Dissipated energy ``D``, per node: the stages' quadrature of the
@@ -544,6 +546,17 @@ def advance(y, t, t_end, h, rtol, atol, hmax, max_steps, P, idx, mass, free, sta
                 rn[i_, c], vn[i_, c] = sr, sv
                 w1[i_, c], w2[i_, c] = er, ev
                 vmax = max(vmax, abs(v[i_, c]), abs(sv))
+        if impact > 0:  # after a snap: Shampine's filtered estimate (I - gamma h J)^-1 e, which damps the impact's
+            # stiff transient in it (N = 100, rtol 5e-5: 2 517 -> 2 296 attempts, same error; in every step: as
+            # many fewer attempts, but a solve more per attempt); x_v = A^-1 (M e_v - k L(K) e_r), x_r = e_r + k x_v
+            laplacian(Ks, w1, Yr, False)
+            for i_ in range(n):
+                for c in range(dim):
+                    Yv[i_, c] = (mass[i_] * w2[i_, c] - k * Yr[i_, c]) if free[i_] > 0.0 else 0.0
+            solve(Bk, free, k, Dinv, Lf, Yv, w2)
+            for i_ in range(n):
+                for c in range(dim):
+                    w1[i_, c] += k * w2[i_, c]
         err = 0.0
         for i_ in range(n):
             if free[i_] > 0.0:
