@@ -340,13 +340,12 @@ def _impact_rate(P, mass, free, j):
 
 
 @_jit
-def _start_rates(F, Fd, v, mass, free, A, Pw, F0, Fd0):
-    """At the step's start: the forces ``F0, Fd0`` (copies of ``F, Fd``, the first stage's), the nodes'
-    accelerations ``A`` and dissipated power ``Pw`` (for the interpolants of a step cut at a switch)."""
+def _start_rates(F, Fd, v, mass, free, A, Pw):
+    """At the step's start, from its forces ``F, Fd``: the nodes' accelerations ``A`` and dissipated power ``Pw``
+    (for the interpolants of a step cut at a switch)."""
     for i in range(mass.size):
         Pw[i] = 0.0
         for c in range(F.shape[1]):
-            F0[i, c], Fd0[i, c] = F[i, c], Fd[i, c]
             A[i, c] = F[i, c] * free[i] / mass[i]
             Pw[i] -= Fd[i, c] * v[i, c]
 
@@ -493,8 +492,8 @@ def advance(y, t, t_end, h, rtol, atol, hmax, max_steps, P, idx, mass, free, sta
     stats[RHS_CALLS] += 1
     grp, ths = np.zeros(N), np.empty(N)  # segments switched together with the located one; crossings
     A0, P0, dD = np.empty((n, dim)), np.empty(n), np.empty(n)  # accelerations, dissipated power, step's D
-    F0, Fd0 = np.empty((n, dim)), np.empty((n, dim))  # the forces at the step's start
-    _start_rates(F, Fd, v, mass, free, A0, P0, F0, Fd0)
+    F0, Fd0 = F.copy(), Fd.copy()  # the forces at the step's start
+    _start_rates(F0, Fd0, v, mass, free, A0, P0)
     if h <= 0.0:
         h = min(hmax, t_end - t, 1e-4)
     hmin = 16.0 * 2.2e-16 * max(abs(t), abs(t_end))
@@ -657,13 +656,13 @@ def advance(y, t, t_end, h, rtol, atol, hmax, max_steps, P, idx, mass, free, sta
         if switched:
             chain_forces(r, v, mask, P, F, Fd, el0, Cs, Ks, True)
             stats[RHS_CALLS] += 1
-        else:
-            for j in range(N):
-                el0[j] = el1[j]
-                for c in range(dim):
-                    for q in range(dim):
-                        Cs[j, c, q], Ks[j, c, q] = C[j, c, q], K[j, c, q]
-        _start_rates(F, Fd, v, mass, free, A0, P0, F0, Fd0)
+        else:  # the end's tensions and blocks are the next step's (swapped, not copied)
+            el0, el1 = el1, el0
+            Cs, C = C, Cs
+            Ks, K = K, Ks
+        F0, F = F, F0  # ... and so are its forces
+        Fd0, Fd = Fd, Fd0
+        _start_rates(F0, Fd0, v, mass, free, A0, P0)
         t = t_end if last else t + hh
         fac = min(5.0, max(0.2, 0.9 / err ** (1.0 / 3.0))) if err > 0.0 else 5.0
         if rejected:  # no growth right after a rejection (Hairer, Norsett & Wanner II.4)
