@@ -63,7 +63,9 @@ SAMPLE = 0.05  # output / sampling interval of both tools
 ERROR_EVERY = 10  # position error at every 10th sample: t = 0.5, 1.0, ...
 ACCURACY = 1e-5  # equal accuracy: error / l at most this
 ZETA, KD = 0.5, 3.0  # MoorDyn: drag of bench_moordyn's line, BA ratio 0.5 (1 is unstable at dt = 0.7 dl/c, N = 200)
-CAT_SETTINGS = {"auto": (3e-3, 1e-3, 3e-4, 1e-4, 3e-5, 1e-5, 1e-6), "ida": (1e-3, 1e-5, 1e-6, 1e-8)}
+#: the rtol grid is finer between 3e-4 and 3e-5 (2e-4, 5e-5 added): the cheapest setting meeting ACCURACY is picked
+#: from it, and a decade between settings would hide up to 3x of work (N = 100: 1e-4 misses 1e-5 l by 37 %)
+CAT_SETTINGS = {"auto": (3e-3, 1e-3, 3e-4, 2e-4, 1e-4, 5e-5, 3e-5, 1e-5, 1e-6), "ida": (1e-3, 1e-5, 1e-6, 1e-8)}
 #: MoorDyn's steps, in dl/c: up to 1.3, where it still meets 1e-5 l at N = 100..400 (1.5e-6 .. 2.3e-6 l, measured;
 #: RK4's limit on the undamped grid mode is sqrt(2) dl/c: 1.35 gives 2.6e-3 l at N = 400, 1.4 gives 5e-3 l at
 #: N = 100). Until round 5 the grid stopped at 0.7, and every ratio printed was ~1.8x too kind to catenaria.

@@ -14,9 +14,16 @@ chain's Laplacian; one factorisation per step).
 Scheme: ROS34PW2 (Rang & Angermann 2005, BIT 45, 761-787): four stages,
 third order, a W-method (the velocity-dependent rotation terms of the
 Jacobian may be left out), L-stable and stiffly accurate, with an embedded
-second-order solution for the error estimate (max norm over positions and
-velocities, IDA's own ``rtol`` and per-unknown ``atol``; step factor
-``0.9 err^(-1/3)`` within [0.2, 5]).
+second-order solution for the error estimate (max norm over the free
+positions and velocities with IDA's ``rtol`` and per-unknown ``atol``, the
+velocities' relative part taken of the line's largest speed; step factor
+``0.9 err^(-1/3)`` within [0.2, 5]). The speed scale is the line's, not
+the node's: the nodes next to a support barely move, and a tolerance
+relative to their own speed held every step to their velocity error
+(N = 100: 1e-5 l at ~1.6x the attempts, measured). IDA's root-mean-square
+norm instead gained as much but let the error at a snap, a few unknowns,
+grow to ~sqrt(n) tolerances: error / rtol 7 and 18 at rtol 1e-7 and 1e-8
+(this norm: 1.7, 2.9).
 
 Snaps: the tension-only law has a kink at zero strain and Kelvin-Voigt
 switches on there (a segment drawing taut is a near-inelastic impact). A
@@ -24,14 +31,22 @@ step across that switch is only first order, whatever the scheme
 (measured), so every segment's branch of the law is held fixed within a
 step and switched where its elastic tension crosses zero: after an
 accepted step the first crossing is located on the cubic Hermite
-interpolant of the positions, the step is redone up to it and the segment
-switched there. The impact after a snap is then the stiff, L-stable start
+interpolant of the positions, the step ends there (its state from the
+cubic Hermite interpolants of the positions, the velocities and ``D``:
+third order, as the step; the step is not redone) and the segment is
+switched, with every other segment that crosses within
+:data:`SWITCH_WINDOW` impact times of it (the mirror segment of a
+symmetric line). The impact after a snap is then the stiff, L-stable start
 of the next step, which starts at :data:`IMPACT_START` times the impact's
-time scale ``1 / ((visc / h) (1 / m_j + 1 / m_j+1))``; its first
-:data:`IMPACT_UNCHECKED` steps skip the error test (the embedded solution is
-not L-stable: there it measures the impact's decaying stiff mode) unless the
-estimate exceeds :data:`IMPACT_ERR_MAX`. (A crossing and back within one
-step is not seen.) The continuous tension-only law (``compression =
+time scale ``1 / ((visc / h) (1 / m_j + 1 / m_j+1))`` and doubles, for at
+most :data:`IMPACT_UNCHECKED` steps without the error test (the embedded
+solution is not L-stable: there it measures the impact's decaying stiff
+mode), back to the step the snap cut, unless the estimate exceeds
+:data:`IMPACT_ERR_MAX`; in the :data:`IMPACT_STEPS` steps after a snap the
+estimate is Shampine's filtered one, ``(I - gamma h J)^-1 e``, which damps
+what is left of that mode in it. (A crossing and back within one
+step is not seen.)
+The continuous tension-only law (``compression =
 "tension_only"``) is switched the same way where its total tension
 ``T_el + c lam'`` crosses zero (a kink, not a jump: no impact follows, so
 none of the impact treatment); measured against letting the step control
@@ -73,16 +88,31 @@ IMPACT_STEPS = 8
 
 #: after a snap the step starts at this many impact times (the L-stable step damps the impact's stiff mode) ...
 IMPACT_START = 5.0
-#: ... and this many accepted steps skip the error test: the embedded second-order solution is not L-stable
-#: (its stability function tends to -0.478 at infinity), so there its estimate measures the decaying stiff
-#: mode of the impact, not the error of the solution (~0.48 x that mode's amplitude at any step size); the
-#: step resolved that mode instead, ~30 steps per snap growing 15 % a step (N = 100, rtol 3e-4: 5 984 ->
-#: 4 203 attempts, error 6.05e-6 -> 6.0e-6 l against rtol 1e-8)
+#: ... and up to this many accepted steps skip the error test, each step twice the last, until the step is back
+#: at the one the snap cut: the embedded second-order solution is not L-stable (its stability function tends to
+#: -0.478 at infinity; no other second-order combination of the four stages is: they are b + s (bhat - b), with
+#: R(inf) = -0.478 s), so after a snap its estimate measures the decaying stiff mode of the impact, not the
+#: error of the solution (~0.48 x that mode's amplitude at any step size), and the step resolved that mode:
+#: ~30 steps per snap growing 15 % a step. N = 100, rtol 5e-5: 3 unchecked steps at the controller's growth
+#: (1.13) 2 689 attempts, doubling 2 517, error 7.84e-6 -> 7.82e-6 l. More unchecked steps lose accuracy
+#: somewhere: 5 (2 044 attempts at N = 100) gave 7.8 rtol at N = 20, rtol 1e-4 (3 steps: 0.25). Filtering the
+#: estimate through (I - gamma h J)^-1, once or twice, after every snap or always, instead of skipping it:
+#: 1.3-1.6x the attempts.
 IMPACT_UNCHECKED = 3
+#: ... the factor between the step sizes of two unchecked steps
+IMPACT_GROWTH = 2.0
 #: ... unless the estimate exceeds this many tolerances (a stiff mode of more than ~2000 tolerances: the
 #: L-stable step leaves R(5 gamma ...) of it, which a tight tolerance does not allow; rtol 1e-7 broke the
 #: energy balance of test_imex without it)
 IMPACT_ERR_MAX = 1e3
+
+#: crossings within this many impact times of the located one, and within ``10 rtol`` of them, are switched with
+#: it (segments j and N-1-j of a symmetric line cross ~2e-9 s apart, 1e-4 impact times: one step and one switch
+#: for both; N = 100, rtol 5e-5: 6 % fewer force evaluations, the same error). Switching a segment early by
+#: ``dt`` changes its impact's impulse by ``dt`` / impact time, relatively: bounded by ``10 rtol`` (at rtol 1e-8
+#: a fixed 1e-3 doubled the error, 2.9e-8 -> 5.8e-8 l). A window of a fraction of the step does not work:
+#: switching 1e-4 of a step late raised the error 10x.
+SWITCH_WINDOW = 1e-3
 
 #: statuses of :func:`advance`
 REACHED, BUDGET, TOO_SMALL = 0, 1, 2
@@ -320,6 +350,23 @@ def crossing(ra, rb, va, vb, qa, qb, wa, wb, hh, hj, P):
 
 
 @_jit
+def _impact_rate(P, mass, free, j):
+    """``1 /`` the impact time of segment ``j`` drawing taut: ``(visc / h) (1 / m_j + 1 / m_j+1)``."""
+    return P[11] / P[2][j] * (free[j] / mass[j] + free[j + 1] / mass[j + 1])
+
+
+@_jit
+def _start_rates(F, Fd, v, mass, free, A, Pw):
+    """At the step's start, from its forces ``F, Fd``: the nodes' accelerations ``A`` and dissipated power ``Pw``
+    (for the interpolants of a step cut at a switch)."""
+    for i in range(mass.size):
+        Pw[i] = 0.0
+        for c in range(F.shape[1]):
+            A[i, c] = F[i, c] * free[i] / mass[i]
+            Pw[i] -= Fd[i, c] * v[i, c]
+
+
+@_jit
 def _state(y, idx, r, v, D):
     p, dim, r0, v0, iD = idx[0], idx[1], idx[2], idx[3], idx[4]
     for i in range(r.shape[0]):
@@ -340,15 +387,9 @@ def _store(y, r, v, D, idx):
 
 
 @_jit
-def _stage(i, kr, kv, Fsum, Gsum, Psum, r, v, hh, mask, P, mass, free, C, K, Bk, Dinv, Lf, Yr, Yv, gr, gv, F, Fd,
-           w1, w2, el, alpha, gam, wb):
-    """Stage ``i``: ``kr, kv`` of ``(I - gamma h J) k_i = h f(Y_i) + h J sum_j gamma_ij k_j``.
-
-    Adds the stage's share of the step's damping impulse to ``Fsum, Gsum``
-    (the impulse is ``Fsum - (L(C) + drag M) Gsum``).
-    """
+def _stage_point(i, kr, kv, r, v, alpha, gam, Yr, Yv, gr, gv):
+    """Stage ``i``'s point ``Y_i = y + sum_j alpha_ij k_j`` and ``g = sum_j gamma_ij k_j``."""
     n, dim = r.shape
-    drag = P[3]
     for p in range(n):
         for c in range(dim):
             sr, sv, tr, tv = r[p, c], v[p, c], 0.0, 0.0
@@ -358,7 +399,48 @@ def _stage(i, kr, kv, Fsum, Gsum, Psum, r, v, hh, mask, P, mass, free, C, K, Bk,
                 tr += gam[i, j] * kr[j, p, c]
                 tv += gam[i, j] * kv[j, p, c]
             Yr[p, c], Yv[p, c], gr[p, c], gv[p, c] = sr, sv, tr, tv
-    chain_forces(Yr, Yv, mask, P, F, Fd, el, C, K, False)
+
+
+@_jit
+def _stage_rhs(K, C, x, g, F, hh, drag, mass, free, out):
+    """``out = h F - L(K) x - h (L(C) + drag M) g`` (held rows 0): one pass over the segments."""
+    n, dim = x.shape
+    for p in range(n):
+        for c in range(dim):
+            out[p, c] = hh * (F[p, c] - drag * mass[p] * g[p, c])
+    if dim == 2:
+        for j in range(n - 1):
+            x0, x1 = x[j + 1, 0] - x[j, 0], x[j + 1, 1] - x[j, 1]
+            g0, g1 = hh * (g[j + 1, 0] - g[j, 0]), hh * (g[j + 1, 1] - g[j, 1])
+            f0 = K[j, 0, 0] * x0 + K[j, 0, 1] * x1 + C[j, 0, 0] * g0 + C[j, 0, 1] * g1
+            f1 = K[j, 1, 0] * x0 + K[j, 1, 1] * x1 + C[j, 1, 0] * g0 + C[j, 1, 1] * g1
+            out[j, 0] += f0
+            out[j, 1] += f1
+            out[j + 1, 0] -= f0
+            out[j + 1, 1] -= f1
+    else:
+        for j in range(n - 1):
+            for c in range(dim):
+                f = 0.0
+                for q in range(dim):
+                    f += K[j, c, q] * (x[j + 1, q] - x[j, q]) + hh * C[j, c, q] * (g[j + 1, q] - g[j, q])
+                out[j, c] += f
+                out[j + 1, c] -= f
+    for p in range(n):
+        if free[p] <= 0.0:
+            for c in range(dim):
+                out[p, c] = 0.0
+
+
+@_jit
+def _stage(i, kr, kv, Fsum, Gsum, Psum, hh, P, mass, free, C, K, Bk, Dinv, Lf, Yr, Yv, gr, gv, F, Fd, w1, w2, wb):
+    """Stage ``i``: ``kr, kv`` of ``(I - gamma h J) k_i = h f(Y_i) + h J sum_j gamma_ij k_j``, ``F, Fd = f(Y_i)``.
+
+    Adds the stage's share of the step's damping impulse to ``Fsum, Gsum``
+    (the impulse is ``Fsum - (L(C) + drag M) Gsum``).
+    """
+    n, dim = Yr.shape
+    drag = P[3]
     for p in range(n):
         pw = 0.0
         for c in range(dim):
@@ -371,12 +453,7 @@ def _stage(i, kr, kv, Fsum, Gsum, Psum, r, v, hh, mask, P, mass, free, C, K, Bk,
             rho = hh * (Yv[p, c] + gv[p, c])
             w1[p, c] = hh * gr[p, c] + k * rho
             Yr[p, c] = rho
-    laplacian(K, w1, w2, False)
-    laplacian(C, gv, w1, False)
-    for p in range(n):
-        for c in range(dim):
-            damp = w1[p, c] + drag * mass[p] * gv[p, c]  # (L(C) + drag M) g_v
-            w2[p, c] = (hh * F[p, c] - w2[p, c] - hh * damp) if free[p] > 0.0 else 0.0
+    _stage_rhs(K, C, w1, gv, F, hh, drag, mass, free, w2)
     solve(Bk, free, k, Dinv, Lf, w2, w1)
     bi = wb[i]
     for p in range(n):
@@ -430,6 +507,10 @@ def advance(y, t, t_end, h, rtol, atol, hmax, max_steps, P, idx, mass, free, sta
             mask[j] = 1.0 if el0[j] > 0.0 or not slack else 0.0
     chain_forces(r, v, mask, P, F, Fd, el0, Cs, Ks, True)
     stats[RHS_CALLS] += 1
+    grp, ths = np.zeros(N), np.empty(N)  # segments switched together with the located one; crossings
+    A0, P0, dD = np.empty((n, dim)), np.empty(n), np.empty(n)  # accelerations, dissipated power, step's D
+    F0, Fd0 = F.copy(), Fd.copy()  # the forces at the step's start
+    _start_rates(F0, Fd0, v, mass, free, A0, P0)
     if h <= 0.0:
         h = min(hmax, t_end - t, 1e-4)
     hmin = 16.0 * 2.2e-16 * max(abs(t), abs(t_end))
@@ -437,7 +518,9 @@ def advance(y, t, t_end, h, rtol, atol, hmax, max_steps, P, idx, mass, free, sta
     rejected = False
     located = -1  # the segment whose switch the current (shortened) step ends at
     theta = 1.0
-    unchecked = 0  # accepted steps after a snap that still skip the error test
+    unchecked = 0  # accepted steps after a snap that may still skip the error test ...
+    h_resume = 0.0  # ... until the step is back at the one the snap cut
+    window = min(SWITCH_WINDOW, 10.0 * rtol)
     while t < t_end:
         if attempts >= max_steps:
             _store(y, r, v, D, idx)
@@ -458,10 +541,16 @@ def advance(y, t, t_end, h, rtol, atol, hmax, max_steps, P, idx, mass, free, sta
                 Gsum[p_, c] = 0.0
             Psum[p_] = 0.0
         for i in range(4):
-            _stage(i, kr, kv, Fsum, Gsum, Psum, r, v, hh, mask, P, mass, free, Cs, Ks, Bk, Dinv, Lf, Yr, Yv, gr, gv,
-                   F, Fd, w1, w2, elx, alpha, gam, b)
-        stats[RHS_CALLS] += 4
-        err = 0.0
+            _stage_point(i, kr, kv, r, v, alpha, gam, Yr, Yv, gr, gv)
+            if i == 0:  # the step's start, whose forces the last accepted step left
+                _stage(i, kr, kv, Fsum, Gsum, Psum, hh, P, mass, free, Cs, Ks, Bk, Dinv, Lf, Yr, Yv, gr, gv, F0, Fd0,
+                       w1, w2, b)
+            else:
+                chain_forces(Yr, Yv, mask, P, F, Fd, elx, C, K, False)
+                _stage(i, kr, kv, Fsum, Gsum, Psum, hh, P, mass, free, Cs, Ks, Bk, Dinv, Lf, Yr, Yv, gr, gv, F, Fd,
+                       w1, w2, b)
+        stats[RHS_CALLS] += 3
+        vmax = 0.0  # the line's largest speed at either end of the step: the scale of the velocities' error
         for i_ in range(n):
             for c in range(dim):
                 sr, sv, er, ev = r[i_, c], v[i_, c], 0.0, 0.0
@@ -471,19 +560,38 @@ def advance(y, t, t_end, h, rtol, atol, hmax, max_steps, P, idx, mass, free, sta
                     er += be[i] * kr[i, i_, c]
                     ev += be[i] * kv[i, i_, c]
                 rn[i_, c], vn[i_, c] = sr, sv
-                if free[i_] > 0.0:
-                    q = abs(er) / (atol[i_ * p + r0 + c] + rtol * max(abs(r[i_, c]), abs(sr)))
+                w1[i_, c], w2[i_, c] = er, ev
+                vmax = max(vmax, abs(v[i_, c]), abs(sv))
+        if impact > 0:  # after a snap: Shampine's filtered estimate (I - gamma h J)^-1 e, which damps the impact's
+            # stiff transient in it (N = 100, rtol 5e-5: 2 517 -> 2 296 attempts, same error; in every step: as
+            # many fewer attempts, but a solve more per attempt); x_v = A^-1 (M e_v - k L(K) e_r), x_r = e_r + k x_v
+            laplacian(Ks, w1, Yr, False)
+            for i_ in range(n):
+                for c in range(dim):
+                    Yv[i_, c] = (mass[i_] * w2[i_, c] - k * Yr[i_, c]) if free[i_] > 0.0 else 0.0
+            solve(Bk, free, k, Dinv, Lf, Yv, w2)
+            for i_ in range(n):
+                for c in range(dim):
+                    w1[i_, c] += k * w2[i_, c]
+        err = 0.0
+        for i_ in range(n):
+            if free[i_] > 0.0:
+                for c in range(dim):
+                    q = abs(w1[i_, c]) / (atol[i_ * p + r0 + c] + rtol * max(abs(r[i_, c]), abs(rn[i_, c])))
                     if q > err or q != q:
                         err = q if q == q else math.inf
-                    q = abs(ev) / (atol[i_ * p + v0 + c] + rtol * max(abs(v[i_, c]), abs(sv)))
+                    q = abs(w2[i_, c]) / (atol[i_ * p + v0 + c] + rtol * vmax)
                     if q > err or q != q:
                         err = q if q == q else math.inf
-        if unchecked > 0 and err <= IMPACT_ERR_MAX:
-            err = min(err, 0.5)
+        bypass = unchecked > 0 and located < 0 and err <= IMPACT_ERR_MAX
+        if bypass:
+            err = 0.0
         if err > 1.0:
             stats[REJECTED] += 1
             rejected = True
             located = -1
+            for j in range(N):
+                grp[j] = 0.0
             h = hh * max(0.2, 0.9 / err ** (1.0 / 3.0)) if err < math.inf else 0.2 * hh
             if h < hmin:
                 _store(y, r, v, D, idx)
@@ -491,57 +599,87 @@ def advance(y, t, t_end, h, rtol, atol, hmax, max_steps, P, idx, mass, free, sta
             continue
         chain_forces(rn, vn, mask, P, F, Fd, el1, C, K, True)
         stats[RHS_CALLS] += 1
-        if located < 0 and slack:  # the first switch inside the step: redo the step up to it
-            first, jmin = 2.0, -1
-            for j in range(N):
-                if (el1[j] > 0.0) != (mask[j] > 0.0) and (el0[j] > 0.0) == (mask[j] > 0.0):
-                    th = crossing(r[j], r[j + 1], v[j], v[j + 1], rn[j], rn[j + 1], vn[j], vn[j + 1], hh, P[2][j], P)
-                    if th < first:
-                        first, jmin = th, j
-            if jmin >= 0 and first < 0.999:
-                stats[SWITCHES] += 1
-                theta = max(first, 1e-6)
-                hh *= theta
-                located = jmin
-                last = False
-                continue
-        stats[STEPS] += 1
-        if unchecked > 0 and located < 0:
-            unchecked -= 1
         if impact > 0:  # an impact: the work of the step's damping impulse, Fsum - (L(C) + drag M) Gsum
             laplacian(Cs, Gsum, w1, False)
             for i_ in range(n):
-                if free[i_] > 0.0:
-                    for c in range(dim):
-                        D[i_] -= (Fsum[i_, c] - w1[i_, c] - P[3] * mass[i_] * Gsum[i_, c]) * 0.5 * (v[i_, c] + vn[i_, c])
-            impact -= 1
+                dD[i_] = 0.0
+                for c in range(dim):
+                    dD[i_] -= (Fsum[i_, c] - w1[i_, c] - P[3] * mass[i_] * Gsum[i_, c]) * 0.5 * (v[i_, c] + vn[i_, c])
         else:  # smooth: the stages' quadrature of the dissipated power (third order)
             for i_ in range(n):
-                if free[i_] > 0.0:
-                    D[i_] += Psum[i_]
+                dD[i_] = Psum[i_]
+        if located < 0 and slack:  # the first switch inside the step: the step ends there
+            first, jmin = 2.0, -1
+            for j in range(N):
+                ths[j] = 2.0
+                if (el1[j] > 0.0) != (mask[j] > 0.0) and (el0[j] > 0.0) == (mask[j] > 0.0):
+                    ths[j] = crossing(r[j], r[j + 1], v[j], v[j + 1], rn[j], rn[j + 1], vn[j], vn[j + 1], hh,
+                                      P[2][j], P)
+                    if ths[j] < first:
+                        first, jmin = ths[j], j
+            if jmin >= 0 and first < 0.999:
+                for j in range(N):  # the crossings within a small fraction of an impact time switch together
+                    if ths[j] < 1.0 and (ths[j] - first) * hh * _impact_rate(P, mass, free, j) <= window:
+                        grp[j] = 1.0
+                grp[jmin] = 1.0
+                stats[SWITCHES] += 1
+                theta = max(first, 1e-6)
+                located = jmin
+                last = False
+                # the state at the switch from the step's cubic Hermite interpolants (positions from the
+                # velocities, velocities from the accelerations, D from the dissipated power): the step is
+                # not redone (N = 100: 6 % fewer force evaluations, the same error)
+                th = theta
+                h00, h10 = 2 * th**3 - 3 * th**2 + 1, th**3 - 2 * th**2 + th
+                h01, h11 = -2 * th**3 + 3 * th**2, th**3 - th**2
+                for i_ in range(n):
+                    pw = 0.0
+                    for c in range(dim):
+                        a1 = F[i_, c] * free[i_] / mass[i_]
+                        pw -= Fd[i_, c] * vn[i_, c]
+                        rq = h00 * r[i_, c] + h10 * hh * v[i_, c] + h01 * rn[i_, c] + h11 * hh * vn[i_, c]
+                        vn[i_, c] = h00 * v[i_, c] + h10 * hh * A0[i_, c] + h01 * vn[i_, c] + h11 * hh * a1
+                        rn[i_, c] = rq
+                    if impact > 0:
+                        dD[i_] *= th
+                    else:
+                        dD[i_] = h01 * dD[i_] + hh * (h10 * P0[i_] + h11 * pw)
+                hh *= th
+                chain_forces(rn, vn, mask, P, F, Fd, el1, C, K, True)
+                stats[RHS_CALLS] += 1
+        stats[STEPS] += 1
+        if bypass:
+            unchecked -= 1
+        if impact > 0:
+            impact -= 1
+        for i_ in range(n):
+            if free[i_] > 0.0:
+                D[i_] += dD[i_]
         switched = False
         h_impact = math.inf
         for j in range(N):
-            if slack and ((el1[j] > 0.0) != (mask[j] > 0.0) or j == located):
+            if slack and ((el1[j] > 0.0) != (mask[j] > 0.0) or grp[j] > 0.0):
                 mask[j] = 1.0 - mask[j]
                 switched = True
                 if mask[j] > 0.0 and impacts:
                     impact = IMPACT_STEPS
-                if j == located and mask[j] > 0.0 and impacts:  # a snap: the impact's time, (visc/h)(1/m_j + 1/m_j+1)
-                    rate = P[11] / P[2][j] * (free[j] / mass[j] + free[j + 1] / mass[j + 1])
+                if grp[j] > 0.0 and mask[j] > 0.0 and impacts:  # a located snap: the step restarts at the impact's time
+                    rate = _impact_rate(P, mass, free, j)
                     h_impact = min(h_impact, 1.0 / rate) if rate > 0.0 else h_impact
+            grp[j] = 0.0
         for i_ in range(n):
             for c in range(dim):
                 r[i_, c], v[i_, c] = rn[i_, c], vn[i_, c]
         if switched:
             chain_forces(r, v, mask, P, F, Fd, el0, Cs, Ks, True)
             stats[RHS_CALLS] += 1
-        else:
-            for j in range(N):
-                el0[j] = el1[j]
-                for c in range(dim):
-                    for q in range(dim):
-                        Cs[j, c, q], Ks[j, c, q] = C[j, c, q], K[j, c, q]
+        else:  # the end's tensions and blocks are the next step's (swapped, not copied)
+            el0, el1 = el1, el0
+            Cs, C = C, Cs
+            Ks, K = K, Ks
+        F0, F = F, F0  # ... and so are its forces
+        Fd0, Fd = Fd, Fd0
+        _start_rates(F0, Fd0, v, mass, free, A0, P0)
         t = t_end if last else t + hh
         fac = min(5.0, max(0.2, 0.9 / err ** (1.0 / 3.0))) if err > 0.0 else 5.0
         if rejected:  # no growth right after a rejection (Hairer, Norsett & Wanner II.4)
@@ -553,8 +691,13 @@ def advance(y, t, t_end, h, rtol, atol, hmax, max_steps, P, idx, mass, free, sta
             # after a snap, from the impact's time scale: the controller grows the step from there in a few
             # steps instead of finding it by rejections (N = 100: 650 -> 230 rejections, rtol 1e-2)
             if h_impact < math.inf:
+                h_resume = max(h, h_resume) if unchecked > 0 else h  # a snap during the growth: the same target
                 h = min(h, IMPACT_START * h_impact)
                 unchecked = IMPACT_UNCHECKED
+        elif bypass:  # back to the step the snap cut, doubling
+            h = min(IMPACT_GROWTH * hh, max(h_resume, hh))
+            if h >= h_resume:
+                unchecked = 0
         elif last:
             h = max(h, fac * hh)
         else:
