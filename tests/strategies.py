@@ -216,6 +216,10 @@ def case_dicts(draw, decades: int = DECADES, max_segments: int = 10, dynamic: bo
                         case["damping"][others[0]] = draw(st.floats(0.0, 1.0)) * t_scale
         if draw(st.integers(0, 3)) == 0:
             case["run"]["kernels"] = draw(st.sampled_from(["compiled", "numpy"]))
+        if draw(st.integers(0, 3)) == 0:  # every integrator (imex and settle refuse what they cannot take)
+            case["run"]["method"] = draw(st.sampled_from(["auto", "ida", "imex", "settle"]))
+        if draw(st.integers(0, 3)) == 0:  # the redistribution model refuses all but "spring"
+            case["string"]["compression"] = draw(st.sampled_from(["spring", "slack", "tension_only"]))
         if kinds[1] == "fixed" and draw(st.integers(0, 5)) == 0:
             case["ends"]["b"]["release_time"] = draw(st.floats(0.1, 0.9)) * t_end
         if draw(st.integers(0, 5)) == 0:  # a surface through the origin (end a, when it is held there)

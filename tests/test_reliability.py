@@ -499,3 +499,24 @@ def test_parabola_start_with_the_chord_equal_to_the_length_is_the_straight_line(
     fractions = np.linspace(0.0, 1.0, 3)
     r = parabola(a, b, length, fractions)
     assert np.allclose(r, a + np.outer(fractions, b - a), rtol=0, atol=1e-12 * scale)
+
+
+def test_singular_statics_on_a_surface_is_no_equilibrium_not_a_solver_traceback():
+    """Fuzz-found (round 5): slack segments off gravity on a cylinder make the bordered Newton matrix singular.
+
+    SuperLU raised ``RuntimeError: failed to factorize matrix`` from deep inside the static solve (and
+    ``catenaria modes`` printed it as a traceback); a singular Newton matrix is no Newton step: the solve
+    stops and says there is no equilibrium from that start (``NoEquilibrium``, exit 3), like every other
+    failed static solve.
+    """
+    case = cat.load_case({
+        "string": {"model": "elastic", "stiffness": 2.7e-05, "compression": "slack"},
+        "gravity": {"g": 0.0},
+        "ends": {"a": {"kind": "fixed", "position": [0.0, 0.0, 0.0]},
+                 "b": {"kind": "spring", "position": [-1.0, 0.0, -1.0], "stiffness": 1.0, "mass": 1.0}},
+        "mesh": {"segments": 7},
+        "surfaces": [{"kind": "cylinder", "point": [0.7071067811865474, -0.7071067811865477, 0.0],
+                      "axis": [0.7071067811865475, 0.7071067811865475, 0.0], "radius": 1.0}],
+    })
+    with pytest.raises(cat.NoEquilibrium, match="did not converge"):
+        cat.discrete_static(case)

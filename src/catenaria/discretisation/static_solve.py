@@ -27,9 +27,11 @@ frictionless equilibrium computed here is one of the admissible ones.
 
 from __future__ import annotations
 
+import warnings
+
 import numpy as np
 import scipy.sparse as sp
-from scipy.sparse.linalg import spsolve
+from scipy.sparse.linalg import MatrixRankWarning, spsolve
 
 from ..case import Case, case_from_dict
 from ..errors import CaseError, CatenariaError, NoClosedForm, NoEquilibrium, UnverifiedSolution
@@ -304,6 +306,18 @@ def _verify(chain: Chain, t: float, y: np.ndarray, r: np.ndarray, diag: dict, to
             f"discrete static solve: the wire length is off by {chain.length_defect(y):.3g} (string.length = {l:g})")
 
 
+
+def _newton_step(A, F: np.ndarray) -> np.ndarray | None:
+    """``A^-1 (-F)``, or None where ``A`` is singular (SuperLU raises or warns, or the step is not finite)."""
+    try:
+        with warnings.catch_warnings():
+            warnings.simplefilter("error", MatrixRankWarning)
+            step = spsolve(A, -F)
+    except (RuntimeError, MatrixRankWarning):
+        return None
+    return step if np.all(np.isfinite(step)) else None
+
+
 def discrete_static(case: Case, t: float = 0.0, tol: float = 1e-11, max_iter: int = 200,
                     mesh: Mesh | None = None, start: tuple[np.ndarray, float] | None = None) -> StaticSolution:
     """Equilibrium of the discrete chain of ``case`` (loads and supports at time ``t``).
@@ -504,7 +518,10 @@ def discrete_static(case: Case, t: float = 0.0, tol: float = 1e-11, max_iter: in
         for _ in range(max_iter):
             if err < tol:
                 break
-            step = spsolve(A, -F)
+            step = _newton_step(A, F)
+            if step is None:  # a singular bordered matrix (e.g. slack segments off gravity): no Newton step
+                stalled = True
+                break
             lam = 1.0
             if ns:  # on a surface a full step can slide nodes around it into another basin: a trust radius
                 lam = min(1.0, reach / max(float(np.max(np.abs(step[:nr]))), 1e-300))
