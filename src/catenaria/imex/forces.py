@@ -88,8 +88,27 @@ def _branch(elastic, slope, visc, rate, L, hj, tau_t, on, mode):
 
 
 @_jit
-def _chain_forces2(r, v, mask, P, F, Fd, el, C, K, jac):
-    """:func:`chain_forces` in 2-D, in scalars (the common case; ~2.4x faster than the general loops)."""
+def _step_branch(fe, fa, a, kv, ks, kg, L, on, mode, a0, hs):
+    """:func:`_branch`'s output for :func:`step_forces`: Kelvin-Voigt a function of the length, the lag frozen.
+
+    ``fa`` was evaluated at the mean rate ``(L - L0) / hs``: its force
+    depends on the positions only, so its derivative is a stiffness (``kv /
+    hs`` axially, the total axial force ``fe + fa`` geometrically; clamped
+    at zero, which keeps the step's matrix positive definite), not a
+    damping; the lag coefficient is the step start's ``a0``.
+    """
+    if kv != 0.0:
+        ks += kv / hs
+        kg = max(fe + fa, 0.0) / L
+        kv = 0.0
+    a = a0 if on or mode == _kernels.TENSION_ONLY else 0.0
+    return fa, a, kv, ks, kg
+
+
+@_jit
+def _chain_forces2(r, v, mask, P, F, Fd, el, C, K, jac, L0, a0, hs):
+    """:func:`chain_forces` (``hs = 0``) or :func:`step_forces` in 2-D, in scalars (the common case; ~2.4x
+    faster than the general loops)."""
     mass, h, drag, tau_t, g = P[1], P[2], P[3], P[4], P[5]
     st, tt, sl, stiff, visc, mode = P[7], P[8], P[9], P[10], P[11], P[12]
     n = r.shape[0]
@@ -104,7 +123,10 @@ def _chain_forces2(r, v, mask, P, F, Fd, el, C, K, jac):
         u0, u1 = v[j + 1, 0] - v[j, 0], v[j + 1, 1] - v[j, 1]
         rate = e0 * u0 + e1 * u1
         elastic, slope, vs = _kernels.law_point(L / h[j], 0.0, 0.0, st, tt, sl, stiff, visc, _kernels.SPRING)[1:4]
-        fe, fa, a, kv, ks, kg, el[j] = _branch(elastic, slope, vs, rate, L, h[j], tau_t, mask[j] > 0.0, mode)
+        kv_rate = rate if hs == 0.0 else (L - L0[j]) / hs
+        fe, fa, a, kv, ks, kg, el[j] = _branch(elastic, slope, vs, kv_rate, L, h[j], tau_t, mask[j] > 0.0, mode)
+        if hs != 0.0:
+            fa, a, kv, ks, kg = _step_branch(fe, fa, a, kv, ks, kg, L, mask[j] > 0.0, mode, a0[j], hs)
         if mask[j] > 0.0 or mode == _kernels.TENSION_ONLY:
             fd0 = fa * e0 + a * (u0 - rate * e0)
             fd1 = fa * e1 + a * (u1 - rate * e1)
@@ -126,6 +148,10 @@ def _chain_forces2(r, v, mask, P, F, Fd, el, C, K, jac):
         elif jac:
             C[j, 0, 0] = C[j, 0, 1] = C[j, 1, 0] = C[j, 1, 1] = 0.0
             K[j, 0, 0] = K[j, 0, 1] = K[j, 1, 0] = K[j, 1, 1] = 0.0
+
+
+#: :func:`chain_forces`'s step-start arrays (unread: it evaluates at the end point)
+_NO_STEP = np.zeros(0)
 
 
 @_jit
@@ -154,11 +180,59 @@ def chain_forces(r, v, mask, P, F, Fd, el, C, K, jac):
     the axial and the geometric stiffness; the velocity-dependent rotation
     terms are left out, which the W-method's order allows).
     """
+    _forces(r, v, mask, P, F, Fd, el, C, K, jac, _NO_STEP, _NO_STEP, 0.0)
+
+
+@_jit
+def step_start(r, P, L0, a0):
+    """Each segment's length ``L0`` and transverse lag coefficient ``a0`` at a step's start, for :func:`step_forces`.
+
+    ``a0 = tau_t T_el^+ / L0``, the lag's coefficient on the taut branch
+    (and on both branches of ``"tension_only"``) at the start.
+    """
+    h, tau_t = P[2], P[4]
+    st, tt, sl, stiff, visc = P[7], P[8], P[9], P[10], P[11]
+    n, dim = r.shape
+    for j in range(n - 1):
+        LL = 0.0
+        for c in range(dim):
+            LL += (r[j + 1, c] - r[j, c]) ** 2
+        L0[j] = math.sqrt(LL)
+        elastic = _kernels.law_point(L0[j] / h[j], 0.0, 0.0, st, tt, sl, stiff, visc, _kernels.SPRING)[1]
+        a0[j] = tau_t * max(elastic, 0.0) / L0[j]
+
+
+@_jit
+def step_forces(r, v, mask, P, F, Fd, el, C, K, jac, L0, a0, hs):
+    """:func:`chain_forces` at the end of a backward Euler step of length ``hs`` (:mod:`.capture`).
+
+    Two terms are taken as the step sees them, not at the end point:
+    Kelvin-Voigt acts on the mean length rate over the step, ``(L - L0) /
+    hs``, instead of the end rate ``e . (v_j+1 - v_j)`` (equal to first
+    order; the end rate of a segment that turns by ``dtheta`` in the step
+    reads the chord's shortening ``L dtheta^2 / (2 hs)`` as a rate), and the
+    transverse lag's coefficient is the step start's ``a0``
+    (:func:`step_start`) instead of ``tau_t T_el^+ / L`` at the end.
+    Both make the step's force a gradient in the segment's vector plus a
+    damping that does not depend on the positions, so the blocks ``C``,
+    ``K`` are its exact derivatives (symmetric; :func:`_step_branch`):
+    with the end-point forms the Newton matrix missed the terms ``kv e
+    (P u)^T / L`` and ``tau_t EA / (h L) P u e^T`` (``P`` the transverse
+    projector), which are small next to the axial stiffness but grow as
+    N^2 next to a node's mass (measured: the capture's Newton iterations per
+    step 5 -> 23 from N = 400 to 3200 with them). At rest both forms are
+    zero: the equilibria are the same.
+    """
+    _forces(r, v, mask, P, F, Fd, el, C, K, jac, L0, a0, hs)
+
+
+@_jit
+def _forces(r, v, mask, P, F, Fd, el, C, K, jac, L0, a0, hs):
     mass, h, drag, tau_t, g = P[1], P[2], P[3], P[4], P[5]
     st, tt, sl, stiff, visc, mode = P[7], P[8], P[9], P[10], P[11], P[12]
     n, dim = r.shape
     if dim == 2:
-        _chain_forces2(r, v, mask, P, F, Fd, el, C, K, jac)
+        _chain_forces2(r, v, mask, P, F, Fd, el, C, K, jac, L0, a0, hs)
         return
     e = np.empty(MAXDIM)
     du = np.empty(MAXDIM)
@@ -179,7 +253,10 @@ def chain_forces(r, v, mask, P, F, Fd, el, C, K, jac):
             e[c] /= L
             rate += e[c] * du[c]
         elastic, slope, vs = _kernels.law_point(L / h[j], 0.0, 0.0, st, tt, sl, stiff, visc, _kernels.SPRING)[1:4]
-        fe, fa, a, kv, ks, kg, el[j] = _branch(elastic, slope, vs, rate, L, h[j], tau_t, mask[j] > 0.0, mode)
+        kv_rate = rate if hs == 0.0 else (L - L0[j]) / hs
+        fe, fa, a, kv, ks, kg, el[j] = _branch(elastic, slope, vs, kv_rate, L, h[j], tau_t, mask[j] > 0.0, mode)
+        if hs != 0.0:
+            fa, a, kv, ks, kg = _step_branch(fe, fa, a, kv, ks, kg, L, mask[j] > 0.0, mode, a0[j], hs)
         if mask[j] > 0.0 or mode == _kernels.TENSION_ONLY:
             for c in range(dim):
                 fd = fa * e[c] + a * (du[c] - rate * e[c])
