@@ -104,3 +104,67 @@ def test_three_dimensional_line_settles_in_its_plane(runs, tmp_path):
     assert result.status == "settled"
     assert float(np.max(np.abs(ds.y.values[-1]))) <= 1e-9 * L
     assert abs(distance(ds, case) - distance(runs[20][2], runs[20][0])) <= 1e-3 * distance(ds, case)
+
+
+@pytest.mark.parametrize("dim", [2, 3])
+def test_step_forces_blocks_are_the_step_force_derivatives(dim):
+    """The capture step's force kernel: its blocks are its exact derivatives; at rest it is the chain's force.
+
+    A step of ``hs`` from positions ``r0`` to ``r1 = r0 + hs v1`` (taut and
+    slack segments, every segment lengthening and turning: Kelvin-Voigt and
+    the transverse lag on): node j's force responds to node j + 1's end
+    velocity through segment j alone as ``C_j + hs K_j`` (central differences
+    of the kernel in ``v1``, positions following ``r0 + hs v1``); the
+    end-point kernel's blocks miss the turning terms and fail this. At rest
+    (``v1 = 0``) it equals :func:`chain_forces`, whose forces are the chain's
+    residual (tests/test_imex.py): the equilibria are the same.
+    """
+    from catenaria.discretisation.chain import Chain
+    from catenaria.imex.forces import chain_forces, rhs_parameters, step_forces, step_start
+
+    case = line(12, dim)
+    chain = Chain.from_case(case)
+    P = rhs_parameters(chain, case.gravity, 0.0)
+    rng = np.random.default_rng(5)
+    hs = 1e-3
+    steps = rng.normal(size=(chain.N, dim))
+    steps /= np.linalg.norm(steps, axis=1)[:, None]
+    steps *= (chain.h * rng.choice([0.9, 1.0005, 1.002], chain.N))[:, None]
+    r1 = np.vstack([np.zeros(dim), np.cumsum(steps, axis=0)])
+    length = np.linalg.norm(steps, axis=1)[:, None]
+    side = rng.normal(size=steps.shape)
+    side -= np.sum(side * steps, axis=1)[:, None] * steps / length**2
+    turned = steps + 0.02 * length * side / np.linalg.norm(side, axis=1)[:, None]  # turned by 0.02 rad ...
+    turned *= 0.999 * length / np.linalg.norm(turned, axis=1)[:, None]  # ... and 0.1 % shorter at the start
+    r0 = np.vstack([np.zeros(dim), np.cumsum(turned, axis=0)])
+    v1 = (r1 - r0) / hs
+    taut = (np.linalg.norm(np.diff(r1, axis=0), axis=1) > chain.h).astype(float)
+    L0, a0, dirs = np.zeros(chain.N), np.zeros(chain.N), np.zeros((chain.N, dim))
+    step_start(np.ascontiguousarray(r0), P, L0, a0, dirs)
+
+    def kernel(v, start=True):
+        r = np.ascontiguousarray(r0 + hs * v)
+        F, Fd = np.zeros(r.shape), np.zeros(r.shape)
+        el, C, K = np.zeros(chain.N), np.zeros((chain.N, dim, dim)), np.zeros((chain.N, dim, dim))
+        if start:
+            step_forces(r, np.ascontiguousarray(v), taut, P, F, Fd, el, C, K, True, L0, a0, dirs, hs)
+        else:
+            chain_forces(r, np.ascontiguousarray(v), taut, P, F, Fd, el, C, K, True)
+        return F, C, K
+
+    F, C, K = kernel(v1)
+    _, C_end, K_end = kernel(v1, start=False)
+    assert np.all(np.linalg.norm(np.diff(r1, axis=0), axis=1) > L0)
+    misses = 0.0
+    for j in range(1, chain.N):
+        for q in range(dim):
+            dv = np.zeros_like(v1)
+            dv[j + 1, q] = 1e-6
+            column = (kernel(v1 + dv)[0] - kernel(v1 - dv)[0])[j] / 2e-6
+            block = C[j, :, q] + hs * K[j, :, q]
+            scale = float(np.max(np.abs(C + hs * K)))
+            assert np.allclose(column, block, rtol=1e-5, atol=1e-6 * scale), (j, q)
+            misses = max(misses, float(np.max(np.abs(column - (C_end[j, :, q] + hs * K_end[j, :, q])))) / scale)
+    assert misses > 1e-4  # the end-point blocks are not the step force's derivatives
+    rest = np.zeros_like(v1)
+    assert np.allclose(kernel(rest)[0], kernel(rest, start=False)[0], rtol=1e-12, atol=1e-9)

@@ -89,7 +89,7 @@ def advance(y, t, t_end, h, rtol, atol, max_steps, P, idx, mass, free, stats, ma
     F, Fd = np.empty((n, dim)), np.empty((n, dim))
     C, K, Bk = np.zeros((N, dim, dim)), np.zeros((N, dim, dim)), np.empty((N, dim, dim))
     Dinv, Lf = np.empty((n, dim, dim)), np.zeros((n, dim, dim))
-    el, L0, a0 = np.empty(N), np.empty(N), np.empty(N)
+    el, L0, a0, dirs = np.empty(N), np.empty(N), np.empty(N), np.empty((N, dim))
     flips, start = np.zeros(N), np.empty(N)
     r1, v1, G, dv = np.empty((n, dim)), np.empty((n, dim)), np.empty((n, dim)), np.empty((n, dim))
     drag, slack = P[3], P[12]
@@ -107,7 +107,7 @@ def advance(y, t, t_end, h, rtol, atol, max_steps, P, idx, mass, free, stats, ma
         for j in range(N):
             flips[j] = 0.0
             start[j] = mask[j]
-        step_start(r, P, L0, a0)
+        step_start(r, P, L0, a0, dirs)
         for i in range(n):
             for c in range(dim):
                 v1[i, c] = v[i, c] if free[i] > 0.0 else 0.0
@@ -116,7 +116,7 @@ def advance(y, t, t_end, h, rtol, atol, max_steps, P, idx, mass, free, stats, ma
             for i in range(n):
                 for c in range(dim):
                     r1[i, c] = r[i, c] + hh * v1[i, c]
-            step_forces(r1, v1, mask, P, F, Fd, el, C, K, True, L0, a0, hh)
+            step_forces(r1, v1, mask, P, F, Fd, el, C, K, True, L0, a0, dirs, hh)
             if slack:  # each segment on the branch of the iterate, unless it cycles
                 changed = False
                 for j in range(N):
@@ -127,7 +127,7 @@ def advance(y, t, t_end, h, rtol, atol, max_steps, P, idx, mass, free, stats, ma
                             mask[j] = m
                             changed = True
                 if changed:
-                    step_forces(r1, v1, mask, P, F, Fd, el, C, K, True, L0, a0, hh)
+                    step_forces(r1, v1, mask, P, F, Fd, el, C, K, True, L0, a0, dirs, hh)
             for j in range(N):
                 for c in range(dim):
                     for q in range(dim):
@@ -164,7 +164,7 @@ def advance(y, t, t_end, h, rtol, atol, max_steps, P, idx, mass, free, stats, ma
         for i in range(n):  # the damping forces at the end state, for D
             for c in range(dim):
                 r1[i, c] = r[i, c] + hh * v1[i, c]
-        step_forces(r1, v1, mask, P, F, Fd, el, C, K, False, L0, a0, hh)
+        step_forces(r1, v1, mask, P, F, Fd, el, C, K, False, L0, a0, dirs, hh)
         switched = False
         for j in range(N):
             if start[j] != mask[j]:

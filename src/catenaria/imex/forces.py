@@ -106,7 +106,7 @@ def _step_branch(fe, fa, a, kv, ks, kg, L, on, mode, a0, hs):
 
 
 @_jit
-def _chain_forces2(r, v, mask, P, F, Fd, el, C, K, jac, L0, a0, hs):
+def _chain_forces2(r, v, mask, P, F, Fd, el, C, K, jac, L0, a0, dirs, hs):
     """:func:`chain_forces` (``hs = 0``) or :func:`step_forces` in 2-D, in scalars (the common case; ~2.4x
     faster than the general loops)."""
     mass, h, drag, tau_t, g = P[1], P[2], P[3], P[4], P[5]
@@ -128,8 +128,14 @@ def _chain_forces2(r, v, mask, P, F, Fd, el, C, K, jac, L0, a0, hs):
         if hs != 0.0:
             fa, a, kv, ks, kg = _step_branch(fe, fa, a, kv, ks, kg, L, mask[j] > 0.0, mode, a0[j], hs)
         if mask[j] > 0.0 or mode == _kernels.TENSION_ONLY:
-            fd0 = fa * e0 + a * (u0 - rate * e0)
-            fd1 = fa * e1 + a * (u1 - rate * e1)
+            if hs == 0.0:
+                fd0 = fa * e0 + a * (u0 - rate * e0)
+                fd1 = fa * e1 + a * (u1 - rate * e1)
+            else:  # the lag across the step start's direction
+                p0, p1 = dirs[j, 0], dirs[j, 1]
+                lag = p0 * u0 + p1 * u1
+                fd0 = fa * e0 + a * (u0 - lag * p0)
+                fd1 = fa * e1 + a * (u1 - lag * p1)
             f0, f1 = fe * e0 + fd0, fe * e1 + fd1
             F[j, 0] += f0
             F[j, 1] += f1
@@ -141,8 +147,13 @@ def _chain_forces2(r, v, mask, P, F, Fd, el, C, K, jac, L0, a0, hs):
             Fd[j + 1, 1] -= fd1
             if jac:
                 e00, e01, e11 = e0 * e0, e0 * e1, e1 * e1
-                C[j, 0, 0], C[j, 1, 1] = kv * e00 + a * (1.0 - e00), kv * e11 + a * (1.0 - e11)
-                C[j, 0, 1] = C[j, 1, 0] = (kv - a) * e01
+                if hs == 0.0:
+                    C[j, 0, 0], C[j, 1, 1] = kv * e00 + a * (1.0 - e00), kv * e11 + a * (1.0 - e11)
+                    C[j, 0, 1] = C[j, 1, 0] = (kv - a) * e01
+                else:  # kv = 0 (_step_branch)
+                    p0, p1 = dirs[j, 0], dirs[j, 1]
+                    C[j, 0, 0], C[j, 1, 1] = a * (1.0 - p0 * p0), a * (1.0 - p1 * p1)
+                    C[j, 0, 1] = C[j, 1, 0] = -a * p0 * p1
                 K[j, 0, 0], K[j, 1, 1] = ks * e00 + kg * (1.0 - e00), ks * e11 + kg * (1.0 - e11)
                 K[j, 0, 1] = K[j, 1, 0] = (ks - kg) * e01
         elif jac:
@@ -151,7 +162,7 @@ def _chain_forces2(r, v, mask, P, F, Fd, el, C, K, jac, L0, a0, hs):
 
 
 #: :func:`chain_forces`'s step-start arrays (unread: it evaluates at the end point)
-_NO_STEP = np.zeros(0)
+_NO_STEP, _NO_DIRS = np.zeros(0), np.zeros((0, 0))
 
 
 @_jit
@@ -180,15 +191,17 @@ def chain_forces(r, v, mask, P, F, Fd, el, C, K, jac):
     the axial and the geometric stiffness; the velocity-dependent rotation
     terms are left out, which the W-method's order allows).
     """
-    _forces(r, v, mask, P, F, Fd, el, C, K, jac, _NO_STEP, _NO_STEP, 0.0)
+    _forces(r, v, mask, P, F, Fd, el, C, K, jac, _NO_STEP, _NO_STEP, _NO_DIRS, 0.0)
 
 
 @_jit
-def step_start(r, P, L0, a0):
-    """Each segment's length ``L0`` and transverse lag coefficient ``a0`` at a step's start, for :func:`step_forces`.
+def step_start(r, P, L0, a0, dirs):
+    """Each segment's length ``L0``, lag coefficient ``a0`` and direction ``dirs`` at a step's start.
 
-    ``a0 = tau_t T_el^+ / L0``, the lag's coefficient on the taut branch
-    (and on both branches of ``"tension_only"``) at the start.
+    For :func:`step_forces`: ``a0 = tau_t T_el^+ / L0``, the transverse
+    lag's coefficient on the taut branch (and on both branches of
+    ``"tension_only"``) at the start, ``dirs[j]`` the unit vector along
+    segment ``j``.
     """
     h, tau_t = P[2], P[4]
     st, tt, sl, stiff, visc = P[7], P[8], P[9], P[10], P[11]
@@ -198,12 +211,14 @@ def step_start(r, P, L0, a0):
         for c in range(dim):
             LL += (r[j + 1, c] - r[j, c]) ** 2
         L0[j] = math.sqrt(LL)
+        for c in range(dim):
+            dirs[j, c] = (r[j + 1, c] - r[j, c]) / L0[j]
         elastic = _kernels.law_point(L0[j] / h[j], 0.0, 0.0, st, tt, sl, stiff, visc, _kernels.SPRING)[1]
         a0[j] = tau_t * max(elastic, 0.0) / L0[j]
 
 
 @_jit
-def step_forces(r, v, mask, P, F, Fd, el, C, K, jac, L0, a0, hs):
+def step_forces(r, v, mask, P, F, Fd, el, C, K, jac, L0, a0, dirs, hs):
     """:func:`chain_forces` at the end of a backward Euler step of length ``hs`` (:mod:`.capture`).
 
     Two terms are taken as the step sees them, not at the end point:
@@ -211,8 +226,9 @@ def step_forces(r, v, mask, P, F, Fd, el, C, K, jac, L0, a0, hs):
     hs``, instead of the end rate ``e . (v_j+1 - v_j)`` (equal to first
     order; the end rate of a segment that turns by ``dtheta`` in the step
     reads the chord's shortening ``L dtheta^2 / (2 hs)`` as a rate), and the
-    transverse lag's coefficient is the step start's ``a0``
-    (:func:`step_start`) instead of ``tau_t T_el^+ / L`` at the end.
+    transverse lag acts with the step start's coefficient ``a0`` across the
+    step start's direction ``dirs`` (:func:`step_start`) instead of ``tau_t
+    T_el^+ / L`` across the end direction.
     Both make the step's force a gradient in the segment's vector plus a
     damping that does not depend on the positions, so the blocks ``C``,
     ``K`` are its exact derivatives (symmetric; :func:`_step_branch`):
@@ -223,16 +239,16 @@ def step_forces(r, v, mask, P, F, Fd, el, C, K, jac, L0, a0, hs):
     step 5 -> 23 from N = 400 to 3200 with them). At rest both forms are
     zero: the equilibria are the same.
     """
-    _forces(r, v, mask, P, F, Fd, el, C, K, jac, L0, a0, hs)
+    _forces(r, v, mask, P, F, Fd, el, C, K, jac, L0, a0, dirs, hs)
 
 
 @_jit
-def _forces(r, v, mask, P, F, Fd, el, C, K, jac, L0, a0, hs):
+def _forces(r, v, mask, P, F, Fd, el, C, K, jac, L0, a0, dirs, hs):
     mass, h, drag, tau_t, g = P[1], P[2], P[3], P[4], P[5]
     st, tt, sl, stiff, visc, mode = P[7], P[8], P[9], P[10], P[11], P[12]
     n, dim = r.shape
     if dim == 2:
-        _chain_forces2(r, v, mask, P, F, Fd, el, C, K, jac, L0, a0, hs)
+        _chain_forces2(r, v, mask, P, F, Fd, el, C, K, jac, L0, a0, dirs, hs)
         return
     e = np.empty(MAXDIM)
     du = np.empty(MAXDIM)
@@ -258,8 +274,13 @@ def _forces(r, v, mask, P, F, Fd, el, C, K, jac, L0, a0, hs):
         if hs != 0.0:
             fa, a, kv, ks, kg = _step_branch(fe, fa, a, kv, ks, kg, L, mask[j] > 0.0, mode, a0[j], hs)
         if mask[j] > 0.0 or mode == _kernels.TENSION_ONLY:
+            lag = rate
+            if hs != 0.0:  # the lag across the step start's direction
+                lag = 0.0
+                for c in range(dim):
+                    lag += dirs[j, c] * du[c]
             for c in range(dim):
-                fd = fa * e[c] + a * (du[c] - rate * e[c])
+                fd = fa * e[c] + a * (du[c] - lag * (e[c] if hs == 0.0 else dirs[j, c]))
                 f = fe * e[c] + fd
                 F[j, c] += f
                 F[j + 1, c] -= f
@@ -270,7 +291,10 @@ def _forces(r, v, mask, P, F, Fd, el, C, K, jac, L0, a0, hs):
                     for q in range(dim):
                         ee = e[c] * e[q]
                         eye = (1.0 if c == q else 0.0) - ee
-                        C[j, c, q] = kv * ee + a * eye
+                        if hs == 0.0:
+                            C[j, c, q] = kv * ee + a * eye
+                        else:  # kv = 0 (_step_branch); the lag across the start's direction
+                            C[j, c, q] = a * ((1.0 if c == q else 0.0) - dirs[j, c] * dirs[j, q])
                         K[j, c, q] = ks * ee + kg * eye
         elif jac:
             for c in range(dim):
