@@ -20,17 +20,26 @@ final state, so this stepper does not resolve the snaps:
   one for the rest of that step (the iteration would cycle; its branch is
   then re-read at the next step). A snap inside a step is an inelastic
   impact at the step's end, first order in time;
+* inside the step Kelvin-Voigt acts on the mean length rate ``(L - L0) /
+  h`` and the transverse lag with the step start's coefficient and
+  direction (:func:`.forces.step_forces`): the step's force is a gradient
+  in the positions plus a damping linear in the velocities, and the blocks
+  are its exact derivatives. With the end-point forms
+  (:func:`.forces.chain_forces`) the matrix missed a turning segment's
+  terms, ~N^2 next to a node's mass: 5 -> 23 iterations per step from N =
+  400 to 3200 on the benchmark line, 2 219 halved steps at 3200; now 2.7 ->
+  6.2, 152 (``bench/bench_moordyn.py``);
 * every Newton iteration is one block-tridiagonal solve of
   ``M (1 + h drag) + h L(C) + h^2 L(K)`` (:func:`.scheme.factor`,
-  :func:`.scheme.solve`, the blocks of :func:`.forces.chain_forces` at the
+  :func:`.scheme.solve`, the blocks of :func:`.forces.step_forces` at the
   iterate): the cost of a step is ~N, the number of steps does not depend
-  on N, nor (measured) much the iterations per step.
+  on N, and the iterations per step only slowly.
 
 The equilibria of the discrete step are the static equilibria of the chain
 (``F(r, 0) = 0``), so the state it settles to is the static shape (tested
 against the closed form); the trajectory it writes is first order in time
 (documented in docs/guide/performance.md with its measured distance to the
-resolved transient). ``D`` books the damping forces' work at the step's end
+resolved transient). ``D`` books the step's damping forces' work at its end
 velocities (backward Euler's quadrature); the scheme's own numerical
 dissipation is not in it, so the energy balance of this phase holds only to
 first order.
@@ -52,8 +61,8 @@ from .forces import _jit, chain_forces, step_forces, step_start
 from .scheme import _state, _store, factor, solve
 
 #: the step, in units of the case time scale sqrt(l / g) (1.0e-3 s on the 100 m benchmark line); measured on
-#: that line: 3.8 (N = 200) to 6.1 (N = 800) Newton iterations per step with the anti-cycling rule, the same
-#: settled shape as the resolved run at every N
+#: that line: 2.7 (N = 400) to 6.2 (N = 3200) Newton iterations per step with the anti-cycling rule and the
+#: step's own damping forms, the same settled shape as the resolved run at every N
 CAPTURE_STEP = 3.0e-4
 #: Newton iterations per step before the step is halved
 MAX_ITERATIONS = 30
