@@ -88,8 +88,27 @@ def _branch(elastic, slope, visc, rate, L, hj, tau_t, on, mode):
 
 
 @_jit
-def _chain_forces2(r, v, mask, P, F, Fd, el, C, K, jac):
-    """:func:`chain_forces` in 2-D, in scalars (the common case; ~2.4x faster than the general loops)."""
+def _step_branch(fe, fa, a, kv, ks, kg, L, on, mode, a0, hs):
+    """:func:`_branch`'s output for :func:`step_forces`: Kelvin-Voigt a function of the length, the lag frozen.
+
+    ``fa`` was evaluated at the mean rate ``(L - L0) / hs``: its force
+    depends on the positions only, so its derivative is a stiffness (``kv /
+    hs`` axially, the total axial force ``fe + fa`` geometrically; clamped
+    at zero, which keeps the step's matrix positive definite), not a
+    damping; the lag coefficient is the step start's ``a0``.
+    """
+    if kv != 0.0:
+        ks += kv / hs
+        kg = max(fe + fa, 0.0) / L
+        kv = 0.0
+    a = a0 if on or mode == _kernels.TENSION_ONLY else 0.0
+    return fa, a, kv, ks, kg
+
+
+@_jit
+def _chain_forces2(r, v, mask, P, F, Fd, el, C, K, jac, L0, a0, dirs, hs):
+    """:func:`chain_forces` (``hs = 0``) or :func:`step_forces` in 2-D, in scalars (the common case; ~2.4x
+    faster than the general loops)."""
     mass, h, drag, tau_t, g = P[1], P[2], P[3], P[4], P[5]
     st, tt, sl, stiff, visc, mode = P[7], P[8], P[9], P[10], P[11], P[12]
     n = r.shape[0]
@@ -104,10 +123,19 @@ def _chain_forces2(r, v, mask, P, F, Fd, el, C, K, jac):
         u0, u1 = v[j + 1, 0] - v[j, 0], v[j + 1, 1] - v[j, 1]
         rate = e0 * u0 + e1 * u1
         elastic, slope, vs = _kernels.law_point(L / h[j], 0.0, 0.0, st, tt, sl, stiff, visc, _kernels.SPRING)[1:4]
-        fe, fa, a, kv, ks, kg, el[j] = _branch(elastic, slope, vs, rate, L, h[j], tau_t, mask[j] > 0.0, mode)
+        kv_rate = rate if hs == 0.0 else (L - L0[j]) / hs
+        fe, fa, a, kv, ks, kg, el[j] = _branch(elastic, slope, vs, kv_rate, L, h[j], tau_t, mask[j] > 0.0, mode)
+        if hs != 0.0:
+            fa, a, kv, ks, kg = _step_branch(fe, fa, a, kv, ks, kg, L, mask[j] > 0.0, mode, a0[j], hs)
         if mask[j] > 0.0 or mode == _kernels.TENSION_ONLY:
-            fd0 = fa * e0 + a * (u0 - rate * e0)
-            fd1 = fa * e1 + a * (u1 - rate * e1)
+            if hs == 0.0:
+                fd0 = fa * e0 + a * (u0 - rate * e0)
+                fd1 = fa * e1 + a * (u1 - rate * e1)
+            else:  # the lag across the step start's direction
+                p0, p1 = dirs[j, 0], dirs[j, 1]
+                lag = p0 * u0 + p1 * u1
+                fd0 = fa * e0 + a * (u0 - lag * p0)
+                fd1 = fa * e1 + a * (u1 - lag * p1)
             f0, f1 = fe * e0 + fd0, fe * e1 + fd1
             F[j, 0] += f0
             F[j, 1] += f1
@@ -119,13 +147,22 @@ def _chain_forces2(r, v, mask, P, F, Fd, el, C, K, jac):
             Fd[j + 1, 1] -= fd1
             if jac:
                 e00, e01, e11 = e0 * e0, e0 * e1, e1 * e1
-                C[j, 0, 0], C[j, 1, 1] = kv * e00 + a * (1.0 - e00), kv * e11 + a * (1.0 - e11)
-                C[j, 0, 1] = C[j, 1, 0] = (kv - a) * e01
+                if hs == 0.0:
+                    C[j, 0, 0], C[j, 1, 1] = kv * e00 + a * (1.0 - e00), kv * e11 + a * (1.0 - e11)
+                    C[j, 0, 1] = C[j, 1, 0] = (kv - a) * e01
+                else:  # kv = 0 (_step_branch)
+                    p0, p1 = dirs[j, 0], dirs[j, 1]
+                    C[j, 0, 0], C[j, 1, 1] = a * (1.0 - p0 * p0), a * (1.0 - p1 * p1)
+                    C[j, 0, 1] = C[j, 1, 0] = -a * p0 * p1
                 K[j, 0, 0], K[j, 1, 1] = ks * e00 + kg * (1.0 - e00), ks * e11 + kg * (1.0 - e11)
                 K[j, 0, 1] = K[j, 1, 0] = (ks - kg) * e01
         elif jac:
             C[j, 0, 0] = C[j, 0, 1] = C[j, 1, 0] = C[j, 1, 1] = 0.0
             K[j, 0, 0] = K[j, 0, 1] = K[j, 1, 0] = K[j, 1, 1] = 0.0
+
+
+#: :func:`chain_forces`'s step-start arrays (unread: it evaluates at the end point)
+_NO_STEP, _NO_DIRS = np.zeros(0), np.zeros((0, 0))
 
 
 @_jit
@@ -154,11 +191,64 @@ def chain_forces(r, v, mask, P, F, Fd, el, C, K, jac):
     the axial and the geometric stiffness; the velocity-dependent rotation
     terms are left out, which the W-method's order allows).
     """
+    _forces(r, v, mask, P, F, Fd, el, C, K, jac, _NO_STEP, _NO_STEP, _NO_DIRS, 0.0)
+
+
+@_jit
+def step_start(r, P, L0, a0, dirs):
+    """Each segment's length ``L0``, lag coefficient ``a0`` and direction ``dirs`` at a step's start.
+
+    For :func:`step_forces`: ``a0 = tau_t T_el^+ / L0``, the transverse
+    lag's coefficient on the taut branch (and on both branches of
+    ``"tension_only"``) at the start, ``dirs[j]`` the unit vector along
+    segment ``j``.
+    """
+    h, tau_t = P[2], P[4]
+    st, tt, sl, stiff, visc = P[7], P[8], P[9], P[10], P[11]
+    n, dim = r.shape
+    for j in range(n - 1):
+        LL = 0.0
+        for c in range(dim):
+            LL += (r[j + 1, c] - r[j, c]) ** 2
+        L0[j] = math.sqrt(LL)
+        for c in range(dim):
+            dirs[j, c] = (r[j + 1, c] - r[j, c]) / L0[j]
+        elastic = _kernels.law_point(L0[j] / h[j], 0.0, 0.0, st, tt, sl, stiff, visc, _kernels.SPRING)[1]
+        a0[j] = tau_t * max(elastic, 0.0) / L0[j]
+
+
+@_jit
+def step_forces(r, v, mask, P, F, Fd, el, C, K, jac, L0, a0, dirs, hs):
+    """:func:`chain_forces` at the end of a backward Euler step of length ``hs`` (:mod:`.capture`).
+
+    Two terms are taken as the step sees them, not at the end point:
+    Kelvin-Voigt acts on the mean length rate over the step, ``(L - L0) /
+    hs``, instead of the end rate ``e . (v_j+1 - v_j)`` (equal to first
+    order; the end rate of a segment that turns by ``dtheta`` in the step
+    reads the chord's shortening ``L dtheta^2 / (2 hs)`` as a rate), and the
+    transverse lag acts with the step start's coefficient ``a0`` across the
+    step start's direction ``dirs`` (:func:`step_start`) instead of ``tau_t
+    T_el^+ / L`` across the end direction.
+    Both make the step's force a gradient in the segment's vector plus a
+    damping that does not depend on the positions, so the blocks ``C``,
+    ``K`` are its exact derivatives (symmetric; :func:`_step_branch`):
+    with the end-point forms the Newton matrix missed the terms ``kv e
+    (P u)^T / L`` and ``tau_t EA / (h L) P u e^T`` (``P`` the transverse
+    projector), which are small next to the axial stiffness but grow as
+    N^2 next to a node's mass (measured: the capture's Newton iterations per
+    step 5 -> 23 from N = 400 to 3200 with them). At rest both forms are
+    zero: the equilibria are the same.
+    """
+    _forces(r, v, mask, P, F, Fd, el, C, K, jac, L0, a0, dirs, hs)
+
+
+@_jit
+def _forces(r, v, mask, P, F, Fd, el, C, K, jac, L0, a0, dirs, hs):
     mass, h, drag, tau_t, g = P[1], P[2], P[3], P[4], P[5]
     st, tt, sl, stiff, visc, mode = P[7], P[8], P[9], P[10], P[11], P[12]
     n, dim = r.shape
     if dim == 2:
-        _chain_forces2(r, v, mask, P, F, Fd, el, C, K, jac)
+        _chain_forces2(r, v, mask, P, F, Fd, el, C, K, jac, L0, a0, dirs, hs)
         return
     e = np.empty(MAXDIM)
     du = np.empty(MAXDIM)
@@ -179,10 +269,18 @@ def chain_forces(r, v, mask, P, F, Fd, el, C, K, jac):
             e[c] /= L
             rate += e[c] * du[c]
         elastic, slope, vs = _kernels.law_point(L / h[j], 0.0, 0.0, st, tt, sl, stiff, visc, _kernels.SPRING)[1:4]
-        fe, fa, a, kv, ks, kg, el[j] = _branch(elastic, slope, vs, rate, L, h[j], tau_t, mask[j] > 0.0, mode)
+        kv_rate = rate if hs == 0.0 else (L - L0[j]) / hs
+        fe, fa, a, kv, ks, kg, el[j] = _branch(elastic, slope, vs, kv_rate, L, h[j], tau_t, mask[j] > 0.0, mode)
+        if hs != 0.0:
+            fa, a, kv, ks, kg = _step_branch(fe, fa, a, kv, ks, kg, L, mask[j] > 0.0, mode, a0[j], hs)
         if mask[j] > 0.0 or mode == _kernels.TENSION_ONLY:
+            lag = rate
+            if hs != 0.0:  # the lag across the step start's direction
+                lag = 0.0
+                for c in range(dim):
+                    lag += dirs[j, c] * du[c]
             for c in range(dim):
-                fd = fa * e[c] + a * (du[c] - rate * e[c])
+                fd = fa * e[c] + a * (du[c] - lag * (e[c] if hs == 0.0 else dirs[j, c]))
                 f = fe * e[c] + fd
                 F[j, c] += f
                 F[j + 1, c] -= f
@@ -193,7 +291,10 @@ def chain_forces(r, v, mask, P, F, Fd, el, C, K, jac):
                     for q in range(dim):
                         ee = e[c] * e[q]
                         eye = (1.0 if c == q else 0.0) - ee
-                        C[j, c, q] = kv * ee + a * eye
+                        if hs == 0.0:
+                            C[j, c, q] = kv * ee + a * eye
+                        else:  # kv = 0 (_step_branch); the lag across the start's direction
+                            C[j, c, q] = a * ((1.0 if c == q else 0.0) - dirs[j, c] * dirs[j, q])
                         K[j, c, q] = ks * ee + kg * eye
         elif jac:
             for c in range(dim):
