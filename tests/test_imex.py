@@ -17,6 +17,7 @@ from catenaria.discretisation.mesh import Mesh
 from catenaria.errors import CaseError
 from catenaria.integrate import simulate
 from catenaria.stepping import absolute_tolerances
+from lines import random_line
 
 L, CHORD, LAM, EA, G = 100.0, 80.0, 500.0 / 9.81, 5e7, 9.81
 
@@ -211,12 +212,7 @@ def test_chain_forces_are_the_chains_forces(dim):
     })
     chain = Chain.from_case(case)
     lay = chain.layout
-    rng = np.random.default_rng(3)
-    steps = rng.normal(size=(chain.N, dim))
-    steps /= np.linalg.norm(steps, axis=1)[:, None]
-    steps *= (chain.h * rng.choice([0.9, 1.0005, 1.002], chain.N))[:, None]  # slack and taut segments
-    r = np.vstack([np.zeros(dim), np.cumsum(steps, axis=0)])
-    v = rng.normal(size=r.shape)
+    r, v = random_line(chain, dim, [0.9, 1.0005, 1.002], np.random.default_rng(3))  # slack and taut segments
     P = rhs_parameters(chain, case.gravity, 0.0)
     taut = (np.linalg.norm(np.diff(r, axis=0), axis=1) > chain.h).astype(float)
     free = chain.free_nodes.astype(bool)

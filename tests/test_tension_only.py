@@ -19,6 +19,7 @@ from catenaria.discretisation.chain import Chain
 from catenaria.errors import CaseError
 from catenaria.integrate import simulate
 from catenaria.physics.laws import Compression, LinearLaw, TabulatedLaw
+from lines import random_line
 
 from test_chain import TABLE, _case, _random_state
 from test_imex import EA as SE, G as G_LINE, L, LAM, line as imex_line, positions
@@ -132,12 +133,7 @@ def test_imex_forces_are_the_chains_forces(dim):
     })
     chain = Chain.from_case(case)
     lay = chain.layout
-    rng = np.random.default_rng(3)
-    steps = rng.normal(size=(chain.N, dim))
-    steps /= np.linalg.norm(steps, axis=1)[:, None]
-    steps *= (chain.h * rng.choice([0.9995, 1.0005], chain.N))[:, None]
-    r = np.vstack([np.zeros(dim), np.cumsum(steps, axis=0)])
-    v = rng.normal(scale=0.3, size=r.shape)
+    r, v = random_line(chain, dim, [0.9995, 1.0005], np.random.default_rng(3), speed=0.3)
     y = np.zeros(lay.size)
     B = lay.blocks(y)
     B[:, lay.r], B[:, lay.v] = r, v
