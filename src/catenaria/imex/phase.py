@@ -83,8 +83,9 @@ def run_phase(run, chain, y: np.ndarray, phase_end: float, switch: bool,
 
     Returns the last state and whether the phase still needs IDA from
     ``run.t`` on (``switch`` allowed and the motion became stiff-dominated).
-    ``capture``: start on :mod:`.capture` until an output interval passes
-    without a change of branch (``run.method = "settle"``).
+    ``capture``: start on :mod:`.capture` until :data:`.capture.HANDOVER_QUIET`
+    x ``sqrt(l / g)`` pass with every segment taut and no change of branch
+    (``run.method = "settle"``).
     """
     case, st = run.case, run.stats
     stepper = ImexStepper(chain, case, run.t, absolute_tolerances(case, chain))
