@@ -250,6 +250,72 @@ def test_chain_forces_are_the_chains_forces(dim):
     assert np.any(C[:, 0, 0] == 0.0) and np.any(C[:, 0, 0] > 0.0)  # both kinds of segment were met
 
 
+@pytest.mark.parametrize("dim", [2, 3])
+def test_stiffness_blocks_carry_the_rotation_terms(dim):
+    """While the line moves, ``K_j`` is the residual's position derivative but for the one term it leaves out.
+
+    Central differences of the chain's residual (independent of the kernel)
+    in the next node's position, at random positions (taut and slack
+    segments) and velocities: ``K_j`` must equal them up to the transverse
+    lag coefficient's length derivative ``(tau_t SE / h - a_j) / L_j w e^T``
+    (``w`` the transverse velocity difference), which the W-method step
+    leaves out (:func:`catenaria.imex.forces._rotation_stiffness`). The
+    rotation terms it carries are large here: the blocks without them
+    (``T^+ / L`` across the segment) miss the differences by far more than
+    the tolerance, which the test checks too.
+    """
+    from catenaria.imex.forces import chain_forces, rhs_parameters
+
+    end_b = [CHORD, 0.0] if dim == 2 else [CHORD, 5.0, 0.0]
+    case = load_case({
+        "string": {"length": L, "density": LAM, "stiffness": EA, "compression": "slack"},
+        "gravity": {"g": G}, "mesh": {"segments": 12},
+        "ends": {"a": {"kind": "fixed", "position": [0.0] * dim}, "b": {"kind": "fixed", "position": end_b}},
+        "damping": {"transverse_ratio": 0.05}, "initial": {"shape": "straight"},
+    })
+    chain = Chain.from_case(case)
+    lay = chain.layout
+    r, v = random_line(chain, dim, [0.9, 1.0005, 1.002], np.random.default_rng(5), speed=2.0)
+    P = rhs_parameters(chain, case.gravity, 0.0)
+    taut = (np.linalg.norm(np.diff(r, axis=0), axis=1) > chain.h).astype(float)
+    tau_t = chain._kdamp[1]
+
+    def residual_force(r):
+        y = np.zeros(lay.size)
+        B = lay.blocks(y)
+        B[:, lay.r], B[:, lay.v] = r, v
+        res = np.zeros(lay.size)
+        chain.residual(0.0, y, np.zeros(lay.size), res)
+        return -lay.blocks(res)[:, lay.v]
+
+    F, Fd = np.zeros(r.shape), np.zeros(r.shape)
+    el, C, K = np.zeros(chain.N), np.zeros((chain.N, dim, dim)), np.zeros((chain.N, dim, dim))
+    chain_forces(np.ascontiguousarray(r), np.ascontiguousarray(v), taut, P, F, Fd, el, C, K, True)
+    missed_without = 0
+    for j in range(1, chain.N):  # node j free: its force responds to node j + 1 through segment j alone
+        d, u = r[j + 1] - r[j], v[j + 1] - v[j]
+        Lj = float(np.linalg.norm(d))
+        e = d / Lj
+        w = u - (e @ u) * e
+        T = EA * (Lj / chain.h[j] - 1.0)
+        left_out = np.zeros((dim, dim))
+        old = np.zeros((dim, dim))  # the blocks before the rotation terms: SE / h e e^T + T^+ / L (I - e e^T)
+        if taut[j] > 0:
+            a = tau_t * max(T, 0.0) / Lj
+            left_out = (tau_t * EA / chain.h[j] - a) / Lj * np.outer(w, e)
+            old = EA / chain.h[j] * np.outer(e, e) + max(T, 0.0) / Lj * (np.eye(dim) - np.outer(e, e))
+        numeric = np.empty((dim, dim))
+        for q in range(dim):
+            dr = np.zeros_like(r)
+            dr[j + 1, q] = 1e-7
+            numeric[:, q] = (residual_force(r + dr) - residual_force(r - dr))[j] / 2e-7
+        scale = float(np.max(np.abs(numeric)))
+        assert np.allclose(K[j] + left_out, numeric, rtol=1e-5, atol=1e-5 * scale), j
+        if taut[j] > 0 and not np.allclose(old + left_out, numeric, rtol=1e-3, atol=1e-3 * scale):
+            missed_without += 1
+    assert missed_without >= 2  # the rotation terms mattered on the taut segments met
+
+
 def test_l_stable_on_a_stiff_linear_chain():
     """One step far beyond every time scale of a taut, weightless chain lands on its equilibrium (R(inf) = 0).
 

@@ -88,6 +88,28 @@ def _branch(elastic, slope, visc, rate, L, hj, tau_t, on, mode):
 
 
 @_jit
+def _rotation_stiffness(axial, a, kv, rate, L):
+    """The transverse coefficients of the stiffness block ``K = df / dd`` of ``f = axial e + a P u``: ``kp, ke``.
+
+    ``d`` the segment's vector (length ``L``, direction ``e``, ``P = I - e
+    e^T``), ``u`` its velocity difference, ``rate = e . u``, ``axial`` the
+    axial force (elastic and Kelvin-Voigt ``kv rate``), ``a`` the transverse
+    lag. With ``w = P u`` the block is ``ks e e^T + kp P + ke e w^T`` (``ks``
+    the axial slope), ``kp = (axial - a rate) / L``, ``ke = (kv - a) / L``:
+    the terms of a turning segment, whose Kelvin-Voigt force turns with it.
+    Next to a node's mass they grow as N^2 (``kv = SE tau / h``); the W-method
+    step whose matrix left them out (``kp = T_el^+ / L``, ``ke = 0``) made an
+    error of that size at the edge of the taut region, and its step between
+    two snaps stayed ~1e-3 s at N = 100 (3e-3 s with them; equal error:
+    N = 100 / 200 / 400 take 2.1 / 1.3 / 1.2x fewer attempts, measured).
+    Left out, as the W-method allows: the lag coefficient's derivative in
+    the length, ``(tau_t ks - a) / L w e^T``; with it the error at equal
+    rtol was 5-12x larger (N = 400, rtol 1e-4: 2.6e-5 against 2.1e-6 l).
+    """
+    return (axial - a * rate) / L, (kv - a) / L
+
+
+@_jit
 def _step_branch(fe, fa, a, kv, ks, kg, L, on, mode, a0, hs):
     """:func:`_branch`'s output for :func:`step_forces`: Kelvin-Voigt a function of the length, the lag frozen.
 
@@ -150,12 +172,18 @@ def _chain_forces2(r, v, mask, P, F, Fd, el, C, K, jac, L0, a0, dirs, hs):
                 if hs == 0.0:
                     C[j, 0, 0], C[j, 1, 1] = kv * e00 + a * (1.0 - e00), kv * e11 + a * (1.0 - e11)
                     C[j, 0, 1] = C[j, 1, 0] = (kv - a) * e01
+                    kp, ke = _rotation_stiffness(fe + fa, a, kv, rate, L)
+                    w0, w1 = u0 - rate * e0, u1 - rate * e1
+                    K[j, 0, 0] = ks * e00 + kp * (1.0 - e00) + ke * e0 * w0
+                    K[j, 1, 1] = ks * e11 + kp * (1.0 - e11) + ke * e1 * w1
+                    K[j, 0, 1] = (ks - kp) * e01 + ke * e0 * w1
+                    K[j, 1, 0] = (ks - kp) * e01 + ke * e1 * w0
                 else:  # kv = 0 (_step_branch)
                     p0, p1 = dirs[j, 0], dirs[j, 1]
                     C[j, 0, 0], C[j, 1, 1] = a * (1.0 - p0 * p0), a * (1.0 - p1 * p1)
                     C[j, 0, 1] = C[j, 1, 0] = -a * p0 * p1
-                K[j, 0, 0], K[j, 1, 1] = ks * e00 + kg * (1.0 - e00), ks * e11 + kg * (1.0 - e11)
-                K[j, 0, 1] = K[j, 1, 0] = (ks - kg) * e01
+                    K[j, 0, 0], K[j, 1, 1] = ks * e00 + kg * (1.0 - e00), ks * e11 + kg * (1.0 - e11)
+                    K[j, 0, 1] = K[j, 1, 0] = (ks - kg) * e01
         elif jac:
             C[j, 0, 0] = C[j, 0, 1] = C[j, 1, 0] = C[j, 1, 1] = 0.0
             K[j, 0, 0] = K[j, 0, 1] = K[j, 1, 0] = K[j, 1, 1] = 0.0
@@ -187,9 +215,10 @@ def chain_forces(r, v, mask, P, F, Fd, el, C, K, jac):
     damping part (Kelvin-Voigt, transverse lag and drag: the part whose work
     is dissipated) and, if ``jac``, the segment blocks ``C[j] = df_j / d(du_j)``
     (``visc / h e e^T + a (I - e e^T)``, ``a`` the transverse lag) and
-    ``K[j] = df_j / d(d_j)`` at rest (``slope / h e e^T + T^+ / L (I - e e^T)``:
-    the axial and the geometric stiffness; the velocity-dependent rotation
-    terms are left out, which the W-method's order allows).
+    ``K[j] = df_j / d(d_j)``: the axial stiffness ``slope / h e e^T`` and the
+    terms of the segment's rotation, ``kp (I - e e^T) + ke e (P u)^T``
+    (:func:`_rotation_stiffness`; not symmetric), without the lag
+    coefficient's derivative, which the W-method's order allows.
     """
     _forces(r, v, mask, P, F, Fd, el, C, K, jac, _NO_STEP, _NO_STEP, _NO_DIRS, 0.0)
 
@@ -287,15 +316,18 @@ def _forces(r, v, mask, P, F, Fd, el, C, K, jac, L0, a0, dirs, hs):
                 Fd[j, c] += fd
                 Fd[j + 1, c] -= fd
             if jac:
+                if hs == 0.0:
+                    kp, ke = _rotation_stiffness(fe + fa, a, kv, rate, L)
                 for c in range(dim):
                     for q in range(dim):
                         ee = e[c] * e[q]
                         eye = (1.0 if c == q else 0.0) - ee
                         if hs == 0.0:
                             C[j, c, q] = kv * ee + a * eye
+                            K[j, c, q] = ks * ee + kp * eye + ke * e[c] * (du[q] - rate * e[q])
                         else:  # kv = 0 (_step_branch); the lag across the start's direction
                             C[j, c, q] = a * ((1.0 if c == q else 0.0) - dirs[j, c] * dirs[j, q])
-                        K[j, c, q] = ks * ee + kg * eye
+                            K[j, c, q] = ks * ee + kg * eye
         elif jac:
             for c in range(dim):
                 for q in range(dim):

@@ -12,8 +12,9 @@ stage costs one block-tridiagonal solve with ``dim x dim`` blocks of
 chain's Laplacian; one factorisation per step).
 
 Scheme: ROS34PW2 (Rang & Angermann 2005, BIT 45, 761-787): four stages,
-third order, a W-method (the velocity-dependent rotation terms of the
-Jacobian may be left out), L-stable and stiffly accurate, with an embedded
+third order, a W-method (its order holds with an approximate Jacobian:
+the rotation terms are in, the transverse lag's length derivative is left
+out, :func:`.forces._rotation_stiffness`), L-stable and stiffly accurate, with an embedded
 second-order solution for the error estimate (max norm over the free
 positions and velocities with IDA's ``rtol`` and per-unknown ``atol``, the
 velocities' relative part taken of the line's largest speed; step factor
@@ -150,38 +151,41 @@ def _inv(A, out, dim):
 def _factor2(C, mass, free, drag, k, Dinv, Lf):
     """:func:`factor` for 2-D blocks, in scalars (the common case; ~5x faster than the general loops)."""
     n = mass.size
-    p00 = p01 = p11 = 0.0  # previous pivot's inverse (symmetric)
+    p00 = p01 = p10 = p11 = 0.0  # previous pivot's inverse
     for i in range(n):
         if free[i] > 0.0:
             m = mass[i] * (1.0 + k * drag)
-            d00, d01, d11 = m, 0.0, m
+            d00, d01, d10, d11 = m, 0.0, 0.0, m
             if i > 0:
                 d00 += k * C[i - 1, 0, 0]
                 d01 += k * C[i - 1, 0, 1]
+                d10 += k * C[i - 1, 1, 0]
                 d11 += k * C[i - 1, 1, 1]
             if i < n - 1:
                 d00 += k * C[i, 0, 0]
                 d01 += k * C[i, 0, 1]
+                d10 += k * C[i, 1, 0]
                 d11 += k * C[i, 1, 1]
             if i > 0 and free[i - 1] > 0.0:
-                a00, a01, a11 = -k * C[i - 1, 0, 0], -k * C[i - 1, 0, 1], -k * C[i - 1, 1, 1]
-                # L = A Dinv_{i-1};  D -= L A (A symmetric)
-                l00 = a00 * p00 + a01 * p01
+                # both off-diagonal blocks of segment i - 1 are A = -k C_{i-1}: L = A Dinv_{i-1};  D -= L A
+                a00, a01, a10, a11 = -k * C[i - 1, 0, 0], -k * C[i - 1, 0, 1], -k * C[i - 1, 1, 0], -k * C[i - 1, 1, 1]
+                l00 = a00 * p00 + a01 * p10
                 l01 = a00 * p01 + a01 * p11
-                l10 = a01 * p00 + a11 * p01
-                l11 = a01 * p01 + a11 * p11
+                l10 = a10 * p00 + a11 * p10
+                l11 = a10 * p01 + a11 * p11
                 Lf[i, 0, 0], Lf[i, 0, 1], Lf[i, 1, 0], Lf[i, 1, 1] = l00, l01, l10, l11
-                d00 -= l00 * a00 + l01 * a01
+                d00 -= l00 * a00 + l01 * a10
                 d01 -= l00 * a01 + l01 * a11
+                d10 -= l10 * a00 + l11 * a10
                 d11 -= l10 * a01 + l11 * a11
             else:
                 Lf[i, 0, 0] = Lf[i, 0, 1] = Lf[i, 1, 0] = Lf[i, 1, 1] = 0.0
         else:
-            d00, d01, d11 = 1.0, 0.0, 1.0
+            d00, d01, d10, d11 = 1.0, 0.0, 0.0, 1.0
             Lf[i, 0, 0] = Lf[i, 0, 1] = Lf[i, 1, 0] = Lf[i, 1, 1] = 0.0
-        det = d00 * d11 - d01 * d01
-        p00, p01, p11 = d11 / det, -d01 / det, d00 / det
-        Dinv[i, 0, 0], Dinv[i, 0, 1], Dinv[i, 1, 0], Dinv[i, 1, 1] = p00, p01, p01, p11
+        det = d00 * d11 - d01 * d10
+        p00, p01, p10, p11 = d11 / det, -d01 / det, -d10 / det, d00 / det
+        Dinv[i, 0, 0], Dinv[i, 0, 1], Dinv[i, 1, 0], Dinv[i, 1, 1] = p00, p01, p10, p11
 
 
 @_jit
@@ -189,8 +193,10 @@ def factor(C, mass, free, drag, k, Dinv, Lf):
     """Block LU of ``M (1 + k drag) + k L(C)`` (``L`` the damping Laplacian; held nodes: identity rows).
 
     ``Dinv[i]`` the inverted pivot blocks, ``Lf[i]`` the elimination factors
-    (block Thomas), for :func:`solve`. The matrix is symmetric positive
-    definite (``C_j`` are), so no pivoting is needed.
+    (block Thomas), for :func:`solve`. Both off-diagonal blocks of segment
+    ``j`` are ``-k C_j`` (not symmetric: the stiffness's rotation terms); the
+    matrix is dominated by its diagonal, the node masses and the axial
+    blocks, so no pivoting is needed.
     """
     n, dim = mass.size, C.shape[1]
     if dim == 2:
@@ -212,7 +218,7 @@ def factor(C, mass, free, drag, k, Dinv, Lf):
                     dd = 1.0 if c == q else 0.0
                 Dp[c, q] = dd
         if i > 0:
-            # A_i = -k C_{i-1} (if both nodes free), B_{i-1} = A_i^T = A_i (C symmetric)
+            # A_i = -k C_{i-1} (if both nodes free) = B_{i-1}, the block above the diagonal
             if free[i] > 0.0 and free[i - 1] > 0.0:
                 for c in range(dim):
                     for q in range(dim):
