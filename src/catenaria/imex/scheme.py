@@ -88,7 +88,11 @@ BHAT = (3.7810903145819369e-01, -9.6042292212423178e-02, 5.0e-01, 2.179332607542
 IMPACT_STEPS = 8
 
 #: after a snap the step starts at this many impact times (the L-stable step damps the impact's stiff mode) ...
-IMPACT_START = 5.0
+#: (with the rotation terms in the matrix, :func:`.forces._rotation_stiffness`; rtol 2e-4, N = 100 / 200 / 400,
+#: IMPACT_START and IMPACT_UNCHECKED 5 and 3: 1 396 / 2 878 / 5 987 attempts, error 5.9e-6 / 4.5e-6 / 5.9e-6 l;
+#: 10 and 4: 1 111 / 2 189 / 4 763, 5.6e-6 / 4.4e-6 / 5.9e-6; 20 and 3: 1 023 / 1 969 / 4 439 but 1.3e-5 /
+#: 4.6e-6 / 1.8e-5; /work/notes/r6/scan.py)
+IMPACT_START = 10.0
 #: ... and up to this many accepted steps skip the error test, each step twice the last, until the step is back
 #: at the one the snap cut: the embedded second-order solution is not L-stable (its stability function tends to
 #: -0.478 at infinity; no other second-order combination of the four stages is: they are b + s (bhat - b), with
@@ -98,8 +102,9 @@ IMPACT_START = 5.0
 #: (1.13) 2 689 attempts, doubling 2 517, error 7.84e-6 -> 7.82e-6 l. More unchecked steps lose accuracy
 #: somewhere: 5 (2 044 attempts at N = 100) gave 7.8 rtol at N = 20, rtol 1e-4 (3 steps: 0.25). Filtering the
 #: estimate through (I - gamma h J)^-1, once or twice, after every snap or always, instead of skipping it:
-#: 1.3-1.6x the attempts.
-IMPACT_UNCHECKED = 3
+#: 1.3-1.6x the attempts. (Those numbers are for the matrix without the rotation terms and 3 unchecked steps; with
+#: them, 4: see IMPACT_START.)
+IMPACT_UNCHECKED = 4
 #: ... the factor between the step sizes of two unchecked steps
 IMPACT_GROWTH = 2.0
 #: ... unless the estimate exceeds this many tolerances (a stiff mode of more than ~2000 tolerances: the
