@@ -399,17 +399,36 @@ def _store(y, r, v, D, idx):
 
 @_jit
 def _stage_point(i, kr, kv, r, v, alpha, gam, Yr, Yv, gr, gv):
-    """Stage ``i``'s point ``Y_i = y + sum_j alpha_ij k_j`` and ``g = sum_j gamma_ij k_j``."""
-    n, dim = r.shape
-    for p in range(n):
-        for c in range(dim):
-            sr, sv, tr, tv = r[p, c], v[p, c], 0.0, 0.0
-            for j in range(i):
-                sr += alpha[i, j] * kr[j, p, c]
-                sv += alpha[i, j] * kv[j, p, c]
-                tr += gam[i, j] * kr[j, p, c]
-                tv += gam[i, j] * kv[j, p, c]
-            Yr[p, c], Yv[p, c], gr[p, c], gv[p, c] = sr, sv, tr, tv
+    """Stage ``i``'s point ``Y_i = y + sum_j alpha_ij k_j`` and ``g = sum_j gamma_ij k_j``.
+
+    Over the flat arrays, one loop per stage with its own terms only (a loop
+    over ``j < i`` per unknown cost ~2x the attempt's force evaluation).
+    """
+    m = r.size
+    rf, vf, Yrf, Yvf, grf, gvf = r.reshape(m), v.reshape(m), Yr.reshape(m), Yv.reshape(m), gr.reshape(m), gv.reshape(m)
+    krf, kvf = kr.reshape(4, m), kv.reshape(4, m)
+    if i == 0:
+        for q in range(m):
+            Yrf[q], Yvf[q], grf[q], gvf[q] = rf[q], vf[q], 0.0, 0.0
+    elif i == 1:
+        a0, g0 = alpha[1, 0], gam[1, 0]
+        for q in range(m):
+            Yrf[q], Yvf[q] = rf[q] + a0 * krf[0, q], vf[q] + a0 * kvf[0, q]
+            grf[q], gvf[q] = g0 * krf[0, q], g0 * kvf[0, q]
+    elif i == 2:
+        a0, a1, g0, g1 = alpha[2, 0], alpha[2, 1], gam[2, 0], gam[2, 1]
+        for q in range(m):
+            Yrf[q] = rf[q] + a0 * krf[0, q] + a1 * krf[1, q]
+            Yvf[q] = vf[q] + a0 * kvf[0, q] + a1 * kvf[1, q]
+            grf[q] = g0 * krf[0, q] + g1 * krf[1, q]
+            gvf[q] = g0 * kvf[0, q] + g1 * kvf[1, q]
+    else:
+        a0, a1, a2, g0, g1, g2 = alpha[3, 0], alpha[3, 1], alpha[3, 2], gam[3, 0], gam[3, 1], gam[3, 2]
+        for q in range(m):
+            Yrf[q] = rf[q] + a0 * krf[0, q] + a1 * krf[1, q] + a2 * krf[2, q]
+            Yvf[q] = vf[q] + a0 * kvf[0, q] + a1 * kvf[1, q] + a2 * kvf[2, q]
+            grf[q] = g0 * krf[0, q] + g1 * krf[1, q] + g2 * krf[2, q]
+            gvf[q] = g0 * kvf[0, q] + g1 * kvf[1, q] + g2 * kvf[2, q]
 
 
 @_jit
@@ -451,33 +470,49 @@ def _stage(i, kr, kv, Fsum, Gsum, Psum, hh, P, mass, free, C, K, Bk, Dinv, Lf, Y
     (the impulse is ``Fsum - (L(C) + drag M) Gsum``).
     """
     n, dim = Yr.shape
+    m = n * dim
     drag = P[3]
+    bi = wb[i]
     for p in range(n):
         pw = 0.0
         for c in range(dim):
             pw -= Fd[p, c] * Yv[p, c]
-        Psum[p] += wb[i] * hh * pw
+        Psum[p] += bi * hh * pw
     k = GAMMA * hh
+    Yrf, Yvf, grf, gvf, w1f = Yr.reshape(m), Yv.reshape(m), gr.reshape(m), gv.reshape(m), w1.reshape(m)
     # k_r = rho + k k_v with rho = h (V + g_v);  A k_v = h F - L(K)(h g_r + k rho) - h (L(C) + drag M) g_v
-    for p in range(n):
-        for c in range(dim):
-            rho = hh * (Yv[p, c] + gv[p, c])
-            w1[p, c] = hh * gr[p, c] + k * rho
-            Yr[p, c] = rho
+    for q in range(m):
+        rho = hh * (Yvf[q] + gvf[q])
+        w1f[q] = hh * grf[q] + k * rho
+        Yrf[q] = rho
     _stage_rhs(K, C, w1, gv, F, hh, drag, mass, free, w2)
     solve(Bk, free, k, Dinv, Lf, w2, w1)
-    bi = wb[i]
     for p in range(n):
-        for c in range(dim):
-            if free[p] > 0.0:
+        if free[p] > 0.0:
+            for c in range(dim):
                 kv[i, p, c] = w1[p, c]
                 kr[i, p, c] = Yr[p, c] + k * w1[p, c]
                 # the damping impulse, weighted: h Fd(Y_i) - (L(C) + drag M)(h g_v + k k_v)
                 Fsum[p, c] += bi * hh * Fd[p, c]
                 Gsum[p, c] += bi * (hh * gv[p, c] + k * w1[p, c])
-            else:
+        else:
+            for c in range(dim):
                 kv[i, p, c] = 0.0
                 kr[i, p, c] = 0.0
+
+
+@_jit
+def _combine(kr, kv, r, v, b, be, rn, vn, er, ev):
+    """The step's solution ``rn, vn = y + sum b_i k_i`` and the error ``er, ev = sum (b_i - bhat_i) k_i``."""
+    m = r.size
+    krf, kvf = kr.reshape(4, m), kv.reshape(4, m)
+    rf, vf, rnf, vnf, erf, evf = r.reshape(m), v.reshape(m), rn.reshape(m), vn.reshape(m), er.reshape(m), ev.reshape(m)
+    b0, b1, b2, b3, e0, e1, e2, e3 = b[0], b[1], b[2], b[3], be[0], be[1], be[2], be[3]
+    for q in range(m):
+        rnf[q] = rf[q] + b0 * krf[0, q] + b1 * krf[1, q] + b2 * krf[2, q] + b3 * krf[3, q]
+        vnf[q] = vf[q] + b0 * kvf[0, q] + b1 * kvf[1, q] + b2 * kvf[2, q] + b3 * kvf[3, q]
+        erf[q] = e0 * krf[0, q] + e1 * krf[1, q] + e2 * krf[2, q] + e3 * krf[3, q]
+        evf[q] = e0 * kvf[0, q] + e1 * kvf[1, q] + e2 * kvf[2, q] + e3 * kvf[3, q]
 
 
 @_jit
@@ -532,6 +567,13 @@ def advance(y, t, t_end, h, rtol, atol, hmax, max_steps, P, idx, mass, free, sta
     unchecked = 0  # accepted steps after a snap that may still skip the error test ...
     h_resume = 0.0  # ... until the step is back at the one the snap cut
     window = min(SWITCH_WINDOW, 10.0 * rtol)
+    m = n * dim  # flat views for the loops over every unknown
+    rf, vf, rnf, vnf, w1f, w2f = r.reshape(m), v.reshape(m), rn.reshape(m), vn.reshape(m), w1.reshape(m), w2.reshape(m)
+    atol_r, atol_v = np.empty(m), np.empty(m)  # per unknown, inf on the held nodes (they carry no error)
+    for i_ in range(n):
+        for c in range(dim):
+            atol_r[i_ * dim + c] = atol[i_ * p + r0 + c] if free[i_] > 0.0 else math.inf
+            atol_v[i_ * dim + c] = atol[i_ * p + v0 + c] if free[i_] > 0.0 else math.inf
     while t < t_end:
         if attempts >= max_steps:
             _store(y, r, v, D, idx)
@@ -541,16 +583,13 @@ def advance(y, t, t_end, h, rtol, atol, hmax, max_steps, P, idx, mass, free, sta
             hh = t_end - t if last else min(h, hmax)
         attempts += 1
         k = GAMMA * hh
-        for j in range(N):
-            for c in range(dim):
-                for q in range(dim):
-                    Bk[j, c, q] = Cs[j, c, q] + k * Ks[j, c, q]
+        Bkf, Csf, Ksf = Bk.reshape(Bk.size), Cs.reshape(Bk.size), Ks.reshape(Bk.size)
+        for q in range(Bkf.size):
+            Bkf[q] = Csf[q] + k * Ksf[q]
         factor(Bk, mass, free, P[3], k, Dinv, Lf)
-        for p_ in range(n):
-            for c in range(dim):
-                Fsum[p_, c] = 0.0
-                Gsum[p_, c] = 0.0
-            Psum[p_] = 0.0
+        Fsum[:] = 0.0
+        Gsum[:] = 0.0
+        Psum[:] = 0.0
         for i in range(4):
             _stage_point(i, kr, kv, r, v, alpha, gam, Yr, Yv, gr, gv)
             if i == 0:  # the step's start, whose forces the last accepted step left
@@ -562,17 +601,9 @@ def advance(y, t, t_end, h, rtol, atol, hmax, max_steps, P, idx, mass, free, sta
                        w1, w2, b)
         stats[RHS_CALLS] += 3
         vmax = 0.0  # the line's largest speed at either end of the step: the scale of the velocities' error
-        for i_ in range(n):
-            for c in range(dim):
-                sr, sv, er, ev = r[i_, c], v[i_, c], 0.0, 0.0
-                for i in range(4):
-                    sr += b[i] * kr[i, i_, c]
-                    sv += b[i] * kv[i, i_, c]
-                    er += be[i] * kr[i, i_, c]
-                    ev += be[i] * kv[i, i_, c]
-                rn[i_, c], vn[i_, c] = sr, sv
-                w1[i_, c], w2[i_, c] = er, ev
-                vmax = max(vmax, abs(v[i_, c]), abs(sv))
+        _combine(kr, kv, r, v, b, be, rn, vn, w1, w2)
+        for q in range(vf.size):
+            vmax = max(vmax, abs(vf[q]), abs(vnf[q]))
         if impact > 0:  # after a snap: Shampine's filtered estimate (I - gamma h J)^-1 e, which damps the impact's
             # stiff transient in it (N = 100, rtol 5e-5: 2 517 -> 2 296 attempts, same error; in every step: as
             # many fewer attempts, but a solve more per attempt); x_v = A^-1 (M e_v - k L(K) e_r), x_r = e_r + k x_v
@@ -585,15 +616,14 @@ def advance(y, t, t_end, h, rtol, atol, hmax, max_steps, P, idx, mass, free, sta
                 for c in range(dim):
                     w1[i_, c] += k * w2[i_, c]
         err = 0.0
-        for i_ in range(n):
-            if free[i_] > 0.0:
-                for c in range(dim):
-                    q = abs(w1[i_, c]) / (atol[i_ * p + r0 + c] + rtol * max(abs(r[i_, c]), abs(rn[i_, c])))
-                    if q > err or q != q:
-                        err = q if q == q else math.inf
-                    q = abs(w2[i_, c]) / (atol[i_ * p + v0 + c] + rtol * vmax)
-                    if q > err or q != q:
-                        err = q if q == q else math.inf
+        tv = rtol * vmax
+        for q in range(m):  # the held nodes' tolerances are infinite
+            e = abs(w1f[q]) / (atol_r[q] + rtol * max(abs(rf[q]), abs(rnf[q])))
+            if e > err or e != e:
+                err = e if e == e else math.inf
+            e = abs(w2f[q]) / (atol_v[q] + tv)
+            if e > err or e != e:
+                err = e if e == e else math.inf
         bypass = unchecked > 0 and located < 0 and err <= IMPACT_ERR_MAX
         if bypass:
             err = 0.0
