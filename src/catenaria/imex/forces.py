@@ -141,10 +141,16 @@ def _chain_forces2(r, v, mask, P, F, Fd, el, C, K, jac, L0, a0, dirs, hs):
     for j in range(n - 1):
         d0, d1 = r[j + 1, 0] - r[j, 0], r[j + 1, 1] - r[j, 1]
         L = math.sqrt(d0 * d0 + d1 * d1)
+        elastic, slope, vs = _kernels.law_point(L / h[j], 0.0, 0.0, st, tt, sl, stiff, visc, _kernels.SPRING)[1:4]
+        if mask[j] <= 0.0 and mode != _kernels.TENSION_ONLY:  # off: no force, the switch is the elastic tension
+            el[j] = elastic  # (_branch's off branch; a release is mostly slack segments)
+            if jac:
+                C[j, 0, 0] = C[j, 0, 1] = C[j, 1, 0] = C[j, 1, 1] = 0.0
+                K[j, 0, 0] = K[j, 0, 1] = K[j, 1, 0] = K[j, 1, 1] = 0.0
+            continue
         e0, e1 = d0 / L, d1 / L
         u0, u1 = v[j + 1, 0] - v[j, 0], v[j + 1, 1] - v[j, 1]
         rate = e0 * u0 + e1 * u1
-        elastic, slope, vs = _kernels.law_point(L / h[j], 0.0, 0.0, st, tt, sl, stiff, visc, _kernels.SPRING)[1:4]
         kv_rate = rate if hs == 0.0 else (L - L0[j]) / hs
         fe, fa, a, kv, ks, kg, el[j] = _branch(elastic, slope, vs, kv_rate, L, h[j], tau_t, mask[j] > 0.0, mode)
         if hs != 0.0:

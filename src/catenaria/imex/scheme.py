@@ -463,11 +463,13 @@ def _stage_rhs(K, C, x, g, F, hh, drag, mass, free, out):
 
 
 @_jit
-def _stage(i, kr, kv, Fsum, Gsum, Psum, hh, P, mass, free, C, K, Bk, Dinv, Lf, Yr, Yv, gr, gv, F, Fd, w1, w2, wb):
+def _stage(i, kr, kv, Fsum, Gsum, Psum, hh, P, mass, free, freem, C, K, Bk, Dinv, Lf, Yr, Yv, gr, gv, F, Fd, w1, w2,
+           wb):
     """Stage ``i``: ``kr, kv`` of ``(I - gamma h J) k_i = h f(Y_i) + h J sum_j gamma_ij k_j``, ``F, Fd = f(Y_i)``.
 
     Adds the stage's share of the step's damping impulse to ``Fsum, Gsum``
-    (the impulse is ``Fsum - (L(C) + drag M) Gsum``).
+    (the impulse is ``Fsum - (L(C) + drag M) Gsum``). ``freem``: ``free`` per
+    unknown.
     """
     n, dim = Yr.shape
     m = n * dim
@@ -487,18 +489,14 @@ def _stage(i, kr, kv, Fsum, Gsum, Psum, hh, P, mass, free, C, K, Bk, Dinv, Lf, Y
         Yrf[q] = rho
     _stage_rhs(K, C, w1, gv, F, hh, drag, mass, free, w2)
     solve(Bk, free, k, Dinv, Lf, w2, w1)
-    for p in range(n):
-        if free[p] > 0.0:
-            for c in range(dim):
-                kv[i, p, c] = w1[p, c]
-                kr[i, p, c] = Yr[p, c] + k * w1[p, c]
-                # the damping impulse, weighted: h Fd(Y_i) - (L(C) + drag M)(h g_v + k k_v)
-                Fsum[p, c] += bi * hh * Fd[p, c]
-                Gsum[p, c] += bi * (hh * gv[p, c] + k * w1[p, c])
-        else:
-            for c in range(dim):
-                kv[i, p, c] = 0.0
-                kr[i, p, c] = 0.0
+    krf, kvf, Fsf, Gsf, Fdf = kr.reshape(4, m), kv.reshape(4, m), Fsum.reshape(m), Gsum.reshape(m), Fd.reshape(m)
+    bh = bi * hh
+    for q in range(m):  # the held nodes' rows of k are zero (freem; their rows of w1 are already)
+        kvf[i, q] = w1f[q]
+        krf[i, q] = (Yrf[q] + k * w1f[q]) * freem[q]
+        # the damping impulse, weighted: h Fd(Y_i) - (L(C) + drag M)(h g_v + k k_v) (held rows unread)
+        Fsf[q] += bh * Fdf[q]
+        Gsf[q] += bi * (hh * gvf[q] + k * w1f[q])
 
 
 @_jit
@@ -570,8 +568,10 @@ def advance(y, t, t_end, h, rtol, atol, hmax, max_steps, P, idx, mass, free, sta
     m = n * dim  # flat views for the loops over every unknown
     rf, vf, rnf, vnf, w1f, w2f = r.reshape(m), v.reshape(m), rn.reshape(m), vn.reshape(m), w1.reshape(m), w2.reshape(m)
     atol_r, atol_v = np.empty(m), np.empty(m)  # per unknown, inf on the held nodes (they carry no error)
+    freem = np.empty(m)
     for i_ in range(n):
         for c in range(dim):
+            freem[i_ * dim + c] = free[i_]
             atol_r[i_ * dim + c] = atol[i_ * p + r0 + c] if free[i_] > 0.0 else math.inf
             atol_v[i_ * dim + c] = atol[i_ * p + v0 + c] if free[i_] > 0.0 else math.inf
     while t < t_end:
@@ -593,11 +593,11 @@ def advance(y, t, t_end, h, rtol, atol, hmax, max_steps, P, idx, mass, free, sta
         for i in range(4):
             _stage_point(i, kr, kv, r, v, alpha, gam, Yr, Yv, gr, gv)
             if i == 0:  # the step's start, whose forces the last accepted step left
-                _stage(i, kr, kv, Fsum, Gsum, Psum, hh, P, mass, free, Cs, Ks, Bk, Dinv, Lf, Yr, Yv, gr, gv, F0, Fd0,
+                _stage(i, kr, kv, Fsum, Gsum, Psum, hh, P, mass, free, freem, Cs, Ks, Bk, Dinv, Lf, Yr, Yv, gr, gv, F0, Fd0,
                        w1, w2, b)
             else:
                 chain_forces(Yr, Yv, mask, P, F, Fd, elx, C, K, False)
-                _stage(i, kr, kv, Fsum, Gsum, Psum, hh, P, mass, free, Cs, Ks, Bk, Dinv, Lf, Yr, Yv, gr, gv, F, Fd,
+                _stage(i, kr, kv, Fsum, Gsum, Psum, hh, P, mass, free, freem, Cs, Ks, Bk, Dinv, Lf, Yr, Yv, gr, gv, F, Fd,
                        w1, w2, b)
         stats[RHS_CALLS] += 3
         vmax = 0.0  # the line's largest speed at either end of the step: the scale of the velocities' error
