@@ -398,15 +398,13 @@ def _store(y, r, v, D, idx):
 
 
 @_jit
-def _stage_point(i, kr, kv, r, v, alpha, gam, Yr, Yv, gr, gv):
-    """Stage ``i``'s point ``Y_i = y + sum_j alpha_ij k_j`` and ``g = sum_j gamma_ij k_j``.
+def _stage_point(i, krf, kvf, rf, vf, alpha, gam, Yrf, Yvf, grf, gvf):
+    """Stage ``i``'s point ``Y_i = y + sum_j alpha_ij k_j`` and ``g = sum_j gamma_ij k_j`` (flat arrays).
 
-    Over the flat arrays, one loop per stage with its own terms only (a loop
-    over ``j < i`` per unknown cost ~2x the attempt's force evaluation).
+    One loop per stage with its own terms only (a loop over ``j < i`` per
+    unknown cost ~2x the attempt's force evaluation).
     """
-    m = r.size
-    rf, vf, Yrf, Yvf, grf, gvf = r.reshape(m), v.reshape(m), Yr.reshape(m), Yv.reshape(m), gr.reshape(m), gv.reshape(m)
-    krf, kvf = kr.reshape(4, m), kv.reshape(4, m)
+    m = rf.size
     if i == 0:
         for q in range(m):
             Yrf[q], Yvf[q], grf[q], gvf[q] = rf[q], vf[q], 0.0, 0.0
@@ -463,13 +461,14 @@ def _stage_rhs(K, C, x, g, F, hh, drag, mass, free, out):
 
 
 @_jit
-def _stage(i, kr, kv, Fsum, Gsum, Psum, hh, P, mass, free, freem, C, K, Bk, Dinv, Lf, Yr, Yv, gr, gv, F, Fd, w1, w2,
-           wb):
+def _stage(i, krf, kvf, Fsum, Gsum, Psum, hh, P, mass, free, freem, C, K, Bk, Dinv, Lf, Yr, Yv, gv, F, Fd, w1, w2,
+           wb, flat):
     """Stage ``i``: ``kr, kv`` of ``(I - gamma h J) k_i = h f(Y_i) + h J sum_j gamma_ij k_j``, ``F, Fd = f(Y_i)``.
 
     Adds the stage's share of the step's damping impulse to ``Fsum, Gsum``
     (the impulse is ``Fsum - (L(C) + drag M) Gsum``). ``freem``: ``free`` per
-    unknown.
+    unknown; ``krf, kvf`` ``(4, n dim)``; ``flat``: the flat arrays under
+    ``Yr, Yv, gr, gv, w1, Fsum, Gsum``.
     """
     n, dim = Yr.shape
     m = n * dim
@@ -481,7 +480,7 @@ def _stage(i, kr, kv, Fsum, Gsum, Psum, hh, P, mass, free, freem, C, K, Bk, Dinv
             pw -= Fd[p, c] * Yv[p, c]
         Psum[p] += bi * hh * pw
     k = GAMMA * hh
-    Yrf, Yvf, grf, gvf, w1f = Yr.reshape(m), Yv.reshape(m), gr.reshape(m), gv.reshape(m), w1.reshape(m)
+    Yrf, Yvf, grf, gvf, w1f, Fsf, Gsf = flat
     # k_r = rho + k k_v with rho = h (V + g_v);  A k_v = h F - L(K)(h g_r + k rho) - h (L(C) + drag M) g_v
     for q in range(m):
         rho = hh * (Yvf[q] + gvf[q])
@@ -489,7 +488,7 @@ def _stage(i, kr, kv, Fsum, Gsum, Psum, hh, P, mass, free, freem, C, K, Bk, Dinv
         Yrf[q] = rho
     _stage_rhs(K, C, w1, gv, F, hh, drag, mass, free, w2)
     solve(Bk, free, k, Dinv, Lf, w2, w1)
-    krf, kvf, Fsf, Gsf, Fdf = kr.reshape(4, m), kv.reshape(4, m), Fsum.reshape(m), Gsum.reshape(m), Fd.reshape(m)
+    Fdf = Fd.reshape(m)
     bh = bi * hh
     for q in range(m):  # the held nodes' rows of k are zero (freem; their rows of w1 are already)
         kvf[i, q] = w1f[q]
@@ -500,11 +499,9 @@ def _stage(i, kr, kv, Fsum, Gsum, Psum, hh, P, mass, free, freem, C, K, Bk, Dinv
 
 
 @_jit
-def _combine(kr, kv, r, v, b, be, rn, vn, er, ev):
-    """The step's solution ``rn, vn = y + sum b_i k_i`` and the error ``er, ev = sum (b_i - bhat_i) k_i``."""
-    m = r.size
-    krf, kvf = kr.reshape(4, m), kv.reshape(4, m)
-    rf, vf, rnf, vnf, erf, evf = r.reshape(m), v.reshape(m), rn.reshape(m), vn.reshape(m), er.reshape(m), ev.reshape(m)
+def _combine(krf, kvf, rf, vf, b, be, rnf, vnf, erf, evf):
+    """The step's solution ``rn, vn = y + sum b_i k_i`` and the error ``er, ev = sum (b_i - bhat_i) k_i`` (flat)."""
+    m = rf.size
     b0, b1, b2, b3, e0, e1, e2, e3 = b[0], b[1], b[2], b[3], be[0], be[1], be[2], be[3]
     for q in range(m):
         rnf[q] = rf[q] + b0 * krf[0, q] + b1 * krf[1, q] + b2 * krf[2, q] + b3 * krf[3, q]
@@ -524,19 +521,24 @@ def advance(y, t, t_end, h, rtol, atol, hmax, max_steps, P, idx, mass, free, sta
     p, r0, v0 = idx[0], idx[2], idx[3]
     n, dim = mass.size, idx[1]
     N = n - 1
-    r, v, D = np.empty((n, dim)), np.empty((n, dim)), np.empty(n)
+    m = n * dim  # the (n, dim) arrays the loops over every unknown see flat are views of flat ones
+    rf, vf, rnf, vnf, w1f, w2f = np.empty(m), np.empty(m), np.empty(m), np.empty(m), np.empty(m), np.empty(m)
+    Yrf, Yvf, grf, gvf, Fsf, Gsf = np.empty(m), np.empty(m), np.empty(m), np.empty(m), np.empty(m), np.empty(m)
+    r, v, rn, vn, w1, w2 = (rf.reshape(n, dim), vf.reshape(n, dim), rnf.reshape(n, dim), vnf.reshape(n, dim),
+                            w1f.reshape(n, dim), w2f.reshape(n, dim))
+    Yr, Yv, gr, gv, Fsum, Gsum = (Yrf.reshape(n, dim), Yvf.reshape(n, dim), grf.reshape(n, dim), gvf.reshape(n, dim),
+                                  Fsf.reshape(n, dim), Gsf.reshape(n, dim))
+    flat = (Yrf, Yvf, grf, gvf, w1f, Fsf, Gsf)
+    D = np.empty(n)
     _state(y, idx, r, v, D)
     F, Fd = np.empty((n, dim)), np.empty((n, dim))
     C, K = np.zeros((N, dim, dim)), np.zeros((N, dim, dim))
     Cs, Ks, Bk = np.zeros((N, dim, dim)), np.zeros((N, dim, dim)), np.empty((N, dim, dim))
     Dinv, Lf = np.empty((n, dim, dim)), np.zeros((n, dim, dim))
     el0, el1, elx = np.empty(N), np.empty(N), np.empty(N)
-    kr, kv = np.empty((4, n, dim)), np.empty((4, n, dim))
-    Fsum, Gsum, Psum = np.empty((n, dim)), np.empty((n, dim)), np.empty(n)
+    kr, kv = np.empty((4, m)), np.empty((4, m))  # the stages' k, flat
+    Psum = np.empty(n)
     impact = 0  # steps since the last snap that still book D as the damping impulse's work
-    Yr, Yv, gr, gv = np.empty((n, dim)), np.empty((n, dim)), np.empty((n, dim)), np.empty((n, dim))
-    w1, w2 = np.empty((n, dim)), np.empty((n, dim))
-    rn, vn = np.empty((n, dim)), np.empty((n, dim))
     alpha, gam = np.zeros((4, 3)), np.zeros((4, 3))
     b, be = np.empty(4), np.empty(4)
     for i in range(4):
@@ -565,8 +567,6 @@ def advance(y, t, t_end, h, rtol, atol, hmax, max_steps, P, idx, mass, free, sta
     unchecked = 0  # accepted steps after a snap that may still skip the error test ...
     h_resume = 0.0  # ... until the step is back at the one the snap cut
     window = min(SWITCH_WINDOW, 10.0 * rtol)
-    m = n * dim  # flat views for the loops over every unknown
-    rf, vf, rnf, vnf, w1f, w2f = r.reshape(m), v.reshape(m), rn.reshape(m), vn.reshape(m), w1.reshape(m), w2.reshape(m)
     atol_r, atol_v = np.empty(m), np.empty(m)  # per unknown, inf on the held nodes (they carry no error)
     freem = np.empty(m)
     for i_ in range(n):
@@ -583,25 +583,26 @@ def advance(y, t, t_end, h, rtol, atol, hmax, max_steps, P, idx, mass, free, sta
             hh = t_end - t if last else min(h, hmax)
         attempts += 1
         k = GAMMA * hh
-        Bkf, Csf, Ksf = Bk.reshape(Bk.size), Cs.reshape(Bk.size), Ks.reshape(Bk.size)
-        for q in range(Bkf.size):
-            Bkf[q] = Csf[q] + k * Ksf[q]
+        for j in range(N):
+            for c in range(dim):
+                for q in range(dim):
+                    Bk[j, c, q] = Cs[j, c, q] + k * Ks[j, c, q]
         factor(Bk, mass, free, P[3], k, Dinv, Lf)
         Fsum[:] = 0.0
         Gsum[:] = 0.0
         Psum[:] = 0.0
         for i in range(4):
-            _stage_point(i, kr, kv, r, v, alpha, gam, Yr, Yv, gr, gv)
+            _stage_point(i, kr, kv, rf, vf, alpha, gam, Yrf, Yvf, grf, gvf)
             if i == 0:  # the step's start, whose forces the last accepted step left
-                _stage(i, kr, kv, Fsum, Gsum, Psum, hh, P, mass, free, freem, Cs, Ks, Bk, Dinv, Lf, Yr, Yv, gr, gv, F0, Fd0,
-                       w1, w2, b)
+                _stage(i, kr, kv, Fsum, Gsum, Psum, hh, P, mass, free, freem, Cs, Ks, Bk, Dinv, Lf, Yr, Yv, gv, F0, Fd0,
+                       w1, w2, b, flat)
             else:
                 chain_forces(Yr, Yv, mask, P, F, Fd, elx, C, K, False)
-                _stage(i, kr, kv, Fsum, Gsum, Psum, hh, P, mass, free, freem, Cs, Ks, Bk, Dinv, Lf, Yr, Yv, gr, gv, F, Fd,
-                       w1, w2, b)
+                _stage(i, kr, kv, Fsum, Gsum, Psum, hh, P, mass, free, freem, Cs, Ks, Bk, Dinv, Lf, Yr, Yv, gv, F, Fd,
+                       w1, w2, b, flat)
         stats[RHS_CALLS] += 3
         vmax = 0.0  # the line's largest speed at either end of the step: the scale of the velocities' error
-        _combine(kr, kv, r, v, b, be, rn, vn, w1, w2)
+        _combine(kr, kv, rf, vf, b, be, rnf, vnf, w1f, w2f)
         for q in range(vf.size):
             vmax = max(vmax, abs(vf[q]), abs(vnf[q]))
         if impact > 0:  # after a snap: Shampine's filtered estimate (I - gamma h J)^-1 e, which damps the impact's
