@@ -4,6 +4,13 @@ Shared by the chain's core kernels (:mod:`catenaria.discretisation.kernels`)
 and the physics terms' kernels (:mod:`catenaria.physics.terms`,
 :mod:`catenaria.physics.fields`). Without numba, ``jit`` is the identity and
 the chain falls back to its numpy reference.
+
+The machine code is cached (``cache=True``, in ``__pycache__``); numba
+keys each function's cache on its own source file, so a caller in another
+file keeps its cached code after a callee it inlined has changed (editing
+``imex/forces.py`` left ``imex.scheme.advance`` running the old forces):
+after editing a kernel, delete the ``*.nbi`` / ``*.nbc`` files under
+``src/``. An installed release is not affected: every file is new.
 """
 
 from __future__ import annotations
