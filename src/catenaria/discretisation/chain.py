@@ -88,6 +88,7 @@ class SegmentState:
     dissipation: np.ndarray  # (N,) the law's dissipated power h q (Kelvin-Voigt; the laws' module docstring)
     dissipation_length: np.ndarray  # (N,) its d/dL
     dissipation_rate: np.ndarray  # (N,) its d/d(rate)
+    elastic: np.ndarray  # (N,) the stored tension, without the viscous part (the static quantity)
 
 
 class Chain:
@@ -263,7 +264,7 @@ class Chain:
         lag = self.tau_t * np.where(law.taut, law.elastic, 0.0) / L
         return SegmentState(d, L, e, du, rate, du - rate[:, None] * e, law.tension, law.slope, lag,
                             law.taut, law.rate_coefficient, law.theta_coefficient, law.elastic_slope,
-                            self.h * law.dissipation, law.dissipation_stretch, law.dissipation_rate)
+                            self.h * law.dissipation, law.dissipation_stretch, law.dissipation_rate, law.elastic)
 
     def internal_forces(self, seg: SegmentState) -> np.ndarray:
         """Net segment force on every node, ``f_i - f_{i-1}``.
@@ -813,10 +814,12 @@ class Chain:
         Bp[:, lay.W] = -R[:, lay.W]
         return y, yp
 
-    def length_defect(self, y: np.ndarray) -> float:
-        """``sum L_j - l`` of a state."""
-        r = self.layout.blocks(y)[:, self.layout.r]
-        return float(np.sum(np.linalg.norm(np.diff(r, axis=0), axis=1))) - self.length
+    def length_defect(self, y: np.ndarray, lengths: np.ndarray | None = None) -> float:
+        """``sum L_j - l`` of a state (``lengths``: its segment lengths ``L_j``, if the caller has them)."""
+        if lengths is None:
+            r = self.layout.blocks(y)[:, self.layout.r]
+            lengths = np.linalg.norm(np.diff(r, axis=0), axis=1)
+        return float(np.sum(lengths)) - self.length
 
     def project(self, t: float, y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Consistent ``(y, y')`` on the length constraint, closest to ``y`` in the mass metric.
@@ -846,13 +849,18 @@ class Chain:
         lay = self.layout
         B = lay.blocks(y)
         r, v, theta, _ = self.unpack(y)
-        seg = self.segments(r, v, theta)
+        if self.kernels == "compiled":  # one compiled pass instead of ~30 numpy calls (a run writes every output)
+            e, perp, sc = _kernels.segment_kinematics(y, self._kidx, self._kh, self._kdamp[1], *self._ktable)
+            # the kernel sums the interior nodes' forces in another order; the end nodes' (all we read) are the same
+            length, seg_tension, F = sc[0], sc[13], _kernels.internal_forces(e, perp, sc)
+            lengths = length  # summed over the components in np.linalg.norm's order: length_defect's own L_j
+        else:
+            seg = self.segments(r, v, theta)
+            length, seg_tension, F = seg.length, seg.elastic, self.internal_forces(seg)
+            lengths = None  # einsum's L_j differ in the last bit from length_defect's in 3-D
         loads = self.end_loads(t, r, v)
-        F = self.internal_forces(seg)
         ext = self.external_forces(t, r, v, loads)
-        seg_stretch = seg.length / self.h
-        # effective tension without the damping share (the static quantity)
-        seg_tension = self.law.evaluate(seg_stretch, np.zeros_like(seg_stretch), theta).elastic
+        seg_stretch = length / self.h
         by_node = dict(loads)
         forces = []
         for node, end in zip(self.end_nodes, self.ends):
@@ -878,7 +886,7 @@ class Chain:
             "segment_stretch": seg_stretch,
             "segment_tension": seg_tension,
             "theta": th,
-            "length_error": self.length_defect(y),
+            "length_error": self.length_defect(y, lengths),
             "gravity": g,
             "kinetic": float(0.5 * np.sum(self.mass * np.einsum("ij,ij->i", v, v)))
             + (0.0 if self.inertia is None else float(0.5 * np.einsum("ij,ikq,iq->", v, self.inertia.matrices(r), v))),

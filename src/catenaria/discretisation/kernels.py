@@ -121,18 +121,19 @@ def law_point(stretch, stretch_rate, theta, strain_tab, tension_tab, slopes, sti
 
 @_jit
 def segment_kinematics(y, idx, h, tau_t, strain_tab, tension_tab, slopes, stiffness, viscous, mode):
-    """Per segment: ``e, perp (N, dim)`` and ``sc (13, N)``.
+    """Per segment: ``e, perp (N, dim)`` and ``sc (14, N)``.
 
     ``sc`` rows: ``L, rate, tension, slope, lag, taut, viscous, theta_coef,
-    |perp|^2, elastic_slope, q, dq/dlam, dq/dlam'`` (``q`` the law's
-    dissipated power per unit rest length, :func:`law_point`).
+    |perp|^2, elastic_slope, q, dq/dlam, dq/dlam', elastic`` (``q`` the law's
+    dissipated power per unit rest length, ``elastic`` the stored tension
+    without the viscous part, :func:`law_point`).
     """
     p, dim, r0, v0 = idx[0], idx[1], idx[2], idx[3]
     th = idx[8]
     N = h.size
     e = np.empty((N, dim))
     perp = np.empty((N, dim))
-    sc = np.empty((13, N))
+    sc = np.empty((14, N))
     d = np.empty(dim)
     du = np.empty(dim)
     for j in range(N):
@@ -173,6 +174,7 @@ def segment_kinematics(y, idx, h, tau_t, strain_tab, tension_tab, slopes, stiffn
         sc[10, j] = q
         sc[11, j] = q_lam
         sc[12, j] = q_rate
+        sc[13, j] = el
     return e, perp, sc
 
 
