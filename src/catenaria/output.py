@@ -152,6 +152,12 @@ def _attr_value(name: str, value: Any) -> Any:
     raise TypeError(f"attribute {name!r}: cannot store a value of type {type(value).__name__}")
 
 
+def _stacked(recs: list[dict[str, Any]]) -> dict[str, np.ndarray]:
+    """Each key's values of run records (all checked to their shapes) as one array, time first."""
+    # np.array of the list: the same values as np.stack, ~2x (arrays) to 10x (scalars) faster
+    return {key: np.array([r[key] for r in recs]) for key in recs[0] if key != "time"}
+
+
 def _record_value(var: schema.Variable, value: Any, dimension: int) -> np.ndarray:
     """The part of a state value (a run record or a StaticSolution attribute) that ``var`` stores."""
     arr = np.asarray(value, dtype=float)
@@ -416,6 +422,19 @@ class RunWriter:
         self._synced_time = self._written_time = math.nan
         self._schema = [v for v in schema.variables("run", self.dimension)]
         self._sizes = {"s": self.n_nodes, "s_mid": self.n_nodes - 1}
+        # what a record holds, worked out once rather than at every append: per state key (schema order)
+        # its shape, and the shape of the NaN it defaults to if it may be missing (a NaN-able variable
+        # no producer gives: a seabed's touchdown without a seabed), else None
+        shapes: dict[str, tuple[int, ...]] = {}
+        defaults: dict[str, tuple[int, ...]] = {}
+        for v in self._schema:
+            if v.coordinate:
+                continue
+            dims = tuple(self._sizes[d] for d in v.dims)
+            shapes.setdefault(v.key, dims + ((self.dimension,) if v.component is not None else ()))
+            if v.nan_ok and (not v.dims or v.component is None):
+                defaults[v.key] = dims
+        self._record_keys = [(key, shape, defaults.get(key)) for key, shape in shapes.items()]
         return s
 
     def _abandon(self) -> None:
@@ -473,25 +492,22 @@ class RunWriter:
         """Number of output times written so far."""
         return self._count
 
+    #: a state value as a record's array (:class:`MemoryRunWriter`: a copy)
+    _record_array = staticmethod(np.asarray)
+
     def _check_state(self, t: float, state: Mapping[str, Any]) -> dict[str, Any]:
-        dim = self.dimension
-        # a variable that may be NaN is NaN where no producer gives it (a seabed's touchdown without a seabed)
-        state = {**{v.key: math.nan for v in self._schema if v.nan_ok and not v.dims},
-                 **{v.key: np.full(tuple(self._sizes[d] for d in v.dims), math.nan)
-                    for v in self._schema if v.nan_ok and v.dims and v.component is None}, **state}
-        keys = list(dict.fromkeys(v.key for v in self._schema if not v.coordinate))
-        missing = [k for k in keys if k not in state]
+        missing = [key for key, _, default in self._record_keys if default is None and key not in state]
         if missing:
             raise ValueError(f"RunWriter.append: state is missing {', '.join(missing)}")
         out: dict[str, Any] = {}
-        for v in self._schema:
-            if v.coordinate or v.key in out:
-                continue
-            shape = tuple(self._sizes[d] for d in v.dims) + ((dim,) if v.component is not None else ())
-            arr = np.asarray(state[v.key], dtype=float)
+        for key, shape, default in self._record_keys:
+            if key in state:
+                arr = self._record_array(state[key], dtype=float)
+            else:  # a variable that may be NaN is NaN where no producer gives it
+                arr = np.full(default, math.nan)
             if arr.shape != shape:
-                raise ValueError(f"RunWriter.append: {v.key} has shape {arr.shape}, expected {shape}")
-            out[v.key] = arr
+                raise ValueError(f"RunWriter.append: {key} has shape {arr.shape}, expected {shape}")
+            out[key] = arr
         t = float(t)
         if not math.isfinite(t) or t <= self._last_time:
             raise ValueError(
@@ -608,7 +624,7 @@ class RunWriter:
         """
         v = self._vars
         i1 = i0 + len(recs)
-        stacked = {key: np.stack([r[key] for r in recs]) for key in recs[0] if key != "time"}
+        stacked = _stacked(recs)
         try:
             with _DeferSignals():
                 for var in self._schema:
@@ -765,10 +781,8 @@ class MemoryRunWriter(RunWriter):
         self._last_sync = _time.monotonic()
         self._attrs = _run_attrs(case, method)
 
-    def append(self, t: float, state: Mapping[str, Any]) -> None:
-        # the records are kept for the whole run: copies, so that no caller's array can change them later
-        super().append(t, {k: np.array(v, dtype=float) if isinstance(v, np.ndarray) else v
-                           for k, v in state.items()})
+    # the records are kept for the whole run: copies, so that no caller's array can change them later
+    _record_array = staticmethod(np.array)
 
     def sync(self) -> None:
         """Nothing to flush: the records stay in memory."""
@@ -791,13 +805,9 @@ class MemoryRunWriter(RunWriter):
             "s_mid": ("s_mid", 0.5 * (self.s[1:] + self.s[:-1]), schema.BY_NAME["s_mid"].attrs()),
             "time": ("time", np.array([r["time"] for r in recs], dtype=float), {**time_var.attrs(), "units": "s"}),
         }
-        data = {}
-        for var in self._schema:
-            if var.coordinate:
-                continue
-            shape = tuple(self._sizes[d] for d in var.dims) + ((dim,) if var.component is not None else ())
-            stacked = np.stack([r[var.key] for r in recs]) if recs else np.empty((0, *shape))
-            data[var.name] = (var.file_dims("run"), _record_value(var, stacked, dim), var.attrs())
+        stacked = _stacked(recs) if recs else {key: np.empty((0, *shape)) for key, shape, _ in self._record_keys}
+        data = {var.name: (var.file_dims("run"), _record_value(var, stacked[var.key], dim), var.attrs())
+                for var in self._schema if not var.coordinate}
         return xr.Dataset(data, coords, {k: _as_read(v) for k, v in self._attrs.items()})
 
     def save(self, path: str | os.PathLike[str]) -> Path:
