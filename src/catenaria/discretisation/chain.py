@@ -849,34 +849,34 @@ class Chain:
         lay = self.layout
         B = lay.blocks(y)
         r, v, theta, _ = self.unpack(y)
-        if self.kernels == "compiled":  # one compiled pass instead of ~30 numpy calls (a run writes every output)
+        # a run calls this at every output: few numpy calls (~0.1 ms each output at N = 100 before)
+        if self.kernels == "compiled":  # one compiled pass over the segments
             e, perp, sc = _kernels.segment_kinematics(y, self._kidx, self._kh, self._kdamp[1], *self._ktable)
             # the kernel sums the interior nodes' forces in another order; the end nodes' (all we read) are the same
-            length, seg_tension, F = sc[0], sc[13], _kernels.internal_forces(e, perp, sc)
+            F = _kernels.internal_forces(e, perp, sc)
+            length, seg_tension = sc[0], sc[13]  # seg_tension: without the viscous part (the static quantity)
             lengths = length  # summed over the components in np.linalg.norm's order: length_defect's own L_j
         else:
             seg = self.segments(r, v, theta)
-            length, seg_tension, F = seg.length, seg.elastic, self.internal_forces(seg)
+            F = self.internal_forces(seg)
+            length, seg_tension = seg.length, seg.elastic
             lengths = None  # einsum's L_j differ in the last bit from length_defect's in 3-D
+        seg_stretch = length / self.h
         loads = self.end_loads(t, r, v)
         ext = self.external_forces(t, r, v, loads)
-        seg_stretch = length / self.h
         by_node = dict(loads)
         forces = []
-        for node, end in zip(self.end_nodes, self.ends):
-            if end.held:
-                forces.append(self.mass[node] * end.point(t)[2] - F[node] - ext[node])
-            else:  # the end's load and the pull of a body it carries
-                forces.append(by_node[node].force + sum((term.force(t, r, v)[node] for term in self.end_bodies),
-                                                        np.zeros(self.dim)))
-        g = self.gravity.value(t)
-        potential = sum(term.energy(t, r) for term in self._node_terms)
-        th = float(np.ravel(theta)[0])  # Theta is uniform: its copies are equal
         # held nodes are written where their supports are (IDA solves r = p(t) only to round-off)
         position, velocity = r.copy(), v.copy()
         for node, end in zip(self.end_nodes, self.ends):
             if end.held:
-                position[node], velocity[node] = end.point(t)[:2]
+                p, pv, pa = end.point(t)
+                position[node], velocity[node] = p, pv
+                forces.append(self.mass[node] * pa - F[node] - ext[node])
+            else:  # the end's load and the pull of a body it carries
+                forces.append(by_node[node].force + sum((term.force(t, r, v)[node] for term in self.end_bodies),
+                                                        np.zeros(self.dim)))
+        potential = sum(term.energy(t, r) for term in self._node_terms)
         elastic = float(np.sum(self.h * self.law.energy_density(seg_stretch)))
         return {
             "position": position,
@@ -885,9 +885,9 @@ class Chain:
             "tension": to_nodes(seg_tension, self.h),
             "segment_stretch": seg_stretch,
             "segment_tension": seg_tension,
-            "theta": th,
+            "theta": float(np.ravel(theta)[0]),  # Theta is uniform: its copies are equal
             "length_error": self.length_defect(y, lengths),
-            "gravity": g,
+            "gravity": self.gravity.value(t),
             "kinetic": float(0.5 * np.sum(self.mass * np.einsum("ij,ij->i", v, v)))
             + (0.0 if self.inertia is None else float(0.5 * np.einsum("ij,ikq,iq->", v, self.inertia.matrices(r), v))),
             "elastic": elastic + sum(load.energy for _, load in loads),
