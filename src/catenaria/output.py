@@ -501,10 +501,13 @@ class RunWriter:
             raise ValueError(f"RunWriter.append: state is missing {', '.join(missing)}")
         out: dict[str, Any] = {}
         for key, shape, default in self._record_keys:
-            if key in state:
-                arr = self._record_array(state[key], dtype=float)
-            else:  # a variable that may be NaN is NaN where no producer gives it
+            if key not in state:  # a variable that may be NaN is NaN where no producer gives it
                 arr = np.full(default, math.nan)
+            elif not shape and isinstance(state[key], float):  # a float is its own record (no array: a dozen a record)
+                out[key] = state[key]
+                continue
+            else:
+                arr = self._record_array(state[key], dtype=float)
             if arr.shape != shape:
                 raise ValueError(f"RunWriter.append: {key} has shape {arr.shape}, expected {shape}")
             out[key] = arr

@@ -168,8 +168,6 @@ class Chain:
             if held:
                 free[node] = 0.0
         self.free_nodes = free
-        self._rows, self._cols = self.layout.pattern()
-        self._index = self.layout.pattern_index()
         self.n_residual_calls = 0
         self.n_jacobian_calls = 0
         self.kernels = _kernels.resolve(kernels)
@@ -201,6 +199,19 @@ class Chain:
                  slice(node * p + self.layout.v.start, node * p + self.layout.v.stop),
                  node * p + self.layout.D, node * p + self.layout.W)
                 for node, end in zip(self.end_nodes, self.ends) if not end.held]
+
+    # the Jacobian's pattern, built on first use (IDA, the statics): a phase on the IMEX scheme needs none
+    @property
+    def _rows(self) -> np.ndarray:
+        return self.layout.pattern()[0]
+
+    @property
+    def _cols(self) -> np.ndarray:
+        return self.layout.pattern()[1]
+
+    @property
+    def _index(self) -> np.ndarray:
+        return self.layout.pattern_index()
 
     def _stack_points(self, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """``(p, p', p'')`` of the held ends as three ``(n_held, dim)`` arrays."""
@@ -877,7 +888,9 @@ class Chain:
                 forces.append(by_node[node].force + sum((term.force(t, r, v)[node] for term in self.end_bodies),
                                                         np.zeros(self.dim)))
         potential = sum(term.energy(t, r) for term in self._node_terms)
-        elastic = float(np.sum(self.h * self.law.energy_density(seg_stretch)))
+        # np.add.reduce: np.sum's arithmetic without its Python wrapper (~1 us a call, five calls an output)
+        add = np.add.reduce
+        elastic = float(add(self.h * self.law.energy_density(seg_stretch)))
         return {
             "position": position,
             "velocity": velocity,
@@ -888,12 +901,12 @@ class Chain:
             "theta": float(np.ravel(theta)[0]),  # Theta is uniform: its copies are equal
             "length_error": self.length_defect(y, lengths),
             "gravity": self.gravity.value(t),
-            "kinetic": float(0.5 * np.sum(self.mass * np.einsum("ij,ij->i", v, v)))
+            "kinetic": float(0.5 * add(self.mass * np.einsum("ij,ij->i", v, v)))
             + (0.0 if self.inertia is None else float(0.5 * np.einsum("ij,ikq,iq->", v, self.inertia.matrices(r), v))),
             "elastic": elastic + sum(load.energy for _, load in loads),
             "gravitational": float(potential),
-            "dissipated": float(np.sum(B[:, lay.D])),
-            "work": float(np.sum(B[:, lay.W])),
+            "dissipated": float(add(B[:, lay.D])),
+            "work": float(add(B[:, lay.W])),
             "force_a": forces[0],
             "force_b": forces[1],
             **(self.surfaces.outputs(lay, B) if self.surfaces is not None
