@@ -861,20 +861,27 @@ class Chain:
         B = lay.blocks(y)
         r, v, theta, _ = self.unpack(y)
         # a run calls this at every output: few numpy calls (~0.1 ms each output at N = 100 before)
-        if self.kernels == "compiled":  # one compiled pass over the segments
+        held = any(self.held)
+        if self.kernels == "compiled":  # compiled passes over the segments and the nodes
             e, perp, sc = _kernels.segment_kinematics(y, self._kidx, self._kh, self._kdamp[1], *self._ktable)
-            # the kernel sums the interior nodes' forces in another order; the end nodes' (all we read) are the same
-            F = _kernels.internal_forces(e, perp, sc)
             length, seg_tension = sc[0], sc[13]  # seg_tension: without the viscous part (the static quantity)
             lengths = length  # summed over the components in np.linalg.norm's order: length_defect's own L_j
+            if held:  # the net forces F + ext on the nodes as the residual's held rows take them
+                net = _kernels.net_force(y, self._kidx, self._kmass, self._kdamp[0],
+                                         (self._kcore or self._core_scalars(t))[0], _kernels.internal_forces(e, perp, sc))
+                if self._extra:
+                    net += compiled_loads(self._extra, t, y, self._kidx, self._kloads, False).force
+                if self._segment_terms:
+                    net += compiled_segment_loads(self._segment_terms, t, y, self._kidx, self._ksegments,
+                                                  self._kscratch, False).node_forces()
         else:
             seg = self.segments(r, v, theta)
-            F = self.internal_forces(seg)
             length, seg_tension = seg.length, seg.elastic
             lengths = None  # einsum's L_j differ in the last bit from length_defect's in 3-D
+            if held:
+                net = self.internal_forces(seg) + self.external_forces(t, r, v, [])
         seg_stretch = length / self.h
         loads = self.end_loads(t, r, v)
-        ext = self.external_forces(t, r, v, loads)
         by_node = dict(loads)
         forces = []
         # held nodes are written where their supports are (IDA solves r = p(t) only to round-off)
@@ -883,7 +890,7 @@ class Chain:
             if end.held:
                 p, pv, pa = end.point(t)
                 position[node], velocity[node] = p, pv
-                forces.append(self.mass[node] * pa - F[node] - ext[node])
+                forces.append(self.mass[node] * pa - net[node])
             else:  # the end's load and the pull of a body it carries
                 forces.append(by_node[node].force + sum((term.force(t, r, v)[node] for term in self.end_bodies),
                                                         np.zeros(self.dim)))
