@@ -197,6 +197,26 @@ def test_compiled_min_stretch_matches_numpy(model, kind_b, dim, compression):
     assert fast.min_stretch(y) == pytest.approx(expected, rel=1e-14) and ref.min_stretch(y) == expected
 
 
+@needs_numba
+@pytest.mark.parametrize("model,kind_b,dim,compression", CONFIGS)
+def test_compiled_diagnostics_match_numpy(model, kind_b, dim, compression):
+    """The outputs of a state: the compiled segment pass and net force against the numpy reference."""
+    ref, fast = _pair(_case(model, kind_b, dim, compression, N=7))
+    rng = np.random.default_rng(11)
+    for t in (1.3, 6.0):
+        y = _random_state(ref, rng)
+        a, b = ref.diagnostics(t, y), fast.diagnostics(t, y)
+        assert a.keys() == b.keys()
+        for key, expected in a.items():
+            got = np.asarray(b[key], float)
+            expected = np.asarray(expected, float)
+            assert got.shape == expected.shape, key
+            assert np.array_equal(np.isnan(got), np.isnan(expected)), key
+            finite = ~np.isnan(expected)
+            scale = max(float(np.max(np.abs(expected[finite]), initial=0.0)), 1e-300)
+            assert np.max(np.abs(got[finite] - expected[finite]), initial=0.0) <= 1e-12 * scale, key
+
+
 def test_import_sets_passive_openmp_waiting_unless_the_user_chose():
     """SuperLU_MT's spinning OpenMP thread would take a core from every sparse run (see __init__)."""
     import os
