@@ -90,6 +90,7 @@ def run_phase(run, chain, y: np.ndarray, phase_end: float, switch: bool,
     case, st = run.case, run.stats
     stepper = ImexStepper(chain, case, run.t, absolute_tolerances(case, chain))
     y = np.array(y, dtype=float)
+    speeds = chain.layout.blocks(y)[:, chain.layout.v]  # a view: the steps write y in place
     limit = step_limit(case)
     atol_v = float(np.min(chain.layout.blocks(stepper.atol)[:, chain.layout.v]))
     call_steps = max(100, CALL_WORK // chain.N)
@@ -151,8 +152,8 @@ def run_phase(run, chain, y: np.ndarray, phase_end: float, switch: bool,
                 run.status = "settled"
                 run.message = f"settled at t = {run.settle.start:.6g} (criteria held for {run.settle.dwell:g})"
                 break
-            quiet = float(np.max(np.abs(chain.layout.blocks(y)[:, chain.layout.v]))) <= SWITCH_QUIET * atol_v
-            if switch and quiet and run.t < phase_end:
+            quiet = switch and float(np.abs(speeds).max()) <= SWITCH_QUIET * atol_v
+            if quiet and run.t < phase_end:
                 needs_ida = True
                 break
     finally:
