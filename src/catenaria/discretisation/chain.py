@@ -867,8 +867,9 @@ class Chain:
             length, seg_tension = sc[0], sc[13]  # seg_tension: without the viscous part (the static quantity)
             lengths = length  # summed over the components in np.linalg.norm's order: length_defect's own L_j
             if held:  # the net forces F + ext on the nodes as the residual's held rows take them
-                net = _kernels.net_force(y, self._kidx, self._kmass, self._kdamp[0],
-                                         (self._kcore or self._core_scalars(t))[0], _kernels.internal_forces(e, perp, sc))
+                g = (self._kcore or self._core_scalars(t))[0]
+                net = _kernels.net_force(y, self._kidx, self._kmass, self._kdamp[0], g,
+                                         _kernels.internal_forces(e, perp, sc))
                 if self._extra:
                     net += compiled_loads(self._extra, t, y, self._kidx, self._kloads, False).force
                 if self._segment_terms:
