@@ -825,12 +825,10 @@ class Chain:
         Bp[:, lay.W] = -R[:, lay.W]
         return y, yp
 
-    def length_defect(self, y: np.ndarray, lengths: np.ndarray | None = None) -> float:
-        """``sum L_j - l`` of a state (``lengths``: its segment lengths ``L_j``, if the caller has them)."""
-        if lengths is None:
-            r = self.layout.blocks(y)[:, self.layout.r]
-            lengths = np.linalg.norm(np.diff(r, axis=0), axis=1)
-        return float(np.sum(lengths)) - self.length
+    def length_defect(self, y: np.ndarray) -> float:
+        """``sum L_j - l`` of a state."""
+        r = self.layout.blocks(y)[:, self.layout.r]
+        return float(np.sum(np.linalg.norm(np.diff(r, axis=0), axis=1))) - self.length
 
     def project(self, t: float, y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Consistent ``(y, y')`` on the length constraint, closest to ``y`` in the mass metric.
@@ -860,14 +858,22 @@ class Chain:
         lay = self.layout
         B = lay.blocks(y)
         r, v, theta, _ = self.unpack(y)
-        # a run calls this at every output: few numpy calls (~0.1 ms each output at N = 100 before)
         held = any(self.held)
-        if self.kernels == "compiled":  # compiled passes over the segments and the nodes
+        # a run calls this at every output: the compiled path is two kernel calls, not ~70 numpy calls
+        # (0.16 ms an output at N = 100 before, most of a short release's time outside the stepping)
+        if self.kernels == "compiled":
             e, perp, sc = _kernels.segment_kinematics(y, self._kidx, self._kh, self._kdamp[1], *self._ktable)
-            length, seg_tension = sc[0], sc[13]  # seg_tension: without the viscous part (the static quantity)
-            lengths = length  # summed over the components in np.linalg.norm's order: length_defect's own L_j
+            g = (self._kcore or self._core_scalars(t))[0]
+            strain_tab, tension_tab, slopes, _, _, mode = self._ktable
+            seg_stretch, nodes, sums = _kernels.outputs(y, self._kidx, self._kmass, self._kh, g, sc, strain_tab,
+                                                         tension_tab, slopes, mode)
+            seg_tension = sc[13]  # without the viscous part (the static quantity)
+            stretch, tension = nodes
+            # the fused terms' potential is gravity's on the node masses (in the kernel); the others' here
+            kinetic, potential, elastic, dissipated, work, length = sums
+            potential += sum(term.energy(t, r) for term in self._extra)
+            length_error = length - self.length
             if held:  # the net forces F + ext on the nodes as the residual's held rows take them
-                g = (self._kcore or self._core_scalars(t))[0]
                 net = _kernels.net_force(y, self._kidx, self._kmass, self._kdamp[0], g,
                                          _kernels.internal_forces(e, perp, sc))
                 if self._extra:
@@ -877,11 +883,15 @@ class Chain:
                                                   self._kscratch, False).node_forces()
         else:
             seg = self.segments(r, v, theta)
-            length, seg_tension = seg.length, seg.elastic
-            lengths = None  # einsum's L_j differ in the last bit from length_defect's in 3-D
+            seg_stretch, seg_tension = seg.length / self.h, seg.elastic
+            stretch, tension = to_nodes(seg_stretch, self.h), to_nodes(seg_tension, self.h)
+            kinetic = float(0.5 * np.sum(self.mass * np.einsum("ij,ij->i", v, v)))
+            potential = sum(term.energy(t, r) for term in self._node_terms)
+            elastic = float(np.sum(self.h * self.law.energy_density(seg_stretch)))
+            dissipated, work = float(np.sum(B[:, lay.D])), float(np.sum(B[:, lay.W]))
+            length_error = self.length_defect(y)
             if held:
                 net = self.internal_forces(seg) + self.external_forces(t, r, v, [])
-        seg_stretch = length / self.h
         loads = self.end_loads(t, r, v)
         by_node = dict(loads)
         forces = []
@@ -895,26 +905,23 @@ class Chain:
             else:  # the end's load and the pull of a body it carries
                 forces.append(by_node[node].force + sum((term.force(t, r, v)[node] for term in self.end_bodies),
                                                         np.zeros(self.dim)))
-        potential = sum(term.energy(t, r) for term in self._node_terms)
-        # np.add.reduce: np.sum's arithmetic without its Python wrapper (~1 us a call, five calls an output)
-        add = np.add.reduce
-        elastic = float(add(self.h * self.law.energy_density(seg_stretch)))
+        if self.inertia is not None:
+            kinetic += float(0.5 * np.einsum("ij,ikq,iq->", v, self.inertia.matrices(r), v))
         return {
             "position": position,
             "velocity": velocity,
-            "stretch": to_nodes(seg_stretch, self.h),
-            "tension": to_nodes(seg_tension, self.h),
+            "stretch": stretch,
+            "tension": tension,
             "segment_stretch": seg_stretch,
             "segment_tension": seg_tension,
             "theta": float(np.ravel(theta)[0]),  # Theta is uniform: its copies are equal
-            "length_error": self.length_defect(y, lengths),
+            "length_error": length_error,
             "gravity": self.gravity.value(t),
-            "kinetic": float(0.5 * add(self.mass * np.einsum("ij,ij->i", v, v)))
-            + (0.0 if self.inertia is None else float(0.5 * np.einsum("ij,ikq,iq->", v, self.inertia.matrices(r), v))),
+            "kinetic": kinetic,
             "elastic": elastic + sum(load.energy for _, load in loads),
             "gravitational": float(potential),
-            "dissipated": float(add(B[:, lay.D])),
-            "work": float(add(B[:, lay.W])),
+            "dissipated": dissipated,
+            "work": work,
             "force_a": forces[0],
             "force_b": forces[1],
             **(self.surfaces.outputs(lay, B) if self.surfaces is not None

@@ -15,7 +15,9 @@ same expressions segment by segment in one pass, without the temporaries
   stay in Python on top, :meth:`Chain._end_rows`);
 * :func:`constraint_residual` / :func:`constraint_jacobian` -- the rows of
   the length constraint (:class:`~.constraint.LengthConstraint`), compiled
-  too since they are O(N) and cheap.
+  too since they are O(N) and cheap;
+* :func:`outputs` -- the energies, sums and node values a run writes at
+  every output (:meth:`Chain.diagnostics`).
 
 :func:`residual` and :func:`jacobian` chain them in one compiled call
 (a call from Python into numba costs microseconds; calls inside are free).
@@ -205,6 +207,62 @@ def net_force(y, idx, mass, drag, g, F):
             net[i, c] = F[i, c] - drag * mass[i] * y[i * p + v0 + c]
         net[i, dim - 1] -= mass[i] * g
     return net
+
+
+@_jit
+def outputs(y, idx, mass, h, g, sc, strain_tab, tension_tab, slopes, mode):
+    """What :meth:`Chain.diagnostics` computes from a state besides its forces, in one pass.
+
+    ``sc`` is :func:`segment_kinematics`'. Returns the stretch per segment,
+    the node values ``(2, N+1)`` of the stretch and of the stored tension
+    ``sc[13]`` (the arithmetic of :func:`~catenaria.discretisation.chain.to_nodes`)
+    and ``(kinetic energy, sum m g z over the node masses, elastic energy,
+    sum D, sum W, sum L)``. The elastic energy is
+    :meth:`StringLaw.energy_density` of the law's table (zero below the
+    rest length in a slack or tension-only law). Same per-node and
+    per-segment terms as the numpy path; the sums run in node order,
+    where numpy sums pairwise (round-off).
+    """
+    p, dim, r0, v0, iD, iW = idx[0], idx[1], idx[2], idx[3], idx[4], idx[5]
+    n = mass.size
+    N = n - 1
+    kinetic = potential = dissipated = work = 0.0
+    for i in range(n):
+        a = i * p
+        vv = 0.0
+        for c in range(MAXDIM):
+            if c == dim:
+                break
+            vv += y[a + v0 + c] * y[a + v0 + c]
+        kinetic += mass[i] * vv
+        potential += mass[i] * (g * y[a + r0 + dim - 1])
+        dissipated += y[a + iD]
+        work += y[a + iW]
+    energy = np.empty(strain_tab.size)  # the stored energy at the table's points: trapezoids of its tension
+    energy[0] = 0.0
+    for k in range(1, strain_tab.size):
+        energy[k] = energy[k - 1] + 0.5 * (tension_tab[k] + tension_tab[k - 1]) * (strain_tab[k] - strain_tab[k - 1])
+    stretch = np.empty(N)
+    elastic = length = 0.0
+    last = slopes.size - 1
+    for j in range(N):
+        stretch[j] = sc[0, j] / h[j]
+        strain = stretch[j] - 1.0
+        if mode == SPRING or strain >= 0.0:
+            k = 0
+            while k < last and strain_tab[k + 1] <= strain:
+                k += 1
+            de = strain - strain_tab[k]
+            elastic += h[j] * (energy[k] + tension_tab[k] * de + 0.5 * slopes[k] * de * de)
+        length += sc[0, j]
+    nodes = np.empty((2, n))
+    for row in range(2):
+        q = stretch if row == 0 else sc[13]
+        for i in range(1, N):
+            nodes[row, i] = (q[i - 1] * h[i] + q[i] * h[i - 1]) / (h[i] + h[i - 1])
+        nodes[row, 0] = q[0] - (q[1] - q[0]) * h[0] / (h[0] + h[1])
+        nodes[row, N] = q[N - 1] + (q[N - 1] - q[N - 2]) * h[N - 1] / (h[N - 1] + h[N - 2])
+    return stretch, nodes, (0.5 * kinetic, potential, elastic, dissipated, work, length)
 
 
 @_jit
@@ -572,6 +630,7 @@ def _warm_up() -> None:
                        np.zeros((3, 2, 2)))
     scatter(J.ravel(), np.arange(2, dtype=np.int64), np.zeros(2), np.arange(2, dtype=np.int64))
     min_stretch(y, idx, h)
+    outputs(y, idx, mass, h, 1.0, segment_kinematics(y, idx, h, 0.0, *table)[2], table[0], table[1], table[2], table[5])
     held_rows(y, np.empty_like(y), net, idx, mass, np.zeros(1, dtype=np.int64), np.zeros((1, 2)), np.zeros((1, 2)),
               np.zeros((1, 2)), np.zeros(1, dtype=np.int64))
 
