@@ -88,6 +88,7 @@ class SegmentState:
     dissipation: np.ndarray  # (N,) the law's dissipated power h q (Kelvin-Voigt; the laws' module docstring)
     dissipation_length: np.ndarray  # (N,) its d/dL
     dissipation_rate: np.ndarray  # (N,) its d/d(rate)
+    elastic: np.ndarray  # (N,) the stored tension, without the viscous part (the static quantity)
 
 
 class Chain:
@@ -167,8 +168,6 @@ class Chain:
             if held:
                 free[node] = 0.0
         self.free_nodes = free
-        self._rows, self._cols = self.layout.pattern()
-        self._index = self.layout.pattern_index()
         self.n_residual_calls = 0
         self.n_jacobian_calls = 0
         self.kernels = _kernels.resolve(kernels)
@@ -200,6 +199,19 @@ class Chain:
                  slice(node * p + self.layout.v.start, node * p + self.layout.v.stop),
                  node * p + self.layout.D, node * p + self.layout.W)
                 for node, end in zip(self.end_nodes, self.ends) if not end.held]
+
+    # the Jacobian's pattern, built on first use (IDA, the statics): a phase on the IMEX scheme needs none
+    @property
+    def _rows(self) -> np.ndarray:
+        return self.layout.pattern()[0]
+
+    @property
+    def _cols(self) -> np.ndarray:
+        return self.layout.pattern()[1]
+
+    @property
+    def _index(self) -> np.ndarray:
+        return self.layout.pattern_index()
 
     def _stack_points(self, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """``(p, p', p'')`` of the held ends as three ``(n_held, dim)`` arrays."""
@@ -263,7 +275,7 @@ class Chain:
         lag = self.tau_t * np.where(law.taut, law.elastic, 0.0) / L
         return SegmentState(d, L, e, du, rate, du - rate[:, None] * e, law.tension, law.slope, lag,
                             law.taut, law.rate_coefficient, law.theta_coefficient, law.elastic_slope,
-                            self.h * law.dissipation, law.dissipation_stretch, law.dissipation_rate)
+                            self.h * law.dissipation, law.dissipation_stretch, law.dissipation_rate, law.elastic)
 
     def internal_forces(self, seg: SegmentState) -> np.ndarray:
         """Net segment force on every node, ``f_i - f_{i-1}``.
@@ -846,46 +858,70 @@ class Chain:
         lay = self.layout
         B = lay.blocks(y)
         r, v, theta, _ = self.unpack(y)
-        seg = self.segments(r, v, theta)
+        held = any(self.held)
+        # a run calls this at every output: the compiled path is two kernel calls, not ~70 numpy calls
+        # (0.16 ms an output at N = 100 before, most of a short release's time outside the stepping)
+        if self.kernels == "compiled":
+            e, perp, sc = _kernels.segment_kinematics(y, self._kidx, self._kh, self._kdamp[1], *self._ktable)
+            g = (self._kcore or self._core_scalars(t))[0]
+            strain_tab, tension_tab, slopes, _, _, mode = self._ktable
+            seg_stretch, nodes, sums = _kernels.outputs(y, self._kidx, self._kmass, self._kh, g, sc, strain_tab,
+                                                         tension_tab, slopes, mode)
+            seg_tension = sc[13]  # without the viscous part (the static quantity)
+            stretch, tension = nodes
+            # the fused terms' potential is gravity's on the node masses (in the kernel); the others' here
+            kinetic, potential, elastic, dissipated, work, length = sums
+            potential += sum(term.energy(t, r) for term in self._extra)
+            length_error = length - self.length
+            if held:  # the net forces F + ext on the nodes as the residual's held rows take them
+                net = _kernels.net_force(y, self._kidx, self._kmass, self._kdamp[0], g,
+                                         _kernels.internal_forces(e, perp, sc))
+                if self._extra:
+                    net += compiled_loads(self._extra, t, y, self._kidx, self._kloads, False).force
+                if self._segment_terms:
+                    net += compiled_segment_loads(self._segment_terms, t, y, self._kidx, self._ksegments,
+                                                  self._kscratch, False).node_forces()
+        else:
+            seg = self.segments(r, v, theta)
+            seg_stretch, seg_tension = seg.length / self.h, seg.elastic
+            stretch, tension = to_nodes(seg_stretch, self.h), to_nodes(seg_tension, self.h)
+            kinetic = float(0.5 * np.sum(self.mass * np.einsum("ij,ij->i", v, v)))
+            potential = sum(term.energy(t, r) for term in self._node_terms)
+            elastic = float(np.sum(self.h * self.law.energy_density(seg_stretch)))
+            dissipated, work = float(np.sum(B[:, lay.D])), float(np.sum(B[:, lay.W]))
+            length_error = self.length_defect(y)
+            if held:
+                net = self.internal_forces(seg) + self.external_forces(t, r, v, [])
         loads = self.end_loads(t, r, v)
-        F = self.internal_forces(seg)
-        ext = self.external_forces(t, r, v, loads)
-        seg_stretch = seg.length / self.h
-        # effective tension without the damping share (the static quantity)
-        seg_tension = self.law.evaluate(seg_stretch, np.zeros_like(seg_stretch), theta).elastic
         by_node = dict(loads)
         forces = []
-        for node, end in zip(self.end_nodes, self.ends):
-            if end.held:
-                forces.append(self.mass[node] * end.point(t)[2] - F[node] - ext[node])
-            else:  # the end's load and the pull of a body it carries
-                forces.append(by_node[node].force + sum((term.force(t, r, v)[node] for term in self.end_bodies),
-                                                        np.zeros(self.dim)))
-        g = self.gravity.value(t)
-        potential = sum(term.energy(t, r) for term in self._node_terms)
-        th = float(np.ravel(theta)[0])  # Theta is uniform: its copies are equal
         # held nodes are written where their supports are (IDA solves r = p(t) only to round-off)
         position, velocity = r.copy(), v.copy()
         for node, end in zip(self.end_nodes, self.ends):
             if end.held:
-                position[node], velocity[node] = end.point(t)[:2]
-        elastic = float(np.sum(self.h * self.law.energy_density(seg_stretch)))
+                p, pv, pa = end.point(t)
+                position[node], velocity[node] = p, pv
+                forces.append(self.mass[node] * pa - net[node])
+            else:  # the end's load and the pull of a body it carries
+                forces.append(by_node[node].force + sum((term.force(t, r, v)[node] for term in self.end_bodies),
+                                                        np.zeros(self.dim)))
+        if self.inertia is not None:
+            kinetic += float(0.5 * np.einsum("ij,ikq,iq->", v, self.inertia.matrices(r), v))
         return {
             "position": position,
             "velocity": velocity,
-            "stretch": to_nodes(seg_stretch, self.h),
-            "tension": to_nodes(seg_tension, self.h),
+            "stretch": stretch,
+            "tension": tension,
             "segment_stretch": seg_stretch,
             "segment_tension": seg_tension,
-            "theta": th,
-            "length_error": self.length_defect(y),
-            "gravity": g,
-            "kinetic": float(0.5 * np.sum(self.mass * np.einsum("ij,ij->i", v, v)))
-            + (0.0 if self.inertia is None else float(0.5 * np.einsum("ij,ikq,iq->", v, self.inertia.matrices(r), v))),
+            "theta": float(np.ravel(theta)[0]),  # Theta is uniform: its copies are equal
+            "length_error": length_error,
+            "gravity": self.gravity.value(t),
+            "kinetic": kinetic,
             "elastic": elastic + sum(load.energy for _, load in loads),
             "gravitational": float(potential),
-            "dissipated": float(np.sum(B[:, lay.D])),
-            "work": float(np.sum(B[:, lay.W])),
+            "dissipated": dissipated,
+            "work": work,
             "force_a": forces[0],
             "force_b": forces[1],
             **(self.surfaces.outputs(lay, B) if self.surfaces is not None
