@@ -367,17 +367,6 @@ def _impact_rate(P, mass, free, j):
 
 
 @_jit
-def _start_rates(F, Fd, v, mass, free, A, Pw):
-    """At the step's start, from its forces ``F, Fd``: the nodes' accelerations ``A`` and dissipated power ``Pw``
-    (for the interpolants of a step cut at a switch)."""
-    for i in range(mass.size):
-        Pw[i] = 0.0
-        for c in range(F.shape[1]):
-            A[i, c] = F[i, c] * free[i] / mass[i]
-            Pw[i] -= Fd[i, c] * v[i, c]
-
-
-@_jit
 def _state(y, idx, r, v, D):
     p, dim, r0, v0, iD = idx[0], idx[1], idx[2], idx[3], idx[4]
     for i in range(r.shape[0]):
@@ -532,8 +521,10 @@ def advance(y, t, t_end, h, rtol, atol, hmax, max_steps, P, idx, mass, free, sta
     D = np.empty(n)
     _state(y, idx, r, v, D)
     F, Fd = np.empty((n, dim)), np.empty((n, dim))
-    C, K = np.zeros((N, dim, dim)), np.zeros((N, dim, dim))
-    Cs, Ks, Bk = np.zeros((N, dim, dim)), np.zeros((N, dim, dim)), np.empty((N, dim, dim))
+    nb = N * dim * dim  # the segment blocks, flat under their (N, dim, dim) views
+    Cf, Kf, Csf, Ksf, Bkf = np.zeros(nb), np.zeros(nb), np.zeros(nb), np.zeros(nb), np.empty(nb)
+    C, K, Cs, Ks, Bk = (Cf.reshape(N, dim, dim), Kf.reshape(N, dim, dim), Csf.reshape(N, dim, dim),
+                        Ksf.reshape(N, dim, dim), Bkf.reshape(N, dim, dim))
     Dinv, Lf = np.empty((n, dim, dim)), np.zeros((n, dim, dim))
     el0, el1, elx = np.empty(N), np.empty(N), np.empty(N)
     kr, kv = np.empty((4, m)), np.empty((4, m))  # the stages' k, flat
@@ -554,9 +545,8 @@ def advance(y, t, t_end, h, rtol, atol, hmax, max_steps, P, idx, mass, free, sta
     chain_forces(r, v, mask, P, F, Fd, el0, Cs, Ks, True)
     stats[RHS_CALLS] += 1
     grp, ths = np.zeros(N), np.empty(N)  # segments switched together with the located one; crossings
-    A0, P0, dD = np.empty((n, dim)), np.empty(n), np.empty(n)  # accelerations, dissipated power, step's D
+    dD = np.empty(n)  # the step's D
     F0, Fd0 = F.copy(), Fd.copy()  # the forces at the step's start
-    _start_rates(F0, Fd0, v, mass, free, A0, P0)
     if h <= 0.0:
         h = min(hmax, t_end - t, 1e-4)
     hmin = 16.0 * 2.2e-16 * max(abs(t), abs(t_end))
@@ -583,10 +573,8 @@ def advance(y, t, t_end, h, rtol, atol, hmax, max_steps, P, idx, mass, free, sta
             hh = t_end - t if last else min(h, hmax)
         attempts += 1
         k = GAMMA * hh
-        for j in range(N):
-            for c in range(dim):
-                for q in range(dim):
-                    Bk[j, c, q] = Cs[j, c, q] + k * Ks[j, c, q]
+        for q in range(nb):
+            Bkf[q] = Csf[q] + k * Ksf[q]
         factor(Bk, mass, free, P[3], k, Dinv, Lf)
         Fsum[:] = 0.0
         Gsum[:] = 0.0
@@ -675,17 +663,19 @@ def advance(y, t, t_end, h, rtol, atol, hmax, max_steps, P, idx, mass, free, sta
                 h00, h10 = 2 * th**3 - 3 * th**2 + 1, th**3 - 2 * th**2 + th
                 h01, h11 = -2 * th**3 + 3 * th**2, th**3 - th**2
                 for i_ in range(n):
-                    pw = 0.0
+                    pw0 = pw = 0.0  # the dissipated power at the step's start and end
                     for c in range(dim):
+                        a0 = F0[i_, c] * free[i_] / mass[i_]  # the accelerations at the start and end
                         a1 = F[i_, c] * free[i_] / mass[i_]
+                        pw0 -= Fd0[i_, c] * v[i_, c]
                         pw -= Fd[i_, c] * vn[i_, c]
                         rq = h00 * r[i_, c] + h10 * hh * v[i_, c] + h01 * rn[i_, c] + h11 * hh * vn[i_, c]
-                        vn[i_, c] = h00 * v[i_, c] + h10 * hh * A0[i_, c] + h01 * vn[i_, c] + h11 * hh * a1
+                        vn[i_, c] = h00 * v[i_, c] + h10 * hh * a0 + h01 * vn[i_, c] + h11 * hh * a1
                         rn[i_, c] = rq
                     if impact > 0:
                         dD[i_] *= th
                     else:
-                        dD[i_] = h01 * dD[i_] + hh * (h10 * P0[i_] + h11 * pw)
+                        dD[i_] = h01 * dD[i_] + hh * (h10 * pw0 + h11 * pw)
                 hh *= th
                 chain_forces(rn, vn, mask, P, F, Fd, el1, C, K, True)
                 stats[RHS_CALLS] += 1
@@ -709,19 +699,17 @@ def advance(y, t, t_end, h, rtol, atol, hmax, max_steps, P, idx, mass, free, sta
                     rate = _impact_rate(P, mass, free, j)
                     h_impact = min(h_impact, 1.0 / rate) if rate > 0.0 else h_impact
             grp[j] = 0.0
-        for i_ in range(n):
-            for c in range(dim):
-                r[i_, c], v[i_, c] = rn[i_, c], vn[i_, c]
+        r, rn, rf, rnf = rn, r, rnf, rf  # the end is the next step's start (swapped, not copied)
+        v, vn, vf, vnf = vn, v, vnf, vf
         if switched:
             chain_forces(r, v, mask, P, F, Fd, el0, Cs, Ks, True)
             stats[RHS_CALLS] += 1
-        else:  # the end's tensions and blocks are the next step's (swapped, not copied)
+        else:  # ... and so are its tensions and blocks
             el0, el1 = el1, el0
-            Cs, C = C, Cs
-            Ks, K = K, Ks
-        F0, F = F, F0  # ... and so are its forces
+            Cs, C, Csf, Cf = C, Cs, Cf, Csf
+            Ks, K, Ksf, Kf = K, Ks, Kf, Ksf
+        F0, F = F, F0  # ... and its forces
         Fd0, Fd = Fd, Fd0
-        _start_rates(F0, Fd0, v, mass, free, A0, P0)
         t = t_end if last else t + hh
         fac = min(5.0, max(0.2, 0.9 / err ** (1.0 / 3.0))) if err > 0.0 else 5.0
         if rejected:  # no growth right after a rejection (Hairer, Norsett & Wanner II.4)
