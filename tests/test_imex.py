@@ -191,6 +191,36 @@ def test_phases_with_physics_terms_run_on_ida():
     assert plain.attrs["method"].startswith("imex")
 
 
+def test_a_shifted_line_takes_the_same_steps():
+    """Moving the whole release far from the origin moves its run with it: the same attempts, the same motion.
+
+    The error control measures positions against the line's length, not
+    against each coordinate (with a tolerance relative to the coordinates,
+    the shifted run took 226 attempts against 239 and moved 2.5e-7 l
+    differently). Round-off in the shifted coordinates (1e4 m) is all that
+    may differ.
+    """
+
+    def run(offset):
+        case = load_case({
+            "string": {"length": L, "density": LAM, "stiffness": EA, "compression": "slack"},
+            "gravity": {"g": G}, "mesh": {"segments": 20},
+            "ends": {"a": {"kind": "fixed", "position": [offset, -offset]},
+                     "b": {"kind": "fixed", "position": [CHORD + offset, -offset]}},
+            "initial": {"shape": "straight"},
+            "run": {"t_end": 2.0, "output_interval": 0.1, "method": "imex", "rtol": 1e-4, "atol": 1e-9,
+                    "stop_when_settled": False},
+        })
+        res = simulate(case, None)
+        ds = res.dataset()
+        return res.stats["solver_steps"], np.stack([ds.x.values - offset, ds.z.values + offset], axis=-1)
+
+    steps, xz = run(0.0)
+    shifted_steps, shifted = run(1e4)
+    assert shifted_steps == steps
+    assert np.max(np.abs(shifted - xz)) <= 1e-9 * L
+
+
 @pytest.mark.parametrize("dim", [2, 3])
 def test_chain_forces_are_the_chains_forces(dim):
     """The scheme's force kernel equals the chain's residual; its blocks are the residual's derivatives.

@@ -17,9 +17,14 @@ the rotation terms are in, the transverse lag's length derivative is left
 out, :func:`.forces._rotation_stiffness`), L-stable and stiffly accurate, with an embedded
 second-order solution for the error estimate (max norm over the free
 positions and velocities with IDA's ``rtol`` and per-unknown ``atol``, the
-velocities' relative part taken of the line's largest speed; step factor
-``0.9 err^(-1/3)`` within [0.2, 5]). The speed scale is the line's, not
-the node's: the nodes next to a support barely move, and a tolerance
+relative parts taken of the line's scales: its length for the positions,
+its largest speed for the velocities; step factor ``0.9 err^(-1/3)``
+within [0.2, 5]). A position's error does not depend on where the origin
+is: relative to each coordinate, the nodes near the origin held the free
+fall before the first snap to ~40 steps (N = 100), and a line far from
+the origin got a looser tolerance than one near it (1.03-1.09x fewer
+attempts at equal error on the benchmark). The speed scale is the line's,
+not the node's: the nodes next to a support barely move, and a tolerance
 relative to their own speed held every step to their velocity error
 (N = 100: 1e-5 l at ~1.6x the attempts, measured). IDA's root-mean-square
 norm instead gained as much but let the error at a snap, a few unknowns,
@@ -605,9 +610,9 @@ def advance(y, t, t_end, h, rtol, atol, hmax, max_steps, P, idx, mass, free, sta
                 for c in range(dim):
                     w1[i_, c] += k * w2[i_, c]
         err = 0.0
-        tv = rtol * vmax
+        tv, tr = rtol * vmax, rtol * P[6]
         for q in range(m):  # the held nodes' tolerances are infinite
-            e = abs(w1f[q]) / (atol_r[q] + rtol * max(abs(rf[q]), abs(rnf[q])))
+            e = abs(w1f[q]) / (atol_r[q] + tr)
             if e > err or e != e:
                 err = e if e == e else math.inf
             e = abs(w2f[q]) / (atol_v[q] + tv)
