@@ -142,17 +142,25 @@ def test_same_tolerances_as_ida():
 
 @pytest.mark.parametrize("dim", [2, 3])
 def test_block_solve_is_the_dense_solve(dim):
-    """The block-tridiagonal factor/solve equals numpy's dense solve of the assembled damping matrix."""
+    """The block-tridiagonal factor/solve equals numpy's dense solve of the assembled matrix.
+
+    The segment blocks are not symmetric (the stiffness's rotation terms
+    ``ke e w^T``, ``w`` across ``e``); held nodes at both ends.
+    """
     from catenaria.imex import scheme
 
     rng = np.random.default_rng(7)
     n = 9
     e = rng.normal(size=(n - 1, dim))
     e /= np.linalg.norm(e, axis=1)[:, None]
-    kv, a = rng.uniform(0.1, 5.0, n - 1), rng.uniform(0.0, 2.0, n - 1)
-    C = np.array([kv[j] * np.outer(e[j], e[j]) + a[j] * (np.eye(dim) - np.outer(e[j], e[j])) for j in range(n - 1)])
+    w = rng.normal(size=(n - 1, dim))
+    w -= np.einsum("ij,ij->i", w, e)[:, None] * e
+    kv, a, ke = rng.uniform(0.1, 5.0, n - 1), rng.uniform(0.0, 2.0, n - 1), rng.uniform(-1.0, 1.0, n - 1)
+    C = np.array([kv[j] * np.outer(e[j], e[j]) + a[j] * (np.eye(dim) - np.outer(e[j], e[j]))
+                  + ke[j] * np.outer(e[j], w[j]) for j in range(n - 1)])
+    assert not np.allclose(C, np.transpose(C, (0, 2, 1)))
     mass, free = rng.uniform(0.5, 2.0, n), np.ones(n)
-    free[0] = 0.0  # a held node
+    free[0] = free[-1] = 0.0  # held nodes
     drag, k = 0.3, 0.7
     A = np.zeros((n * dim, n * dim))
     for i in range(n):
@@ -167,7 +175,7 @@ def test_block_solve_is_the_dense_solve(dim):
                 if free[other]:
                     A[blk, other * dim:(other + 1) * dim] -= k * C[j]
     b = rng.normal(size=(n, dim))
-    Dinv, Lf, x = np.zeros((n, dim, dim)), np.zeros((n, dim, dim)), np.zeros((n, dim))
+    Dinv, Lf, x = np.zeros((n, dim, dim)), np.zeros((n, 2, dim, dim)), np.zeros((n, dim))
     scheme.factor(C, mass, free, drag, k, Dinv, Lf)
     scheme.solve(C, free, k, Dinv, Lf, b, x)
     assert np.allclose(x.ravel(), np.linalg.solve(A, b.ravel()), rtol=1e-12, atol=1e-12)

@@ -97,7 +97,7 @@ def advance(y, t, t_end, h, rtol, atol, max_steps, P, idx, mass, free, stats, ma
     _state(y, idx, r, v, D)
     F, Fd = np.empty((n, dim)), np.empty((n, dim))
     C, K, Bk = np.zeros((N, dim, dim)), np.zeros((N, dim, dim)), np.empty((N, dim, dim))
-    Dinv, Lf = np.empty((n, dim, dim)), np.zeros((n, dim, dim))
+    Dinv, Lf = np.empty((n, dim, dim)), np.zeros((n, 2, dim, dim))
     el, L0, a0, dirs = np.empty(N), np.empty(N), np.empty(N), np.empty((N, dim))
     flips, start = np.zeros(N), np.empty(N)
     r1, v1, G, dv = np.empty((n, dim)), np.empty((n, dim)), np.empty((n, dim)), np.empty((n, dim))

@@ -183,27 +183,35 @@ def _factor2(C, mass, free, drag, k, Dinv, Lf):
                 l01 = a00 * p01 + a01 * p11
                 l10 = a10 * p00 + a11 * p10
                 l11 = a10 * p01 + a11 * p11
-                Lf[i, 0, 0], Lf[i, 0, 1], Lf[i, 1, 0], Lf[i, 1, 1] = l00, l01, l10, l11
+                Lf[i, 0, 0, 0], Lf[i, 0, 0, 1], Lf[i, 0, 1, 0], Lf[i, 0, 1, 1] = l00, l01, l10, l11
                 d00 -= l00 * a00 + l01 * a10
                 d01 -= l00 * a01 + l01 * a11
                 d10 -= l10 * a00 + l11 * a10
                 d11 -= l10 * a01 + l11 * a11
             else:
-                Lf[i, 0, 0] = Lf[i, 0, 1] = Lf[i, 1, 0] = Lf[i, 1, 1] = 0.0
+                Lf[i, 0, 0, 0] = Lf[i, 0, 0, 1] = Lf[i, 0, 1, 0] = Lf[i, 0, 1, 1] = 0.0
         else:
             d00, d01, d10, d11 = 1.0, 0.0, 0.0, 1.0
-            Lf[i, 0, 0] = Lf[i, 0, 1] = Lf[i, 1, 0] = Lf[i, 1, 1] = 0.0
-        det = d00 * d11 - d01 * d10
-        p00, p01, p10, p11 = d11 / det, -d01 / det, -d10 / det, d00 / det
+            Lf[i, 0, 0, 0] = Lf[i, 0, 0, 1] = Lf[i, 0, 1, 0] = Lf[i, 0, 1, 1] = 0.0
+        det = 1.0 / (d00 * d11 - d01 * d10)
+        p00, p01, p10, p11 = d11 * det, -d01 * det, -d10 * det, d00 * det
         Dinv[i, 0, 0], Dinv[i, 0, 1], Dinv[i, 1, 0], Dinv[i, 1, 1] = p00, p01, p10, p11
+        # the back sweep's factor U = Dinv_i k C_i (x_i = Dinv_i w_i + U x_i+1: one product on its critical path)
+        if i < n - 1 and free[i] > 0.0 and free[i + 1] > 0.0:
+            c00, c01, c10, c11 = k * C[i, 0, 0], k * C[i, 0, 1], k * C[i, 1, 0], k * C[i, 1, 1]
+            Lf[i, 1, 0, 0], Lf[i, 1, 0, 1] = p00 * c00 + p01 * c10, p00 * c01 + p01 * c11
+            Lf[i, 1, 1, 0], Lf[i, 1, 1, 1] = p10 * c00 + p11 * c10, p10 * c01 + p11 * c11
+        else:
+            Lf[i, 1, 0, 0] = Lf[i, 1, 0, 1] = Lf[i, 1, 1, 0] = Lf[i, 1, 1, 1] = 0.0
 
 
 @_jit
 def factor(C, mass, free, drag, k, Dinv, Lf):
     """Block LU of ``M (1 + k drag) + k L(C)`` (``L`` the damping Laplacian; held nodes: identity rows).
 
-    ``Dinv[i]`` the inverted pivot blocks, ``Lf[i]`` the elimination factors
-    (block Thomas), for :func:`solve`. Both off-diagonal blocks of segment
+    ``Dinv[i]`` the inverted pivot blocks, ``Lf[i, 0]`` the elimination
+    factors (block Thomas) and, in 2-D, ``Lf[i, 1]`` the back sweep's
+    ``Dinv_i k C_i``, for :func:`solve` (``Lf``: ``(n, 2, dim, dim)``). Both off-diagonal blocks of segment
     ``j`` are ``-k C_j`` (not symmetric: the stiffness's rotation terms); the
     matrix is dominated by its diagonal, the node masses and the axial
     blocks, so no pivoting is needed.
@@ -235,17 +243,17 @@ def factor(C, mass, free, drag, k, Dinv, Lf):
                         s = 0.0
                         for m in range(dim):
                             s += -k * C[i - 1, c, m] * Dinv[i - 1, m, q]
-                        Lf[i, c, q] = s
+                        Lf[i, 0, c, q] = s
                 for c in range(dim):
                     for q in range(dim):
                         s = 0.0
                         for m in range(dim):
-                            s += Lf[i, c, m] * (-k * C[i - 1, m, q])
+                            s += Lf[i, 0, c, m] * (-k * C[i - 1, m, q])
                         Dp[c, q] -= s
             else:
                 for c in range(dim):
                     for q in range(dim):
-                        Lf[i, c, q] = 0.0
+                        Lf[i, 0, c, q] = 0.0
         _inv(Dp, Dinv[i], dim)
 
 
@@ -255,21 +263,18 @@ def solve(C, free, k, Dinv, Lf, b, x):
     n, dim = b.shape
     if dim == 2:
         w0 = w1 = 0.0
-        for i in range(n):  # forward sweep, in place in x
+        for i in range(n):  # forward sweep; x holds Dinv_i w_i
             s0, s1 = b[i, 0], b[i, 1]
             if i > 0:
-                s0 -= Lf[i, 0, 0] * w0 + Lf[i, 0, 1] * w1
-                s1 -= Lf[i, 1, 0] * w0 + Lf[i, 1, 1] * w1
-            x[i, 0], x[i, 1] = s0, s1
+                s0 -= Lf[i, 0, 0, 0] * w0 + Lf[i, 0, 0, 1] * w1
+                s1 -= Lf[i, 0, 1, 0] * w0 + Lf[i, 0, 1, 1] * w1
+            x[i, 0] = Dinv[i, 0, 0] * s0 + Dinv[i, 0, 1] * s1
+            x[i, 1] = Dinv[i, 1, 0] * s0 + Dinv[i, 1, 1] * s1
             w0, w1 = s0, s1
         x0 = x1 = 0.0
-        for i in range(n - 1, -1, -1):
-            t0, t1 = x[i, 0], x[i, 1]
-            if i < n - 1 and free[i] > 0.0 and free[i + 1] > 0.0:
-                t0 += k * (C[i, 0, 0] * x0 + C[i, 0, 1] * x1)
-                t1 += k * (C[i, 1, 0] * x0 + C[i, 1, 1] * x1)
-            x0 = Dinv[i, 0, 0] * t0 + Dinv[i, 0, 1] * t1
-            x1 = Dinv[i, 1, 0] * t0 + Dinv[i, 1, 1] * t1
+        for i in range(n - 1, -1, -1):  # x_i = Dinv_i w_i + (Dinv_i k C_i) x_i+1 (zero unless both nodes free)
+            x0, x1 = (x[i, 0] + Lf[i, 1, 0, 0] * x0 + Lf[i, 1, 0, 1] * x1,
+                      x[i, 1] + Lf[i, 1, 1, 0] * x0 + Lf[i, 1, 1, 1] * x1)
             x[i, 0], x[i, 1] = x0, x1
         return
     w = x  # forward sweep in place: x[i + 1] is only read after it was overwritten by the back sweep
@@ -279,7 +284,7 @@ def solve(C, free, k, Dinv, Lf, b, x):
             s = b[i, c]
             if i > 0:
                 for m in range(dim):
-                    s -= Lf[i, c, m] * w[i - 1, m]
+                    s -= Lf[i, 0, c, m] * w[i - 1, m]
             w[i, c] = s
     for i in range(n - 1, -1, -1):
         for c in range(dim):
@@ -530,7 +535,7 @@ def advance(y, t, t_end, h, rtol, atol, hmax, max_steps, P, idx, mass, free, sta
     Cf, Kf, Csf, Ksf, Bkf = np.zeros(nb), np.zeros(nb), np.zeros(nb), np.zeros(nb), np.empty(nb)
     C, K, Cs, Ks, Bk = (Cf.reshape(N, dim, dim), Kf.reshape(N, dim, dim), Csf.reshape(N, dim, dim),
                         Ksf.reshape(N, dim, dim), Bkf.reshape(N, dim, dim))
-    Dinv, Lf = np.empty((n, dim, dim)), np.zeros((n, dim, dim))
+    Dinv, Lf = np.empty((n, dim, dim)), np.zeros((n, 2, dim, dim))
     el0, el1, elx = np.empty(N), np.empty(N), np.empty(N)
     kr, kv = np.empty((4, m)), np.empty((4, m))  # the stages' k, flat
     Psum = np.empty(n)
