@@ -4,10 +4,10 @@ A release from slack snaps every segment taut a few times (~2.5 N snaps on
 the benchmark line of ``bench/bench_moordyn.py``), and a scheme that resolves
 them -- IDA, or :mod:`.scheme`'s located switches -- takes steps in
 proportion to N at a cost per step in proportion to N: its wall grows as
-N^2 (measured: 2.0 over N = 400..800, ``bench_moordyn.py --anatomy``; the
-node at the edge of the taut region whirls on one segment, at an angular
-rate ~ N, which sets the step between snaps too). A settle only needs the
-final state, so this stepper does not resolve the snaps:
+N^2 (measured: 2.0 over N = 400..800, ``bench_moordyn.py --anatomy``; 1.9
+with the rotation terms in :mod:`.scheme`'s matrix, which lengthened its
+steps between snaps 3x). A settle only needs the final state, so this
+stepper does not resolve the snaps:
 
 * implicit (backward) Euler on ``M dv/dt = F(r, v)``, ``dr/dt = v``, at the
   step :data:`CAPTURE_STEP` x the case time scale ``sqrt(l / g)`` (the same
