@@ -429,12 +429,10 @@ def _stage_point(i, krf, kvf, rf, vf, alpha, gam, Yrf, Yvf, grf, gvf):
 
 
 @_jit
-def _stage_rhs(K, C, x, g, F, hh, drag, mass, free, out):
-    """``out = h F - L(K) x - h (L(C) + drag M) g`` (held rows 0): one pass over the segments."""
+def _stage_rhs(K, C, x, g, hh, free, out):
+    """``out += -L(K) x - h L(C) g`` (held rows 0): one pass over the segments (:func:`_stage` puts the nodes' part,
+    ``h (F - drag M g)``, in ``out``)."""
     n, dim = x.shape
-    for p in range(n):
-        for c in range(dim):
-            out[p, c] = hh * (F[p, c] - drag * mass[p] * g[p, c])
     if dim == 2:
         for j in range(n - 1):
             x0, x1 = x[j + 1, 0] - x[j, 0], x[j + 1, 1] - x[j, 1]
@@ -473,19 +471,21 @@ def _stage(i, krf, kvf, Fsum, Gsum, Psum, hh, P, mass, free, freem, C, K, Bk, Di
     m = n * dim
     drag = P[3]
     bi = wb[i]
+    k = GAMMA * hh
+    Yrf, Yvf, grf, gvf, w1f, Fsf, Gsf = flat
+    gr = grf.reshape(n, dim)
+    # one pass over the nodes: the stage's dissipated power; k_r = rho + k k_v with rho = h (V + g_v); and the
+    # nodes' part of A k_v = h F - L(K)(h g_r + k rho) - h (L(C) + drag M) g_v (_stage_rhs adds the segments')
     for p in range(n):
         pw = 0.0
         for c in range(dim):
             pw -= Fd[p, c] * Yv[p, c]
+            rho = hh * (Yv[p, c] + gv[p, c])
+            w1[p, c] = hh * gr[p, c] + k * rho
+            Yr[p, c] = rho
+            w2[p, c] = hh * (F[p, c] - drag * mass[p] * gv[p, c])
         Psum[p] += bi * hh * pw
-    k = GAMMA * hh
-    Yrf, Yvf, grf, gvf, w1f, Fsf, Gsf = flat
-    # k_r = rho + k k_v with rho = h (V + g_v);  A k_v = h F - L(K)(h g_r + k rho) - h (L(C) + drag M) g_v
-    for q in range(m):
-        rho = hh * (Yvf[q] + gvf[q])
-        w1f[q] = hh * grf[q] + k * rho
-        Yrf[q] = rho
-    _stage_rhs(K, C, w1, gv, F, hh, drag, mass, free, w2)
+    _stage_rhs(K, C, w1, gv, hh, free, w2)
     solve(Bk, free, k, Dinv, Lf, w2, w1)
     Fdf = Fd.reshape(m)
     bh = bi * hh
