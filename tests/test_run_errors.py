@@ -44,6 +44,24 @@ def test_perturbed_redistribution_shape_is_rescaled_and_says_so(tmp_path):
     assert abs(float(ds.length_error[0])) < 1e-12
 
 
+def test_perturbed_redistribution_wire_as_long_as_its_chord_starts_on_the_chord():
+    """A wire exactly as long as the distance of its ends has one shape, the chord: a perturbation cannot be kept.
+
+    The ends one above the other, so that the taut wire hangs along its
+    chord. (Found by `make fuzz`: the rescaling searched for a root that the
+    round-off of the chord's length had moved below zero.)
+    """
+    chord = 15.848931924611133
+    case = load_case({"string": {"model": "redistribution", "length": chord},
+                      "ends": {"a": {"kind": "fixed", "position": [0.0, chord]},
+                               "b": {"kind": "fixed", "position": [0.0, 0.0]}},
+                      "mesh": {"segments": 3}, "initial": {"perturbation": {"amplitude": [0.13, 0.0]}},
+                      "run": {"t_end": 0.5, "output_interval": 0.25}})
+    ds = simulate(case, None).dataset()
+    assert np.allclose(ds.x.values[0], 0.0, atol=1e-12 * chord)
+    assert abs(float(ds.length_error[0])) < 1e-12 * chord
+
+
 def test_file_shape_with_wrong_length_is_rejected(tmp_path):
     src = load_case({"string": {"stiffness": 1.0}, "ends": BOTH, "mesh": {"segments": 10},
                      "run": {"t_end": 0.5, "output_interval": 0.25}})

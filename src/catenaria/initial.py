@@ -33,6 +33,12 @@ def _rescale_between(r: np.ndarray, length: float, fractions: np.ndarray) -> np.
     chord_pts = straight(r[0], r[-1], fractions)
     dev = r - chord_pts
     f = lambda k: polyline_length(chord_pts + k * dev) - length  # noqa: E731
+    excess = f(0.0)
+    if excess > 1e-9 * length:
+        raise CaseError(f"initial shape: the ends are {length + excess:.6g} apart, farther than the wire's "
+                        f"string.length = {length:.6g}")
+    if excess >= 0.0:  # the ends as far apart as the wire is long (to round-off): only the straight chord has
+        return chord_pts  # that length, whatever the perturbation
     hi = 1.0
     while f(hi) < 0:
         hi *= 2.0
