@@ -47,18 +47,21 @@ def test_perturbed_redistribution_shape_is_rescaled_and_says_so(tmp_path):
 def test_perturbed_redistribution_wire_as_long_as_its_chord_starts_on_the_chord():
     """A wire exactly as long as the distance of its ends has one shape, the chord: a perturbation cannot be kept.
 
-    The ends one above the other, so that the taut wire hangs along its
-    chord. (Found by `make fuzz`: the rescaling searched for a root that the
+    The ends one above the other (a spring end: the chord of two fixed ends is
+    checked with the case), so that the taut wire hangs along its chord.
+    (Found by `make fuzz`: the rescaling searched for a root that the
     round-off of the chord's length had moved below zero.)
     """
-    chord = 15.848931924611133
+    chord = 15.848931924611133  # the fuzz case's ends: their distance rounds to just above their chord
+    x, za, zb = -chord, 104.63923296780995, 88.79030104319881
     case = load_case({"string": {"model": "redistribution", "length": chord},
-                      "ends": {"a": {"kind": "fixed", "position": [0.0, chord]},
-                               "b": {"kind": "fixed", "position": [0.0, 0.0]}},
-                      "mesh": {"segments": 3}, "initial": {"perturbation": {"amplitude": [0.13, 0.0]}},
+                      "ends": {"a": {"kind": "spring", "position": [x, 0.0, za], "stiffness": 1.0},
+                               "b": {"kind": "fixed", "position": [x, 0.0, zb]}},
+                      "mesh": {"segments": 3}, "initial": {"perturbation": {"amplitude": [-0.13, 0.0, 0.0]}},
                       "run": {"t_end": 0.5, "output_interval": 0.25}})
     ds = simulate(case, None).dataset()
-    assert np.allclose(ds.x.values[0], 0.0, atol=1e-12 * chord)
+    assert np.allclose(ds.x.values[0], x, atol=1e-12 * chord)
+    assert np.allclose(ds.y.values[0], 0.0, atol=1e-12 * chord)
     assert abs(float(ds.length_error[0])) < 1e-12 * chord
 
 
