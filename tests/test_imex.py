@@ -229,6 +229,35 @@ def test_a_shifted_line_takes_the_same_steps():
     assert np.max(np.abs(shifted - xz)) <= 1e-9 * L
 
 
+def _kernel_line(dim, seed, speed):
+    """The 12-segment benchmark line (transverse lag on) at a random state with slack and taut segments:
+    ``chain, r, v``, the kernel's parameters and each segment's branch (taut where stretched)."""
+    from catenaria.imex.forces import rhs_parameters
+
+    end_b = [CHORD, 0.0] if dim == 2 else [CHORD, 5.0, 0.0]
+    case = load_case({
+        "string": {"length": L, "density": LAM, "stiffness": EA, "compression": "slack"},
+        "gravity": {"g": G}, "mesh": {"segments": 12},
+        "ends": {"a": {"kind": "fixed", "position": [0.0] * dim}, "b": {"kind": "fixed", "position": end_b}},
+        "damping": {"transverse_ratio": 0.05}, "initial": {"shape": "straight"},
+    })
+    chain = Chain.from_case(case)
+    r, v = random_line(chain, dim, [0.9, 1.0005, 1.002], np.random.default_rng(seed), speed=speed)
+    taut = (np.linalg.norm(np.diff(r, axis=0), axis=1) > chain.h).astype(float)
+    return chain, r, v, rhs_parameters(chain, case.gravity, 0.0), taut
+
+
+def _residual_force(chain, r, v):
+    """The net force on every node at ``r, v``: ``-`` the velocity rows of :meth:`Chain.residual` (at rest)."""
+    lay = chain.layout
+    y = np.zeros(lay.size)
+    B = lay.blocks(y)
+    B[:, lay.r], B[:, lay.v] = r, v
+    res = np.zeros(lay.size)
+    chain.residual(0.0, y, np.zeros(lay.size), res)
+    return -lay.blocks(res)[:, lay.v]
+
+
 @pytest.mark.parametrize("dim", [2, 3])
 def test_chain_forces_are_the_chains_forces(dim):
     """The scheme's force kernel equals the chain's residual; its blocks are the residual's derivatives.
@@ -239,29 +268,10 @@ def test_chain_forces_are_the_chains_forces(dim):
     next node's velocity (exact: linear in the velocities); ``K_j`` at rest
     its response to the next node's position (central differences).
     """
-    from catenaria.imex.forces import chain_forces, rhs_parameters
+    from catenaria.imex.forces import chain_forces
 
-    end_b = [CHORD, 0.0] if dim == 2 else [CHORD, 5.0, 0.0]
-    case = load_case({
-        "string": {"length": L, "density": LAM, "stiffness": EA, "compression": "slack"},
-        "gravity": {"g": G}, "mesh": {"segments": 12},
-        "ends": {"a": {"kind": "fixed", "position": [0.0] * dim}, "b": {"kind": "fixed", "position": end_b}},
-        "damping": {"transverse_ratio": 0.05}, "initial": {"shape": "straight"},
-    })
-    chain = Chain.from_case(case)
-    lay = chain.layout
-    r, v = random_line(chain, dim, [0.9, 1.0005, 1.002], np.random.default_rng(3))  # slack and taut segments
-    P = rhs_parameters(chain, case.gravity, 0.0)
-    taut = (np.linalg.norm(np.diff(r, axis=0), axis=1) > chain.h).astype(float)
+    chain, r, v, P, taut = _kernel_line(dim, 3, 1.0)
     free = chain.free_nodes.astype(bool)
-
-    def residual_force(r, v):
-        y = np.zeros(lay.size)
-        B = lay.blocks(y)
-        B[:, lay.r], B[:, lay.v] = r, v
-        res = np.zeros(lay.size)
-        chain.residual(0.0, y, np.zeros(lay.size), res)
-        return -lay.blocks(res)[:, lay.v]
 
     def kernel(r, v):
         F, Fd = np.zeros(r.shape), np.zeros(r.shape)
@@ -271,19 +281,19 @@ def test_chain_forces_are_the_chains_forces(dim):
 
     F, Fd, el, C, K = kernel(r, v)
     scale = EA / 100
-    assert np.allclose(F[free], residual_force(r, v)[free], rtol=1e-12, atol=1e-12 * scale)
+    assert np.allclose(F[free], _residual_force(chain, r, v)[free], rtol=1e-12, atol=1e-12 * scale)
     assert np.array_equal(el > 0, taut > 0)
     # the damping part: the force minus its value at rest (drag and the segment dampers are linear in v)
-    assert np.allclose(Fd[free], (residual_force(r, v) - residual_force(r, 0 * v))[free], rtol=1e-9,
+    assert np.allclose(Fd[free], (_residual_force(chain, r, v) - _residual_force(chain, r, 0 * v))[free], rtol=1e-9,
                        atol=1e-9 * scale)
     F0, _, _, C, K = kernel(r, 0 * v)
     for j in range(1, chain.N):  # node j free: its force responds to node j + 1 through segment j alone
         for q in range(dim):
             dv, dr = np.zeros_like(v), np.zeros_like(r)
             dv[j + 1, q], dr[j + 1, q] = 1e-3, 1e-9
-            column = (residual_force(r, dv) - residual_force(r, 0 * v))[j] / 1e-3
+            column = (_residual_force(chain, r, dv) - _residual_force(chain, r, 0 * v))[j] / 1e-3
             assert np.allclose(column, C[j, :, q], rtol=1e-9, atol=1e-9 * float(np.max(np.abs(C)))), (j, q)
-            column = (residual_force(r + dr, 0 * v) - residual_force(r - dr, 0 * v))[j] / 2e-9
+            column = (_residual_force(chain, r + dr, 0 * v) - _residual_force(chain, r - dr, 0 * v))[j] / 2e-9
             assert np.allclose(column, K[j, :, q], rtol=1e-5, atol=1e-5 * float(np.max(np.abs(K)))), (j, q)
     assert np.any(C[:, 0, 0] == 0.0) and np.any(C[:, 0, 0] > 0.0)  # both kinds of segment were met
 
@@ -302,29 +312,10 @@ def test_stiffness_blocks_carry_the_rotation_terms(dim):
     (``T^+ / L`` across the segment) miss the differences by far more than
     the tolerance, which the test checks too.
     """
-    from catenaria.imex.forces import chain_forces, rhs_parameters
+    from catenaria.imex.forces import chain_forces
 
-    end_b = [CHORD, 0.0] if dim == 2 else [CHORD, 5.0, 0.0]
-    case = load_case({
-        "string": {"length": L, "density": LAM, "stiffness": EA, "compression": "slack"},
-        "gravity": {"g": G}, "mesh": {"segments": 12},
-        "ends": {"a": {"kind": "fixed", "position": [0.0] * dim}, "b": {"kind": "fixed", "position": end_b}},
-        "damping": {"transverse_ratio": 0.05}, "initial": {"shape": "straight"},
-    })
-    chain = Chain.from_case(case)
-    lay = chain.layout
-    r, v = random_line(chain, dim, [0.9, 1.0005, 1.002], np.random.default_rng(5), speed=2.0)
-    P = rhs_parameters(chain, case.gravity, 0.0)
-    taut = (np.linalg.norm(np.diff(r, axis=0), axis=1) > chain.h).astype(float)
+    chain, r, v, P, taut = _kernel_line(dim, 5, 2.0)
     tau_t = chain._kdamp[1]
-
-    def residual_force(r):
-        y = np.zeros(lay.size)
-        B = lay.blocks(y)
-        B[:, lay.r], B[:, lay.v] = r, v
-        res = np.zeros(lay.size)
-        chain.residual(0.0, y, np.zeros(lay.size), res)
-        return -lay.blocks(res)[:, lay.v]
 
     F, Fd = np.zeros(r.shape), np.zeros(r.shape)
     el, C, K = np.zeros(chain.N), np.zeros((chain.N, dim, dim)), np.zeros((chain.N, dim, dim))
@@ -346,7 +337,7 @@ def test_stiffness_blocks_carry_the_rotation_terms(dim):
         for q in range(dim):
             dr = np.zeros_like(r)
             dr[j + 1, q] = 1e-7
-            numeric[:, q] = (residual_force(r + dr) - residual_force(r - dr))[j] / 2e-7
+            numeric[:, q] = (_residual_force(chain, r + dr, v) - _residual_force(chain, r - dr, v))[j] / 2e-7
         scale = float(np.max(np.abs(numeric)))
         assert np.allclose(K[j] + left_out, numeric, rtol=1e-5, atol=1e-5 * scale), j
         if taut[j] > 0 and not np.allclose(old + left_out, numeric, rtol=1e-3, atol=1e-3 * scale):
