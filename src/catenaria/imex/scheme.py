@@ -22,8 +22,9 @@ its largest speed for the velocities; step factor ``0.9 err^(-1/3)``
 within [0.2, 5]). A position's error does not depend on where the origin
 is: relative to each coordinate, the nodes near the origin held the free
 fall before the first snap to ~40 steps (N = 100), and a line far from
-the origin got a looser tolerance than one near it (1.03-1.09x fewer
-attempts at equal error on the benchmark). The speed scale is the line's,
+the origin got a looser tolerance than one near it (at equal error, 1e-5 l
+on the benchmark: 1.03 / 0.95 / 1.09x fewer attempts at N = 100 / 200 /
+400; the point is the invariance, tested). The speed scale is the line's,
 not the node's: the nodes next to a support barely move, and a tolerance
 relative to their own speed held every step to their velocity error
 (N = 100: 1e-5 l at ~1.6x the attempts, measured). IDA's root-mean-square
@@ -96,7 +97,7 @@ IMPACT_STEPS = 8
 #: (with the rotation terms in the matrix, :func:`.forces._rotation_stiffness`; rtol 2e-4, N = 100 / 200 / 400,
 #: IMPACT_START and IMPACT_UNCHECKED 5 and 3: 1 396 / 2 878 / 5 987 attempts, error 5.9e-6 / 4.5e-6 / 5.9e-6 l;
 #: 10 and 4: 1 111 / 2 189 / 4 763, 5.6e-6 / 4.4e-6 / 5.9e-6; 20 and 3: 1 023 / 1 969 / 4 439 but 1.3e-5 /
-#: 4.6e-6 / 1.8e-5; /work/notes/r6/scan.py)
+#: 4.6e-6 / 1.8e-5, and at rtol 1e-4 3.7e-5 l at N = 50: the error no longer follows the tolerance)
 IMPACT_START = 10.0
 #: ... and up to this many accepted steps skip the error test, each step twice the last, until the step is back
 #: at the one the snap cut: the embedded second-order solution is not L-stable (its stability function tends to
@@ -400,8 +401,9 @@ def _store(y, r, v, D, idx):
 def _stage_point(i, krf, kvf, rf, vf, alpha, gam, Yrf, Yvf, grf, gvf):
     """Stage ``i``'s point ``Y_i = y + sum_j alpha_ij k_j`` and ``g = sum_j gamma_ij k_j`` (flat arrays).
 
-    One loop per stage with its own terms only (a loop over ``j < i`` per
-    unknown cost ~2x the attempt's force evaluation).
+    One loop per stage with its own terms only (with the flat combination
+    and error loops: 1.15x less per attempt at N = 400 than the loop over
+    ``j < i`` per unknown).
     """
     m = rf.size
     if i == 0:
