@@ -97,7 +97,8 @@ IMPACT_STEPS = 8
 #: (with the rotation terms in the matrix, :func:`.forces._rotation_stiffness`; rtol 2e-4, N = 100 / 200 / 400,
 #: IMPACT_START and IMPACT_UNCHECKED 5 and 3: 1 396 / 2 878 / 5 987 attempts, error 5.9e-6 / 4.5e-6 / 5.9e-6 l;
 #: 10 and 4: 1 111 / 2 189 / 4 763, 5.6e-6 / 4.4e-6 / 5.9e-6; 20 and 3: 1 023 / 1 969 / 4 439 but 1.3e-5 /
-#: 4.6e-6 / 1.8e-5, and at rtol 1e-4 3.7e-5 l at N = 50: the error no longer follows the tolerance)
+#: 4.6e-6 / 1.8e-5 l; 20 and 4 at rtol 1e-4: 3.7e-5 l at N = 50 (10 and 4: 3.5e-6): the error no longer followed
+#: the tolerance)
 IMPACT_START = 10.0
 #: ... and up to this many accepted steps skip the error test, each step twice the last, until the step is back
 #: at the one the snap cut: the embedded second-order solution is not L-stable (its stability function tends to
