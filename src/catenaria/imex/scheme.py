@@ -513,6 +513,41 @@ def _combine(krf, kvf, rf, vf, b, be, rnf, vnf, erf, evf):
 
 
 @_jit
+def _filter(Ks, Bk, free, mass, k, Dinv, Lf, er, ev, wr, wv):
+    """Shampine's filtered estimate ``(I - gamma h J)^-1 e`` of the error ``er, ev`` (in place; ``wr, wv`` scratch).
+
+    It damps the impact's stiff transient in the estimate (N = 100, rtol
+    5e-5: 2 517 -> 2 296 attempts, same error; in every step: as many fewer
+    attempts, but a solve more per attempt): ``x_v = A^-1 (M e_v - k L(K)
+    e_r)``, ``x_r = e_r + k x_v``.
+    """
+    n, dim = er.shape
+    laplacian(Ks, er, wr, False)
+    for i in range(n):
+        for c in range(dim):
+            wv[i, c] = (mass[i] * ev[i, c] - k * wr[i, c]) if free[i] > 0.0 else 0.0
+    solve(Bk, free, k, Dinv, Lf, wv, ev)
+    for i in range(n):
+        for c in range(dim):
+            er[i, c] += k * ev[i, c]
+
+
+@_jit
+def _error_norm(erf, evf, atol_r, atol_v, tr, tv):
+    """The max norm of the error estimate: positions against ``atol_r + tr``, velocities against ``atol_v + tv``
+    (inf where an estimate is NaN)."""
+    err = 0.0
+    for q in range(erf.size):
+        e = abs(erf[q]) / (atol_r[q] + tr)
+        if e > err or e != e:
+            err = e if e == e else math.inf
+        e = abs(evf[q]) / (atol_v[q] + tv)
+        if e > err or e != e:
+            err = e if e == e else math.inf
+    return err
+
+
+@_jit
 def advance(y, t, t_end, h, rtol, atol, hmax, max_steps, P, idx, mass, free, stats, mask):
     """Step ``y`` (in place) from ``t`` to exactly ``t_end`` with ROS34PW2, step control and located switches.
 
@@ -606,26 +641,14 @@ def advance(y, t, t_end, h, rtol, atol, hmax, max_steps, P, idx, mass, free, sta
         _combine(kr, kv, rf, vf, b, be, rnf, vnf, w1f, w2f)
         for q in range(vf.size):
             vmax = max(vmax, abs(vf[q]), abs(vnf[q]))
-        if impact > 0:  # after a snap: Shampine's filtered estimate (I - gamma h J)^-1 e, which damps the impact's
-            # stiff transient in it (N = 100, rtol 5e-5: 2 517 -> 2 296 attempts, same error; in every step: as
-            # many fewer attempts, but a solve more per attempt); x_v = A^-1 (M e_v - k L(K) e_r), x_r = e_r + k x_v
-            laplacian(Ks, w1, Yr, False)
-            for i_ in range(n):
-                for c in range(dim):
-                    Yv[i_, c] = (mass[i_] * w2[i_, c] - k * Yr[i_, c]) if free[i_] > 0.0 else 0.0
-            solve(Bk, free, k, Dinv, Lf, Yv, w2)
-            for i_ in range(n):
-                for c in range(dim):
-                    w1[i_, c] += k * w2[i_, c]
-        err = 0.0
         tv, tr = rtol * vmax, rtol * P[6]
-        for q in range(m):  # the held nodes' tolerances are infinite
-            e = abs(w1f[q]) / (atol_r[q] + tr)
-            if e > err or e != e:
-                err = e if e == e else math.inf
-            e = abs(w2f[q]) / (atol_v[q] + tv)
-            if e > err or e != e:
-                err = e if e == e else math.inf
+        unchecked_step = unchecked > 0 and located < 0
+        if impact > 0 and not unchecked_step:
+            _filter(Ks, Bk, free, mass, k, Dinv, Lf, w1, w2, Yr, Yv)
+        err = _error_norm(w1f, w2f, atol_r, atol_v, tr, tv)
+        if impact > 0 and unchecked_step and err > IMPACT_ERR_MAX:  # the filtered estimate decides (it is smaller)
+            _filter(Ks, Bk, free, mass, k, Dinv, Lf, w1, w2, Yr, Yv)
+            err = _error_norm(w1f, w2f, atol_r, atol_v, tr, tv)
         bypass = unchecked > 0 and located < 0 and err <= IMPACT_ERR_MAX
         if bypass:
             err = 0.0
