@@ -65,7 +65,8 @@ def _branch(elastic, slope, visc, rate, L, hj, tau_t, on, mode):
 
     The axial force ``fe + fa`` (``fe`` the stored share, ``fa`` the
     dissipating one), the transverse lag ``a``, the blocks' coefficients
-    (``C = kv e e^T + a (I - e e^T)``, ``K = ks e e^T + kg (I - e e^T)``)
+    (``C = kv e e^T + a (I - e e^T)``; ``K``'s axial ``ks`` and the geometric
+    ``kg`` of :func:`step_forces`, :func:`_rotation_stiffness` for the rest)
     and the function whose sign change switches the branch. ``on``: the
     taut (pulling) branch. A tension-only law (``"slack"``): the elastic
     tension switches; off, no force. The continuous tension-only law: the
@@ -190,9 +191,6 @@ def _chain_forces2(r, v, mask, P, F, Fd, el, C, K, jac, L0, a0, dirs, hs):
                     C[j, 0, 1] = C[j, 1, 0] = -a * p0 * p1
                     K[j, 0, 0], K[j, 1, 1] = ks * e00 + kg * (1.0 - e00), ks * e11 + kg * (1.0 - e11)
                     K[j, 0, 1] = K[j, 1, 0] = (ks - kg) * e01
-        elif jac:
-            C[j, 0, 0] = C[j, 0, 1] = C[j, 1, 0] = C[j, 1, 1] = 0.0
-            K[j, 0, 0] = K[j, 0, 1] = K[j, 1, 0] = K[j, 1, 1] = 0.0
 
 
 #: :func:`chain_forces`'s step-start arrays (unread: it evaluates at the end point)

@@ -600,8 +600,6 @@ def advance(y, t, t_end, h, rtol, atol, hmax, max_steps, P, idx, mass, free, sta
     hmin = 16.0 * 2.2e-16 * max(abs(t), abs(t_end))
     attempts = 0
     rejected = False
-    located = -1  # the segment whose switch the current (shortened) step ends at
-    theta = 1.0
     unchecked = 0  # accepted steps after a snap that may still skip the error test ...
     h_resume = 0.0  # ... until the step is back at the one the snap cut
     window = min(SWITCH_WINDOW, 10.0 * rtol)
@@ -616,9 +614,8 @@ def advance(y, t, t_end, h, rtol, atol, hmax, max_steps, P, idx, mass, free, sta
         if attempts >= max_steps:
             _store(y, r, v, D, idx)
             return t, h, BUDGET
-        if located < 0:
-            last = t + 1.1 * h >= t_end
-            hh = t_end - t if last else min(h, hmax)
+        last = t + 1.1 * h >= t_end
+        hh = t_end - t if last else min(h, hmax)
         attempts += 1
         k = GAMMA * hh
         for q in range(nb):
@@ -642,22 +639,19 @@ def advance(y, t, t_end, h, rtol, atol, hmax, max_steps, P, idx, mass, free, sta
         for q in range(vf.size):
             vmax = max(vmax, abs(vf[q]), abs(vnf[q]))
         tv, tr = rtol * vmax, rtol * P[6]
-        unchecked_step = unchecked > 0 and located < 0
+        unchecked_step = unchecked > 0
         if impact > 0 and not unchecked_step:
             _filter(Ks, Bk, free, mass, k, Dinv, Lf, w1, w2, Yr, Yv)
         err = _error_norm(w1f, w2f, atol_r, atol_v, tr, tv)
         if impact > 0 and unchecked_step and err > IMPACT_ERR_MAX:  # the filtered estimate decides (it is smaller)
             _filter(Ks, Bk, free, mass, k, Dinv, Lf, w1, w2, Yr, Yv)
             err = _error_norm(w1f, w2f, atol_r, atol_v, tr, tv)
-        bypass = unchecked > 0 and located < 0 and err <= IMPACT_ERR_MAX
+        bypass = unchecked_step and err <= IMPACT_ERR_MAX
         if bypass:
             err = 0.0
         if err > 1.0:
             stats[REJECTED] += 1
             rejected = True
-            located = -1
-            for j in range(N):
-                grp[j] = 0.0
             h = hh * max(0.2, 0.9 / err ** (1.0 / 3.0)) if err < math.inf else 0.2 * hh
             if h < hmin:
                 _store(y, r, v, D, idx)
@@ -674,7 +668,8 @@ def advance(y, t, t_end, h, rtol, atol, hmax, max_steps, P, idx, mass, free, sta
         else:  # smooth: the stages' quadrature of the dissipated power (third order)
             for i_ in range(n):
                 dD[i_] = Psum[i_]
-        if located < 0 and slack:  # the first switch inside the step: the step ends there
+        theta = 1.0  # the fraction of the step kept: it ends at its first switch
+        if slack:
             first, jmin = 2.0, -1
             for j in range(N):
                 ths[j] = 2.0
@@ -690,7 +685,6 @@ def advance(y, t, t_end, h, rtol, atol, hmax, max_steps, P, idx, mass, free, sta
                 grp[jmin] = 1.0
                 stats[SWITCHES] += 1
                 theta = max(first, 1e-6)
-                located = jmin
                 last = False
                 # the state at the switch from the step's cubic Hermite interpolants (positions from the
                 # velocities, velocities from the accelerations, D from the dissipated power): the step is
@@ -713,7 +707,9 @@ def advance(y, t, t_end, h, rtol, atol, hmax, max_steps, P, idx, mass, free, sta
                     else:
                         dD[i_] = h01 * dD[i_] + hh * (h10 * pw0 + h11 * pw)
                 hh *= th
-                chain_forces(rn, vn, mask, P, F, Fd, el1, C, K, True)
+                # the switch functions there (the other segments' branches); the forces and blocks of the new
+                # branches follow below
+                chain_forces(rn, vn, mask, P, F, Fd, el1, C, K, False)
                 stats[RHS_CALLS] += 1
         stats[STEPS] += 1
         if bypass:
@@ -751,9 +747,8 @@ def advance(y, t, t_end, h, rtol, atol, hmax, max_steps, P, idx, mass, free, sta
         if rejected:  # no growth right after a rejection (Hairer, Norsett & Wanner II.4)
             fac = min(fac, 1.0)
             rejected = False
-        if located >= 0:  # a step shortened to a switch: go on with the step it was cut from
+        if theta < 1.0:  # a step shortened to a switch: go on with the step it was cut from
             h = max(h, hh / theta)
-            located = -1
             # after a snap, from the impact's time scale: the controller grows the step from there in a few
             # steps instead of finding it by rejections (N = 100: 650 -> 230 rejections, rtol 1e-2)
             if h_impact < math.inf:
