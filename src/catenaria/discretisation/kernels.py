@@ -76,6 +76,16 @@ SPRING, SLACK, TENSION_ONLY = 0, 1, 2
 
 
 @_jit
+def _interval(strain, strain_tab):
+    """The law table's interval of ``strain``: ``searchsorted(side="right") - 1`` clipped to the table."""
+    k = 0
+    last = strain_tab.size - 2
+    while k < last and strain_tab[k + 1] <= strain:
+        k += 1
+    return k
+
+
+@_jit
 def law_point(stretch, stretch_rate, theta, strain_tab, tension_tab, slopes, stiffness, viscous, mode):
     """One segment's law, the fields of :class:`~catenaria.physics.laws.LawState` in their order.
 
@@ -88,10 +98,7 @@ def law_point(stretch, stretch_rate, theta, strain_tab, tension_tab, slopes, sti
     power per unit rest length).
     """
     strain = stretch - 1.0
-    k = 0
-    last = slopes.size - 1
-    while k < last and strain_tab[k + 1] <= strain:
-        k += 1
+    k = _interval(strain, strain_tab)
     slope = slopes[k]
     elastic = tension_tab[k] + slope * (strain - strain_tab[k]) - stiffness * theta
     theta_coef = -stiffness
@@ -244,14 +251,11 @@ def outputs(y, idx, mass, h, g, sc, strain_tab, tension_tab, slopes, mode):
         energy[k] = energy[k - 1] + 0.5 * (tension_tab[k] + tension_tab[k - 1]) * (strain_tab[k] - strain_tab[k - 1])
     stretch = np.empty(N)
     elastic = length = 0.0
-    last = slopes.size - 1
     for j in range(N):
         stretch[j] = sc[0, j] / h[j]
         strain = stretch[j] - 1.0
         if mode == SPRING or strain >= 0.0:
-            k = 0
-            while k < last and strain_tab[k + 1] <= strain:
-                k += 1
+            k = _interval(strain, strain_tab)
             de = strain - strain_tab[k]
             elastic += h[j] * (energy[k] + tension_tab[k] * de + 0.5 * slopes[k] * de * de)
         length += sc[0, j]
