@@ -57,6 +57,7 @@ import math
 
 import numpy as np
 
+from ..discretisation import kernels as _kernels
 from .forces import _jit, chain_forces, step_forces, step_start
 from .scheme import _state, _store, factor, solve
 
@@ -101,7 +102,8 @@ def advance(y, t, t_end, h, rtol, atol, max_steps, P, idx, mass, free, stats, ma
     el, L0, a0, dirs = np.empty(N), np.empty(N), np.empty(N), np.empty((N, dim))
     flips, start = np.zeros(N), np.empty(N)
     r1, v1, G, dv = np.empty((n, dim)), np.empty((n, dim)), np.empty((n, dim)), np.empty((n, dim))
-    drag, slack = P[3], P[12]
+    drag = P[3]
+    slack = P[12] != _kernels.SPRING  # a law that carries compression has one branch: nothing to switch
     if mask[0] < 0.0:
         chain_forces(r, v, mask, P, F, Fd, el, C, K, False)
         for j in range(N):
